@@ -1,0 +1,135 @@
+//! The model trait: what `#[ocp_derive::ocp]` generates and what the solver consumes.
+//!
+//! A model is a continuous-time optimal-control problem in least-squares form:
+//!
+//! ```text
+//! x' = f(x, u, p)                      dynamics
+//! y  = y(x, u, p)                      stage residual,    cost 1/2 ||y - y_ref||^2_W
+//! yN = yN(x, p)                        terminal residual, cost 1/2 ||yN - yN_ref||^2_WN
+//! lh <= h(x, u, p) <= uh               path constraints (bounds set at run time)
+//! ```
+//!
+//! Every vector is a flat `f64` slice of the documented length; every Jacobian is a
+//! row-major slice, `jac[i * ncols + j] = d out_i / d in_j`. The runtime always passes
+//! slices of exactly the lengths the associated constants give; an implementation may
+//! panic on other lengths (that is a caller bug, never bad data). Evaluations never
+//! allocate.
+
+/// Structural non-zeros of a Jacobian, known at compile time.
+///
+/// `nonzeros` lists `(row, col)` pairs in row-major order; every other entry of the
+/// `rows x cols` matrix is identically zero for every argument.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Sparsity {
+    /// Number of rows (outputs).
+    pub rows: usize,
+    /// Number of columns (inputs).
+    pub cols: usize,
+    /// Structural non-zeros, `(row, col)`, row-major order.
+    pub nonzeros: &'static [(usize, usize)],
+}
+
+impl Sparsity {
+    /// Number of structural non-zeros.
+    pub const fn nnz(&self) -> usize {
+        self.nonzeros.len()
+    }
+
+    /// Whether entry `(row, col)` is a structural non-zero.
+    pub fn contains(&self, row: usize, col: usize) -> bool {
+        self.nonzeros
+            .binary_search_by(|&(r, c)| (r, c).cmp(&(row, col)))
+            .is_ok()
+    }
+
+    /// A dense pattern (every entry a structural non-zero) cannot be `const` without the
+    /// list; this reports whether the pattern is in fact dense.
+    pub const fn is_dense(&self) -> bool {
+        self.nonzeros.len() == self.rows * self.cols
+    }
+}
+
+/// A continuous-time least-squares optimal-control model with fixed dimensions.
+///
+/// Implemented by the `Model` struct that `#[ocp_derive::ocp]` emits; can be written by
+/// hand too. Dimensions are associated constants so that the runtime sizes all of its
+/// memory once, at construction.
+pub trait OcpModel {
+    /// Number of states.
+    const NX: usize;
+    /// Number of inputs.
+    const NU: usize;
+    /// Number of parameters (0 when the model declares no `Params`).
+    const NP: usize;
+    /// Length of the stage residual `y(x, u, p)`.
+    const NY: usize;
+    /// Length of the terminal residual `yN(x, p)`.
+    const NYN: usize;
+    /// Number of path constraints `h(x, u, p)` (0 when none are declared).
+    const NH: usize;
+
+    /// Sparsity of `d f / d x` (NX x NX).
+    const DYNAMICS_JAC_X: Sparsity;
+    /// Sparsity of `d f / d u` (NX x NU).
+    const DYNAMICS_JAC_U: Sparsity;
+    /// Sparsity of `d y / d x` (NY x NX).
+    const STAGE_RESIDUAL_JAC_X: Sparsity;
+    /// Sparsity of `d y / d u` (NY x NU).
+    const STAGE_RESIDUAL_JAC_U: Sparsity;
+    /// Sparsity of `d yN / d x` (NYN x NX).
+    const TERMINAL_RESIDUAL_JAC_X: Sparsity;
+    /// Sparsity of `d h / d x` (NH x NX).
+    const CONSTRAINTS_JAC_X: Sparsity;
+    /// Sparsity of `d h / d u` (NH x NU).
+    const CONSTRAINTS_JAC_U: Sparsity;
+
+    /// Continuous-time dynamics: writes `f(x, u, p)` (NX) into `f`.
+    fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64]);
+
+    /// Dynamics and their exact Jacobians: `f` (NX), `jac_x` (NX x NX), `jac_u` (NX x NU),
+    /// row-major.
+    fn dynamics_jacobian(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        f: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    );
+
+    /// Stage residual `y(x, u, p)` (NY) into `y`.
+    fn stage_residual(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64]);
+
+    /// Stage residual and Jacobians: `y` (NY), `jac_x` (NY x NX), `jac_u` (NY x NU).
+    fn stage_residual_jacobian(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        y: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    );
+
+    /// Terminal residual `yN(x, p)` (NYN) into `y`.
+    fn terminal_residual(&self, x: &[f64], p: &[f64], y: &mut [f64]);
+
+    /// Terminal residual and Jacobian: `y` (NYN), `jac_x` (NYN x NX).
+    fn terminal_residual_jacobian(&self, x: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64]);
+
+    /// Path constraints `h(x, u, p)` (NH) into `h`. Models without constraints (NH = 0)
+    /// write nothing.
+    fn constraints(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64]);
+
+    /// Path constraints and Jacobians: `h` (NH), `jac_x` (NH x NX), `jac_u` (NH x NU).
+    fn constraints_jacobian(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        h: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    );
+}

@@ -1,0 +1,34 @@
+//! The stage-wise optimal-control QP, its solution, and the solvers for it.
+//!
+//! ```text
+//! min  sum_{k<N} 1/2 [x_k; u_k]' [Q_k S_k'; S_k R_k] [x_k; u_k] + q_k' x_k + r_k' u_k
+//!      + 1/2 x_N' Q_N x_N + q_N' x_N
+//!      + sum_k  1/2 sl_k' Zl_k sl_k + zl_k' sl_k + 1/2 su_k' Zu_k su_k + zu_k' su_k
+//! s.t. x_0 = x0                                   (fixed, not a variable)
+//!      x_{k+1} = A_k x_k + B_k u_k + b_k           k = 0..N-1
+//!      lbu_k <= u_k <= ubu_k                       k = 0..N-1
+//!      lbx_k <= x_k <= ubx_k                       k = 1..N
+//!      lg_k  <= C_k x_k + D_k u_k <= ug_k          k = 0..N (no D at N)
+//!      soft rows relaxed by slacks sl_k, su_k >= 0
+//! ```
+//!
+//! The constraints of stage `k` are numbered as in HPIPM: first the `nu` input bounds,
+//! then the `nx` state bounds, then the `ng_k` general rows. A bound of `+-inf` means
+//! "unbounded" and costs nothing. `soft_idx[k]` lists which of those numbered rows are
+//! soft; `zl, zu` (L1) and `zl2, zu2` (diagonal L2) hold their penalties in the same order.
+//!
+//! All memory is allocated by [`OcpQp::new`]; the data are then updated in place.
+
+mod data;
+
+pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus};
+
+/// A solver for [`OcpQp`]: constructed once for given dimensions, then called repeatedly.
+pub trait QpSolver {
+    /// Solves `qp`, writing the result into `sol`. With `warm_start`, `sol` holds the
+    /// previous solution on entry and may be used as the starting point.
+    ///
+    /// Never panics on data: NaN or infinite data where they are not allowed give
+    /// [`QpStatus::NanInData`]; the outcome is always reported in the returned info.
+    fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo;
+}
