@@ -1,0 +1,246 @@
+//! The metrics of a closed-loop run, computed from its log rows and written as JSON.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::log::{LogRow, N_JOINTS};
+use super::ReportError;
+
+/// What the summary needs besides the log: the joint-velocity limits and tolerances.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SummaryConfig {
+    /// Joint velocity limits q-dot_max [rad/s] (symmetric bounds, from the URDF).
+    pub q_dot_max: [f64; N_JOINTS],
+    /// A velocity bound counts as active when |q-dot_i| >= (1 - tolerance) q-dot_max_i.
+    /// Default 0.01.
+    pub velocity_bound_tolerance: f64,
+    /// A step uses the slack of the soft Lambda >= 0 constraint when its slack exceeds this.
+    /// Default 1e-6.
+    pub slack_tolerance: f64,
+}
+
+impl SummaryConfig {
+    /// Limits `q_dot_max` [rad/s] with the default tolerances.
+    pub fn new(q_dot_max: [f64; N_JOINTS]) -> Self {
+        Self {
+            q_dot_max,
+            velocity_bound_tolerance: 0.01,
+            slack_tolerance: 1e-6,
+        }
+    }
+}
+
+/// Statistics of the MPC solve time over a run [us].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SolveTimeStats {
+    /// Mean [us].
+    pub mean: f64,
+    /// Population standard deviation [us].
+    pub std: f64,
+    /// 99th percentile (nearest rank) [us].
+    pub p99: f64,
+    /// Maximum [us].
+    pub max: f64,
+}
+
+/// The metrics of one closed-loop run (the list), as written to `summary.json`.
+///
+/// Errors in the paper's units: e_p in mm, e_o in degrees.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Number of control steps (log rows).
+    pub steps: usize,
+    /// Time of the last row minus time of the first [s].
+    pub duration_s: f64,
+    /// RMS of e_p over the steps [mm].
+    pub e_p_rms_mm: f64,
+    /// Maximum e_p [mm].
+    pub e_p_max_mm: f64,
+    /// RMS of e_o over the steps [deg].
+    pub e_o_rms_deg: f64,
+    /// Maximum e_o [deg].
+    pub e_o_max_deg: f64,
+    /// Smallest Lambda component over all steps (>= 0 means no sliding, (5)).
+    pub lambda_min: f64,
+    /// Share of steps (0..1) with at least one joint at its velocity bound.
+    pub velocity_bound_active_share: f64,
+    /// Number of slip episodes: maximal runs of consecutive steps with slip_margin < 0.
+    pub slip_events: usize,
+    /// Number of steps with slip_margin < 0.
+    pub slip_steps: usize,
+    /// Smallest slip margin over the run [N].
+    pub slip_margin_min: f64,
+    /// Object displacement on the tray at the end of the run [mm].
+    pub object_displacement_mm: f64,
+    /// Largest object displacement on the tray during the run [mm].
+    pub object_displacement_max_mm: f64,
+    /// Largest slack of the soft non-sliding constraint.
+    pub slack_max: f64,
+    /// Share of steps (0..1) whose solve used slack above the tolerance.
+    pub slack_active_share: f64,
+    /// MPC solve time statistics [us].
+    pub solve_time_us: SolveTimeStats,
+    /// Mean QP iterations per step.
+    pub qp_iterations_mean: f64,
+    /// Maximum QP iterations of a step.
+    pub qp_iterations_max: u32,
+}
+
+impl Summary {
+    /// Computes the summary of a run from its log rows (allocates one sorted copy of the
+    /// solve times for the percentile).
+    pub fn from_rows(rows: &[LogRow], config: &SummaryConfig) -> Result<Self, ReportError> {
+        let first = rows.first().ok_or(ReportError::EmptyLog)?;
+        let last = rows.last().ok_or(ReportError::EmptyLog)?;
+        let n = rows.len() as f64;
+        let rms =
+            |f: fn(&LogRow) -> f64| (rows.iter().map(|r| f(r).powi(2)).sum::<f64>() / n).sqrt();
+        let max = |f: fn(&LogRow) -> f64| rows.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
+        let min = |f: fn(&LogRow) -> f64| rows.iter().map(f).fold(f64::INFINITY, f64::min);
+
+        let mut slip_events = 0;
+        let mut slip_steps = 0;
+        let mut sliding = false;
+        for r in rows {
+            let now = r.slip_margin < 0.0;
+            if now {
+                slip_steps += 1;
+                if !sliding {
+                    slip_events += 1;
+                }
+            }
+            sliding = now;
+        }
+
+        let bound_active = |r: &LogRow| {
+            r.q_dot
+                .iter()
+                .zip(&config.q_dot_max)
+                .any(|(v, vmax)| v.abs() >= (1.0 - config.velocity_bound_tolerance) * vmax)
+        };
+        let share =
+            |pred: &dyn Fn(&LogRow) -> bool| rows.iter().filter(|r| pred(r)).count() as f64 / n;
+
+        let mut times: Vec<f64> = rows.iter().map(|r| r.solve_time_us).collect();
+        times.sort_by(f64::total_cmp);
+        let mean = times.iter().sum::<f64>() / n;
+        let var = times.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / n;
+        let rank = ((0.99 * n).ceil() as usize).clamp(1, times.len());
+
+        Ok(Self {
+            steps: rows.len(),
+            duration_s: last.time - first.time,
+            e_p_rms_mm: 1e3 * rms(|r| r.e_p),
+            e_p_max_mm: 1e3 * max(|r| r.e_p),
+            e_o_rms_deg: rms(|r| r.e_o).to_degrees(),
+            e_o_max_deg: max(|r| r.e_o).to_degrees(),
+            lambda_min: min(LogRow::lambda_min),
+            velocity_bound_active_share: share(&bound_active),
+            slip_events,
+            slip_steps,
+            slip_margin_min: min(|r| r.slip_margin),
+            object_displacement_mm: 1e3 * last.object_displacement,
+            object_displacement_max_mm: 1e3 * max(|r| r.object_displacement),
+            slack_max: max(|r| r.slack),
+            slack_active_share: share(&|r: &LogRow| r.slack > config.slack_tolerance),
+            solve_time_us: SolveTimeStats {
+                mean,
+                std: var.sqrt(),
+                p99: times[rank - 1],
+                max: times[times.len() - 1],
+            },
+            qp_iterations_mean: rows.iter().map(|r| f64::from(r.qp_iterations)).sum::<f64>() / n,
+            qp_iterations_max: rows.iter().map(|r| r.qp_iterations).max().unwrap_or(0),
+        })
+    }
+
+    /// Writes the summary as pretty-printed JSON to `path`.
+    pub fn write_json(&self, path: impl AsRef<Path>) -> Result<(), ReportError> {
+        let path = path.as_ref();
+        let text = serde_json::to_string_pretty(self).map_err(|error| ReportError::Json {
+            path: path.to_path_buf(),
+            error,
+        })?;
+        std::fs::write(path, text + "\n").map_err(|error| ReportError::Io {
+            path: path.to_path_buf(),
+            error,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 100 rows at 8 ms with hand-countable metrics.
+    fn rows() -> Vec<LogRow> {
+        (0..100)
+            .map(|k| {
+                let mut r = LogRow::zeros(4);
+                r.time = 0.008 * k as f64;
+                // e_p alternates 3 mm and 4 mm: RMS sqrt(12.5) mm, max 4 mm.
+                r.e_p = if k % 2 == 0 { 3e-3 } else { 4e-3 };
+                r.e_o = if k == 50 { 2f64.to_radians() } else { 0.0 };
+                r.lambda = vec![0.5, 0.2, 0.3, if k == 7 { -0.01 } else { 0.1 }];
+                // Joint 3 at 99.5 % of its 1.5 rad/s bound in steps 10..30 (20 steps).
+                r.q_dot[3] = if (10..30).contains(&k) { -1.4925 } else { 0.3 };
+                // Two slip episodes: steps 40..43 and 60.
+                r.slip_margin = if (40..43).contains(&k) || k == 60 {
+                    -0.2
+                } else {
+                    0.5
+                };
+                r.object_displacement = if k >= 40 { 1.5e-3 } else { 0.0 };
+                r.slack = if k == 41 { 0.02 } else { 0.0 };
+                // Solve times 1..=100 us.
+                r.solve_time_us = (k + 1) as f64;
+                r.qp_iterations = (k % 10) as u32;
+                r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn metrics_from_rows() {
+        let s = Summary::from_rows(&rows(), &SummaryConfig::new([1.5; N_JOINTS])).unwrap();
+        assert_eq!(s.steps, 100);
+        assert!((s.duration_s - 0.792).abs() < 1e-12);
+        assert!((s.e_p_rms_mm - 12.5f64.sqrt()).abs() < 1e-9);
+        assert!((s.e_p_max_mm - 4.0).abs() < 1e-12);
+        assert!((s.e_o_rms_deg - 2.0 / 10.0).abs() < 1e-9);
+        assert!((s.e_o_max_deg - 2.0).abs() < 1e-9);
+        assert_eq!(s.lambda_min, -0.01);
+        assert!((s.velocity_bound_active_share - 0.2).abs() < 1e-12);
+        assert_eq!((s.slip_events, s.slip_steps), (2, 4));
+        assert_eq!(s.slip_margin_min, -0.2);
+        assert!((s.object_displacement_mm - 1.5).abs() < 1e-12);
+        assert_eq!(s.slack_max, 0.02);
+        assert!((s.slack_active_share - 0.01).abs() < 1e-12);
+        let st = s.solve_time_us;
+        assert!((st.mean - 50.5).abs() < 1e-12);
+        assert!((st.std - (9999.0f64 / 12.0).sqrt()).abs() < 1e-9);
+        assert_eq!((st.p99, st.max), (99.0, 100.0));
+        assert!((s.qp_iterations_mean - 4.5).abs() < 1e-12);
+        assert_eq!(s.qp_iterations_max, 9);
+    }
+
+    #[test]
+    fn tighter_tolerance_sees_no_bound_and_json_round_trips() {
+        let mut c = SummaryConfig::new([1.5; N_JOINTS]);
+        c.velocity_bound_tolerance = 0.001;
+        let s = Summary::from_rows(&rows(), &c).unwrap();
+        assert_eq!(s.velocity_bound_active_share, 0.0);
+        let dir = std::env::temp_dir().join(format!("tray-summary-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("summary.json");
+        s.write_json(&path).unwrap();
+        let back: Summary = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        assert_eq!(back, s);
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert!(matches!(
+            Summary::from_rows(&[], &c),
+            Err(ReportError::EmptyLog)
+        ));
+    }
+}
