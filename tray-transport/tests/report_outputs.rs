@@ -25,6 +25,8 @@ fn synthetic_rows() -> Vec<LogRow> {
     );
     let rect = Rectangle::new(RectangleParams {
         start,
+        side_a: 0.5,
+        side_b: 0.4,
         ..RectangleParams::default()
     })
     .unwrap();
@@ -144,4 +146,31 @@ fn empty_logs_are_refused() {
     assert!(plot_tracking(&[], &cfg, dir.join("empty")).is_err());
     assert!(plot_path(&[], &cfg, dir.join("empty")).is_err());
     assert!(!dir.join("empty.png").exists());
+}
+
+#[test]
+fn lemniscate_path_figure_shows_the_figure_eight() {
+    use tray_transport::trajectory::{Lemniscate, LemniscateParams};
+    let l = Lemniscate::new(LemniscateParams {
+        centre: nalgebra::Point3::new(0.5, 0.0, 0.7),
+        ..LemniscateParams::default()
+    })
+    .unwrap();
+    let rows: Vec<LogRow> = (0..=750)
+        .map(|k| {
+            let t = 0.008 * k as f64;
+            let (des, act) = (l.sample(t), l.sample(t - 0.06));
+            let mut r = LogRow::zeros(K * N_C);
+            r.time = t;
+            r.p_o_des = des.position.into();
+            r.p_o = act.position.into();
+            r.e_p = (des.position - act.position).norm();
+            r.lambda = vec![0.6; K * N_C];
+            r
+        })
+        .collect();
+    let cfg = PlotConfig::new("Synthetic lemniscate run, 5.5 s", Q_DOT_MAX, K);
+    let [png, svg] = plot_path(&rows, &cfg, out_dir().join("lemniscate_path")).unwrap();
+    assert!(std::fs::metadata(png).unwrap().len() > 10_000);
+    assert!(std::fs::metadata(svg).unwrap().len() > 10_000);
 }

@@ -17,6 +17,8 @@ fn start_pose() -> Isometry3<f64> {
 fn rectangle(mode: CornerMode) -> Rectangle {
     Rectangle::new(RectangleParams {
         start: start_pose(),
+        side_a: 0.5,
+        side_b: 0.4,
         yaw: 0.4,
         corner_mode: mode,
         ..RectangleParams::default()

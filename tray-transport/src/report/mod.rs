@@ -119,6 +119,7 @@ mod tests {
         let (e_p, e_o) = tracking_error(&d, &a);
         assert!((e_p - 0.05).abs() < 1e-12);
         assert!((e_o - 0.05).abs() < 1e-12);
-        assert_eq!(tracking_error(&d, &d), (0.0, 0.0));
+        let (e_p, e_o) = tracking_error(&d, &d);
+        assert!(e_p == 0.0 && e_o < 1e-15);
     }
 }

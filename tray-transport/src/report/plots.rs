@@ -6,7 +6,7 @@
 //!   7 joints with their +-limits dashed in the joint's colour, shaded where a bound is
 //!   active. q-dot is labelled dq/dt: the font renders no combining dot.
 //! - [`plot_path`]: desired vs actual object path in two projections (top view x-y, side
-//!   view x-z), equal scale on both axes, start/end point marked.
+//!   view x-z), equal scale on both axes, start/end point and direction of travel marked.
 //!
 //! Text is rendered with DejaVu Sans, embedded with `include_bytes!` and registered once as
 //! plotters' "sans-serif" (ab_glyph feature), so no system font is needed.
@@ -433,6 +433,8 @@ impl Figure for PathFigure<'_> {
                 ylo = ylo.min(y);
                 yhi = yhi.max(y);
             }
+            // Headroom above the path for the legend (upper right).
+            yhi += 0.3 * (xhi - xlo).max(yhi - ylo);
             let panel = panel.titled(caption, (FONT, CAPTION_SIZE))?;
             let (w, h) = panel.dim_in_pixel();
             let (margin, margin_right, x_area, y_area) = (16, 32, 55, 95);
@@ -475,6 +477,40 @@ impl Figure for PathFigure<'_> {
                 ))?
                 .label("desired p_o*")
                 .legend(legend_dashed(c_des));
+            // Direction arrows on the desired path at 1/8, 3/8, 5/8, 7/8 of the run.
+            let length = 22.0 * mm_per_px / 1.15;
+            let arrows: Vec<Polygon<(f64, f64)>> = [1, 3, 5, 7]
+                .iter()
+                .filter_map(|&e| {
+                    let i = (e * des.len() / 8).clamp(1, des.len().saturating_sub(2).max(1));
+                    let (p0, p1) = (des.get(i - 1)?, des.get(i + 1)?);
+                    let (dx, dy) = (p1.0 - p0.0, p1.1 - p0.1);
+                    let norm = dx.hypot(dy);
+                    if norm < 1e-3 * mm_per_px {
+                        return None;
+                    }
+                    let (ux, uy) = (dx / norm, dy / norm);
+                    let (cx, cy) = des[i];
+                    let tip = (cx + 0.5 * length * ux, cy + 0.5 * length * uy);
+                    let (bx, by) = (cx - 0.5 * length * ux, cy - 0.5 * length * uy);
+                    let (px, py) = (-uy * 0.45 * length, ux * 0.45 * length);
+                    Some(Polygon::new(
+                        vec![tip, (bx + px, by + py), (bx - px, by - py)],
+                        c_des.filled(),
+                    ))
+                })
+                .collect();
+            if !arrows.is_empty() {
+                chart
+                    .draw_series(arrows)?
+                    .label("direction")
+                    .legend(move |(x, y)| {
+                        Polygon::new(
+                            vec![(x + 22, y), (x + 4, y - 7), (x + 4, y + 7)],
+                            c_des.filled(),
+                        )
+                    });
+            }
             chart
                 .draw_series(std::iter::once(Circle::new(des[0], 9, BLACK.filled())))?
                 .label("start / end")

@@ -123,6 +123,35 @@ impl<T: Trajectory + ?Sized> Trajectory for Box<T> {
     }
 }
 
+/// Standard gravity g [m/s^2], along -z of the world frame.
+pub const GRAVITY: f64 = 9.81;
+
+/// The smallest Coulomb friction coefficient that lets an object ride the trajectory rigidly.
+///
+/// A point-mass bound, evaluated at `samples` + 1 evenly spaced times: the contact force must
+/// supply m (a - g); with the tray normal n = R(t) z_o, the required coefficient is
+/// max_t ||(a - g) - ((a - g) . n) n|| / ((a - g) . n). Rotational inertia and the discrete
+/// friction pyramid are ignored (the pyramid with k edges only allows mu cos(pi/k) in its
+/// worst direction). Returns +inf if the normal force vanishes or turns negative (the
+/// object lifts off). Use it with [`TimeScaled`] to find the speed factor at which an
+/// unconstrained tracker must make the object slide.
+pub fn required_friction(trajectory: &impl Trajectory, samples: usize) -> f64 {
+    let d = trajectory.duration();
+    let samples = samples.max(1);
+    let mut mu: f64 = 0.0;
+    for k in 0..=samples {
+        let s = trajectory.sample(d * k as f64 / samples as f64);
+        let specific = s.acceleration + Vector3::new(0.0, 0.0, GRAVITY);
+        let n = s.orientation * Vector3::z();
+        let normal = specific.dot(&n);
+        if normal <= 0.0 {
+            return f64::INFINITY;
+        }
+        mu = mu.max((specific - n * normal).norm() / normal);
+    }
+    mu
+}
+
 /// One of the trajectory kinds the CLI offers, without dynamic dispatch.
 #[derive(Clone, Debug)]
 pub enum DesiredTrajectory {

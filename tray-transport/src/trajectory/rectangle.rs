@@ -12,7 +12,7 @@
 //! sec. 4.4, motion through via points): the deceleration of one side and the acceleration of
 //! the next overlap, the transition lasts exactly t_a and the speed never drops to zero. The
 //! corner is then cut: the closest approach is sqrt(2) v t_a / 8 from the via point (v the
-//! cruise speed; 12 mm for the defaults). [`CornerMode::RestToRest`] is the other reading: the
+//! cruise speed; 8 mm for the defaults). [`CornerMode::RestToRest`] is the other reading: the
 //! tray stops exactly at each corner (4 t_a of ramps per side pair, corners reached exactly).
 //!
 //! Split of the duration T: every side gets the same cruise speed v, as a planner limiting
@@ -56,13 +56,17 @@ pub struct RectangleParams {
 }
 
 impl Default for RectangleParams {
-    /// The paper's timing (4.5 s, t_a = 0.2 s, blended via points) on a 0.5 m x 0.4 m rectangle
-    /// starting at the world origin.
+    /// The paper's timing (4.5 s, t_a = 0.2 s, blended via points) on a 0.3 m x 0.2 m rectangle
+    /// starting at the world origin: cruise speed 0.233 m/s, peak acceleration 1.64 m/s^2 at
+    /// the blended corners, so a level tray needs mu >= 0.168 (the paper's mu = 0.2 holds
+    /// with the true cone; the inscribed 4-edge pyramid, mu cos(pi/4) = 0.141, binds). The
+    /// needed friction grows with the square of a speed factor: mu = 0.2 is exceeded above
+    /// a factor of about 1.09.
     fn default() -> Self {
         Self {
             start: Isometry3::identity(),
-            side_a: 0.5,
-            side_b: 0.4,
+            side_a: 0.3,
+            side_b: 0.2,
             yaw: 0.0,
             duration: 4.5,
             acceleration_time: 0.2,
