@@ -395,6 +395,26 @@ fn csv_errors_name_file_line_column_and_problem() {
 }
 
 #[test]
+fn waypoint_vectors_must_agree_in_length() {
+    let e =
+        WaypointTrajectory::new(vec![0.0, 1.0, 2.0], vec![Vector3::zeros(); 2], None).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("positions: 2 entries, but there are 3"),
+        "{e}"
+    );
+    let e = WaypointTrajectory::new(
+        vec![0.0, 1.0],
+        vec![Vector3::zeros(); 2],
+        Some(vec![UnitQuaternion::identity()]),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("orientations: 1 entries"), "{e}");
+    let e = WaypointTrajectory::new(vec![0.0, 0.0], vec![Vector3::zeros(); 2], None).unwrap_err();
+    assert!(matches!(e, TrajectoryError::NonMonotonicTime { .. }), "{e}");
+}
+
+#[test]
 fn invalid_parameters_are_rejected() {
     let bad = |p: RectangleParams| Rectangle::new(p).is_err();
     let d = RectangleParams::default();

@@ -13,7 +13,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::ReportError;
+use nalgebra::Isometry3;
+
+use super::{roll_pitch_yaw, tracking_error, ReportError};
 
 /// Number of manipulator joints n (KUKA iiwa 14).
 pub const N_JOINTS: usize = 7;
@@ -86,6 +88,16 @@ impl LogRow {
         }
     }
 
+    /// Fills the desired and actual object pose columns and the tracking errors e_p, e_o
+    /// (section III, [`super::tracking_error`]) from two poses (object frame to world).
+    pub fn set_poses(&mut self, desired: &Isometry3<f64>, actual: &Isometry3<f64>) {
+        self.p_o_des = desired.translation.vector.into();
+        self.p_o = actual.translation.vector.into();
+        self.rpy_o_des = roll_pitch_yaw(&desired.rotation);
+        self.rpy_o = roll_pitch_yaw(&actual.rotation);
+        (self.e_p, self.e_o) = tracking_error(desired, actual);
+    }
+
     /// The CSV header for a log with `n_lambda` = k n_c Lambda components (allocates).
     pub fn header(n_lambda: usize) -> Vec<String> {
         let mut h = vec!["time".to_string()];
@@ -126,8 +138,8 @@ fn fixed_columns() -> usize {
 
 /// Writes log rows as CSV, one row per control step; the header is written on creation.
 ///
-/// The row's fields are formatted by the csv crate into its internal buffer; no allocation
-/// per row.
+/// Rows are formatted by the csv crate into its internal buffer (allocated once, on
+/// creation) and flushed to the sink as it fills.
 pub struct LogWriter<W: Write> {
     writer: csv::Writer<W>,
     n_lambda: usize,
@@ -290,6 +302,26 @@ mod tests {
         assert_eq!(text.lines().nth(1).unwrap().split(',').count(), 48 + n);
         let back = read_log_from_reader(bytes.as_slice(), "mem.csv").unwrap();
         assert_eq!(back, rows);
+    }
+
+    #[test]
+    fn set_poses_fills_positions_angles_and_errors() {
+        use nalgebra::{Translation3, UnitQuaternion};
+        let d = Isometry3::from_parts(
+            Translation3::new(0.5, 0.0, 0.8),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 0.4),
+        );
+        let a = Isometry3::from_parts(
+            Translation3::new(0.5, 0.003, 0.804),
+            UnitQuaternion::from_euler_angles(0.02, 0.0, 0.4),
+        );
+        let mut r = LogRow::zeros(0);
+        r.set_poses(&d, &a);
+        assert_eq!(r.p_o_des, [0.5, 0.0, 0.8]);
+        assert_eq!(r.p_o, [0.5, 0.003, 0.804]);
+        assert!((r.rpy_o_des[2] - 0.4).abs() < 1e-12 && (r.rpy_o[0] - 0.02).abs() < 1e-12);
+        assert!((r.e_p - 0.005).abs() < 1e-12);
+        assert!((r.e_o - 0.02).abs() < 1e-9);
     }
 
     #[test]

@@ -288,6 +288,16 @@ pub enum TrajectoryError {
         /// The quaternion's norm.
         norm: f64,
     },
+    /// Waypoint vectors given to [`WaypointTrajectory::new`] have different lengths.
+    #[error("{what}: {found} entries, but there are {expected} waypoint times")]
+    LengthMismatch {
+        /// Which input ("positions" or "orientations").
+        what: &'static str,
+        /// Number of waypoint times.
+        expected: usize,
+        /// Number of entries given.
+        found: usize,
+    },
     /// Fewer than two waypoints.
     #[error("{source_name}: {count} waypoint(s); at least 2 are needed")]
     TooFewWaypoints {

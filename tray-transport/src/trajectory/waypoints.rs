@@ -41,10 +41,24 @@ impl WaypointTrajectory {
         positions: Vec<Vector3<f64>>,
         orientations: Option<Vec<UnitQuaternion<f64>>>,
     ) -> Result<Self, TrajectoryError> {
-        if times.len() < 2 || positions.len() != times.len() {
+        if times.len() < 2 {
             return Err(TrajectoryError::TooFewWaypoints {
                 source_name: "waypoints".into(),
-                count: times.len().min(positions.len()),
+                count: times.len(),
+            });
+        }
+        if positions.len() != times.len() {
+            return Err(TrajectoryError::LengthMismatch {
+                what: "positions",
+                expected: times.len(),
+                found: positions.len(),
+            });
+        }
+        if let Some(q) = orientations.as_ref().filter(|q| q.len() != times.len()) {
+            return Err(TrajectoryError::LengthMismatch {
+                what: "orientations",
+                expected: times.len(),
+                found: q.len(),
             });
         }
         for (i, w) in times.windows(2).enumerate() {
@@ -63,15 +77,7 @@ impl WaypointTrajectory {
         let times: Vec<f64> = times.iter().map(|t| t - t0).collect();
         let moments = clamped_spline_moments(&times, &positions);
         let orientation = match orientations {
-            Some(q) if q.len() == times.len() => {
-                OrientationProfile::from_waypoints(times.clone(), q)
-            }
-            Some(q) => {
-                return Err(TrajectoryError::TooFewWaypoints {
-                    source_name: "orientations".into(),
-                    count: q.len(),
-                })
-            }
+            Some(q) => OrientationProfile::from_waypoints(times.clone(), q),
             None => OrientationProfile::Constant(UnitQuaternion::identity()),
         };
         Ok(Self {
