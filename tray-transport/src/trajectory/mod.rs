@@ -12,7 +12,8 @@
 //! - [`Lemniscate`]: the figure-eight in a vertical plane from a periodic cubic B-spline
 //!   (the paper's Fig. 5),
 //! - [`WaypointTrajectory`]: any path read from a CSV of timed waypoints,
-//! - [`TimeScaled`]: a speed factor applied to any of them.
+//! - [`TimeScaled`]: a speed factor applied to any of them,
+//! - [`WithOrientation`]: any of them with the orientation slerp'd through timed waypoints.
 //!
 //! Outside `[0, duration()]` a trajectory holds its end pose at rest (zero derivatives).
 
@@ -24,7 +25,7 @@ mod time_scaled;
 mod waypoints;
 
 pub use lemniscate::{Lemniscate, LemniscateParams, LEMNISCATE_CONTROL_POINTS};
-pub use orientation::OrientationProfile;
+pub use orientation::{OrientationProfile, WithOrientation};
 pub use rectangle::{CornerMode, Rectangle, RectangleParams};
 pub use time_law::{TimeLaw, TimeLawSample};
 pub use time_scaled::TimeScaled;

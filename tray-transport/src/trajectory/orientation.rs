@@ -120,3 +120,41 @@ mod tests {
         }
     }
 }
+
+/// Any trajectory's path with its orientation replaced by an [`OrientationProfile`].
+///
+/// The rectangle and the lemniscate keep the tray level (constant orientation); this wrapper
+/// lets a caller slerp the tray through timed orientations along any path. Times of the
+/// profile are the trajectory's times [s].
+#[derive(Clone, Debug)]
+pub struct WithOrientation<T> {
+    inner: T,
+    orientation: OrientationProfile,
+}
+
+impl<T: super::Trajectory> WithOrientation<T> {
+    /// Wraps `inner`, taking the orientation (and angular rates) from `orientation`.
+    pub fn new(inner: T, orientation: OrientationProfile) -> Self {
+        Self { inner, orientation }
+    }
+
+    /// The wrapped trajectory.
+    pub fn inner(&self) -> &T {
+        &self.inner
+    }
+}
+
+impl<T: super::Trajectory> super::Trajectory for WithOrientation<T> {
+    fn sample(&self, t: f64) -> super::PoseSample {
+        let mut s = self.inner.sample(t);
+        let (q, w, a) = self.orientation.sample(t);
+        s.orientation = q;
+        s.angular_velocity = w;
+        s.angular_acceleration = a;
+        s
+    }
+
+    fn duration(&self) -> f64 {
+        self.inner.duration()
+    }
+}
