@@ -26,38 +26,38 @@ pub const N_JOINTS: usize = 7;
 /// q, q-dot, tau, tau-dot (the extended state and input of (7)), Lambda (3).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LogRow {
-    /// Time since the start of the run [s].
+    /// Time since the start of the run \[s\].
     pub time: f64,
-    /// Desired object position p_o*(t) [m], world frame.
+    /// Desired object position p_o*(t) \[m\], world frame.
     pub p_o_des: [f64; 3],
-    /// Actual object position p_o(t) [m], world frame.
+    /// Actual object position p_o(t) \[m\], world frame.
     pub p_o: [f64; 3],
-    /// Desired object orientation R_o* as roll, pitch, yaw [rad].
+    /// Desired object orientation R_o* as roll, pitch, yaw \[rad\].
     pub rpy_o_des: [f64; 3],
-    /// Actual object orientation R_o as roll, pitch, yaw [rad].
+    /// Actual object orientation R_o as roll, pitch, yaw \[rad\].
     pub rpy_o: [f64; 3],
-    /// Position error e_p = ||p_o* - p_o|| [m].
+    /// Position error e_p = ||p_o* - p_o|| \[m\].
     pub e_p: f64,
-    /// Orientation error e_o = ||phi_e|| [rad], phi_e the Euler angles of R_o*^T R_o.
+    /// Orientation error e_o = ||phi_e|| \[rad\], phi_e the Euler angles of R_o*^T R_o.
     pub e_o: f64,
-    /// Joint positions q [rad].
+    /// Joint positions q \[rad\].
     pub q: [f64; N_JOINTS],
     /// Joint velocities q-dot [rad/s].
     pub q_dot: [f64; N_JOINTS],
-    /// Joint torques tau [N m] (the integrated jerk input, (9)).
+    /// Joint torques tau \[N m\] (the integrated jerk input, (9)).
     pub tau: [f64; N_JOINTS],
     /// Torque rates tau-dot = u [N m/s], the MPC's input.
     pub tau_dot: [f64; N_JOINTS],
-    /// Wall-clock time of this step's MPC solve [us].
+    /// Wall-clock time of this step's MPC solve \[us\].
     pub solve_time_us: f64,
     /// QP iterations of this step's solve.
     pub qp_iterations: u32,
     /// Smallest friction-cone margin of the true contact forces over the step's plant steps
-    /// [N]: min over contacts of mu f_n - ||f_t||; negative means the object slides.
+    /// \[N\]: min over contacts of mu f_n - ||f_t||; negative means the object slides.
     pub slip_margin: f64,
     /// Largest slack used by the softened non-sliding constraint Lambda >= 0 in this solve.
     pub slack: f64,
-    /// Distance the object has slid on the tray from its initial place [m].
+    /// Distance the object has slid on the tray from its initial place \[m\].
     pub object_displacement: f64,
     /// Contact force coefficients Lambda (3), k n_c components (plant side, from the
     /// measured wrench).

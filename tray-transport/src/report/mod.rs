@@ -21,7 +21,7 @@ use std::path::PathBuf;
 
 use nalgebra::{Isometry3, UnitQuaternion};
 
-/// Position and orientation tracking errors (e_p [m], e_o [rad]) of the paper's section III.
+/// Position and orientation tracking errors (e_p \[m\], e_o \[rad\]) of the paper's section III.
 ///
 /// e_p = ||p* - p||; e_o = ||phi_e||, phi_e = roll-pitch-yaw angles of R*^T R (the rotation
 /// error in the desired object frame).
@@ -31,7 +31,7 @@ pub fn tracking_error(desired: &Isometry3<f64>, actual: &Isometry3<f64>) -> (f64
     (e_p, (r * r + p * p + y * y).sqrt())
 }
 
-/// Roll, pitch, yaw [rad] of an orientation (R = Rz(yaw) Ry(pitch) Rx(roll)), as logged.
+/// Roll, pitch, yaw \[rad\] of an orientation (R = Rz(yaw) Ry(pitch) Rx(roll)), as logged.
 pub fn roll_pitch_yaw(q: &UnitQuaternion<f64>) -> [f64; 3] {
     let (r, p, y) = q.euler_angles();
     [r, p, y]
@@ -74,7 +74,7 @@ pub enum ReportError {
     /// A row's Lambda has a different length than the log's k * n_c.
     #[error("log row at t = {time} s has {found} Lambda components, the log has {expected}")]
     LambdaLength {
-        /// The row's time [s].
+        /// The row's time \[s\].
         time: f64,
         /// k * n_c of the log.
         expected: usize,

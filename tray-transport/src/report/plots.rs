@@ -1,7 +1,7 @@
 //! Figures of a closed-loop run, drawn with plotters as PNG and SVG.
 //!
 //! - [`plot_tracking`]: the paper's Figs. 4/5 layout, three stacked panels sharing the time
-//!   axis: top e_p [mm] (left axis) and e_o [deg] (right axis), middle all Lambda components
+//!   axis: top e_p \[mm\] (left axis) and e_o \[deg\] (right axis), middle all Lambda components
 //!   (coloured by contact, the constraint Lambda >= 0 as a dashed line), bottom q-dot of the
 //!   7 joints with their +-limits dashed in the joint's colour, shaded where a bound is
 //!   active. q-dot is labelled dq/dt: the font renders no combining dot.
@@ -51,9 +51,9 @@ pub struct PlotConfig {
     /// A joint's velocity bound counts as active (shaded) when |q-dot_i| >= (1 - tolerance)
     /// q-dot_max_i; the same rule as [`super::SummaryConfig`]. Default 0.01.
     pub velocity_bound_tolerance: f64,
-    /// Bitmap size [px] of the tracking figure (the SVG uses the same size in user units).
+    /// Bitmap size \[px\] of the tracking figure (the SVG uses the same size in user units).
     pub tracking_size: (u32, u32),
-    /// Bitmap size [px] of the path figure.
+    /// Bitmap size \[px\] of the path figure.
     pub path_size: (u32, u32),
 }
 

@@ -31,16 +31,16 @@ impl SummaryConfig {
     }
 }
 
-/// Statistics of the MPC solve time over a run [us].
+/// Statistics of the MPC solve time over a run \[us\].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SolveTimeStats {
-    /// Mean [us].
+    /// Mean \[us\].
     pub mean: f64,
-    /// Population standard deviation [us].
+    /// Population standard deviation \[us\].
     pub std: f64,
-    /// 99th percentile (nearest rank) [us].
+    /// 99th percentile (nearest rank) \[us\].
     pub p99: f64,
-    /// Maximum [us].
+    /// Maximum \[us\].
     pub max: f64,
 }
 
@@ -51,15 +51,15 @@ pub struct SolveTimeStats {
 pub struct Summary {
     /// Number of control steps (log rows).
     pub steps: usize,
-    /// Time of the last row minus time of the first [s].
+    /// Time of the last row minus time of the first \[s\].
     pub duration_s: f64,
-    /// RMS of e_p over the steps [mm].
+    /// RMS of e_p over the steps \[mm\].
     pub e_p_rms_mm: f64,
-    /// Maximum e_p [mm].
+    /// Maximum e_p \[mm\].
     pub e_p_max_mm: f64,
-    /// RMS of e_o over the steps [deg].
+    /// RMS of e_o over the steps \[deg\].
     pub e_o_rms_deg: f64,
-    /// Maximum e_o [deg].
+    /// Maximum e_o \[deg\].
     pub e_o_max_deg: f64,
     /// Smallest Lambda component over all steps (>= 0 means no sliding, (5)).
     pub lambda_min: f64,
@@ -69,17 +69,17 @@ pub struct Summary {
     pub slip_events: usize,
     /// Number of steps with slip_margin < 0.
     pub slip_steps: usize,
-    /// Smallest slip margin over the run [N].
+    /// Smallest slip margin over the run \[N\].
     pub slip_margin_min: f64,
-    /// Object displacement on the tray at the end of the run [mm].
+    /// Object displacement on the tray at the end of the run \[mm\].
     pub object_displacement_mm: f64,
-    /// Largest object displacement on the tray during the run [mm].
+    /// Largest object displacement on the tray during the run \[mm\].
     pub object_displacement_max_mm: f64,
     /// Largest slack of the soft non-sliding constraint.
     pub slack_max: f64,
     /// Share of steps (0..1) whose solve used slack above the tolerance.
     pub slack_active_share: f64,
-    /// MPC solve time statistics [us].
+    /// MPC solve time statistics \[us\].
     pub solve_time_us: SolveTimeStats,
     /// Mean QP iterations per step.
     pub qp_iterations_mean: f64,

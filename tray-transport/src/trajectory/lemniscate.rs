@@ -24,7 +24,7 @@ pub const LEMNISCATE_CONTROL_POINTS: usize = 12;
 /// Parameters of the [`Lemniscate`] trajectory.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LemniscateParams {
-    /// Centre (crossing point) of the figure-eight, also its start and end point, world [m].
+    /// Centre (crossing point) of the figure-eight, also its start and end point, world \[m\].
     pub centre: Point3<f64>,
     /// Constant tray orientation along the path.
     pub orientation: UnitQuaternion<f64>,
@@ -32,11 +32,11 @@ pub struct LemniscateParams {
     /// e_u = normalise(n x z) (horizontal; x if n is vertical) and e_v = e_u x n_hat (up for
     /// a vertical plane).
     pub normal: Vector3<f64>,
-    /// Extent of the path along e_u [m] (both lobes).
+    /// Extent of the path along e_u \[m\] (both lobes).
     pub width: f64,
-    /// Extent of the path along e_v [m].
+    /// Extent of the path along e_v \[m\].
     pub height: f64,
-    /// Total duration T [s] (5.5 s in the paper).
+    /// Total duration T \[s\] (5.5 s in the paper).
     pub duration: f64,
     /// Time law of the spline parameter.
     pub time_law: TimeLaw,
@@ -63,7 +63,7 @@ impl Default for LemniscateParams {
 #[derive(Clone, Debug)]
 pub struct Lemniscate {
     params: LemniscateParams,
-    /// Control points relative to the centre, world frame [m].
+    /// Control points relative to the centre, world frame \[m\].
     control_points: [Vector3<f64>; LEMNISCATE_CONTROL_POINTS],
     /// In-plane unit axes e_u, e_v.
     axes: [Vector3<f64>; 2],
@@ -135,7 +135,7 @@ impl Lemniscate {
         &self.params
     }
 
-    /// The B-spline control points, world frame [m] (the polygon enclosing the path).
+    /// The B-spline control points, world frame \[m\] (the polygon enclosing the path).
     pub fn control_points(&self) -> [Point3<f64>; LEMNISCATE_CONTROL_POINTS] {
         std::array::from_fn(|i| self.params.centre + self.control_points[i])
     }
@@ -145,7 +145,7 @@ impl Lemniscate {
         self.axes
     }
 
-    /// Point on the path at spline parameter `u` in `[0, m]` (periodic), world frame [m].
+    /// Point on the path at spline parameter `u` in `[0, m]` (periodic), world frame \[m\].
     pub fn point_at_parameter(&self, u: f64) -> Point3<f64> {
         self.params.centre + self.spline(u).c
     }

@@ -1,7 +1,7 @@
 //! Desired object pose trajectories x_o*(t) for the tray controller (paper section III).
 //!
 //! Every trajectory gives, at any time `t` in seconds, the desired object pose and its
-//! derivatives as a [`PoseSample`]: position p(t) [m], velocity [m/s], acceleration [m/s^2] and
+//! derivatives as a [`PoseSample`]: position p(t) \[m\], velocity [m/s], acceleration [m/s^2] and
 //! jerk [m/s^3], orientation R(t) with angular velocity [rad/s] and angular acceleration
 //! [rad/s^2]. All vectors are expressed in the world frame (z up). Sampling never allocates;
 //! every constructor allocates at most once (the CSV waypoints) and validates its parameters.
@@ -36,12 +36,12 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 /// The desired object pose and its time derivatives at one instant.
 ///
 /// Units SI; all vectors in the world frame. `angular_velocity` is the world-frame angular
-/// velocity omega with dR/dt = [omega]x R, `angular_acceleration` its time derivative.
+/// velocity omega with dR/dt = \[omega\]x R, `angular_acceleration` its time derivative.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PoseSample {
-    /// Time of the sample [s], clamped to `[0, duration]`.
+    /// Time of the sample \[s\], clamped to `[0, duration]`.
     pub time: f64,
-    /// Object position p(t) [m].
+    /// Object position p(t) \[m\].
     pub position: Vector3<f64>,
     /// Linear velocity dp/dt [m/s].
     pub velocity: Vector3<f64>,
@@ -100,9 +100,9 @@ impl PoseSample {
 /// `sample` is allocation-free and total: times before 0 give the start pose at rest, times
 /// after `duration()` the end pose at rest.
 pub trait Trajectory {
-    /// The desired pose and derivatives at time `t` [s].
+    /// The desired pose and derivatives at time `t` \[s\].
     fn sample(&self, t: f64) -> PoseSample;
-    /// Total duration [s] from the start at rest to the end at rest.
+    /// Total duration \[s\] from the start at rest to the end at rest.
     fn duration(&self) -> f64;
 }
 
@@ -274,9 +274,9 @@ pub enum TrajectoryError {
         line: u64,
         /// 1-based column index of `t`.
         index: usize,
-        /// This line's time [s].
+        /// This line's time \[s\].
         time: f64,
-        /// The previous waypoint's time [s].
+        /// The previous waypoint's time \[s\].
         previous: f64,
     },
     /// A quaternion has (near) zero norm.

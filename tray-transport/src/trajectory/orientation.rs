@@ -14,13 +14,13 @@ use super::TimeLaw;
 pub enum OrientationProfile {
     /// The same orientation at all times.
     Constant(UnitQuaternion<f64>),
-    /// Timed orientations (strictly increasing times [s], at least 2).
+    /// Timed orientations (strictly increasing times \[s\], at least 2).
     Waypoints {
-        /// Waypoint times [s], strictly increasing.
+        /// Waypoint times \[s\], strictly increasing.
         times: Vec<f64>,
         /// Orientation at each waypoint.
         orientations: Vec<UnitQuaternion<f64>>,
-        /// Scaled rotation axis (angle * unit axis) from waypoint i to i+1, world frame [rad];
+        /// Scaled rotation axis (angle * unit axis) from waypoint i to i+1, world frame \[rad\];
         /// one fewer than the waypoints.
         rotations: Vec<Vector3<f64>>,
     },
@@ -52,7 +52,7 @@ impl OrientationProfile {
     }
 
     /// Orientation, angular velocity [rad/s] and angular acceleration [rad/s^2] (world
-    /// frame) at time `t` [s]; holds the end orientations at rest outside the waypoint times.
+    /// frame) at time `t` \[s\]; holds the end orientations at rest outside the waypoint times.
     /// Allocation-free (binary search for the segment).
     pub fn sample(&self, t: f64) -> (UnitQuaternion<f64>, Vector3<f64>, Vector3<f64>) {
         match self {
@@ -125,7 +125,7 @@ mod tests {
 ///
 /// The rectangle and the lemniscate keep the tray level (constant orientation); this wrapper
 /// lets a caller slerp the tray through timed orientations along any path. Times of the
-/// profile are the trajectory's times [s].
+/// profile are the trajectory's times \[s\].
 #[derive(Clone, Debug)]
 pub struct WithOrientation<T> {
     inner: T,

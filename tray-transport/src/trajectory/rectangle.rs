@@ -40,16 +40,16 @@ pub struct RectangleParams {
     /// Start (and end) pose: the start corner and the constant tray orientation. Set from the
     /// robot's start configuration.
     pub start: Isometry3<f64>,
-    /// Length of the first (and third) side [m], run first along `(cos yaw, sin yaw, 0)`.
+    /// Length of the first (and third) side \[m\], run first along `(cos yaw, sin yaw, 0)`.
     pub side_a: f64,
-    /// Length of the second (and fourth) side [m], along `(-sin yaw, cos yaw, 0)`.
+    /// Length of the second (and fourth) side \[m\], along `(-sin yaw, cos yaw, 0)`.
     pub side_b: f64,
-    /// Heading of the first side about the world z axis [rad]; the path turns
+    /// Heading of the first side about the world z axis \[rad\]; the path turns
     /// counter-clockwise seen from above.
     pub yaw: f64,
-    /// Total duration T [s] (4.5 s in the paper).
+    /// Total duration T \[s\] (4.5 s in the paper).
     pub duration: f64,
-    /// Acceleration time t_a of every ramp [s] (0.2 s in the paper).
+    /// Acceleration time t_a of every ramp \[s\] (0.2 s in the paper).
     pub acceleration_time: f64,
     /// How the corners are passed.
     pub corner_mode: CornerMode,
@@ -79,13 +79,13 @@ impl Default for RectangleParams {
 #[derive(Clone, Debug)]
 pub struct Rectangle {
     params: RectangleParams,
-    /// Start corner followed by the three via points and the end corner (= start), world [m].
+    /// Start corner followed by the three via points and the end corner (= start), world \[m\].
     corners: [Point3<f64>; 5],
-    /// Displacement of each side [m].
+    /// Displacement of each side \[m\].
     sides: [Vector3<f64>; 4],
-    /// Start time of each side's time law [s].
+    /// Start time of each side's time law \[s\].
     starts: [f64; 4],
-    /// Duration of each side's time law [s].
+    /// Duration of each side's time law \[s\].
     durations: [f64; 4],
     cruise_speed: f64,
 }
@@ -159,7 +159,7 @@ impl Rectangle {
         &self.params
     }
 
-    /// Start corner, the three via points, end corner (= start), world frame [m].
+    /// Start corner, the three via points, end corner (= start), world frame \[m\].
     pub fn corners(&self) -> &[Point3<f64>; 5] {
         &self.corners
     }
@@ -169,7 +169,7 @@ impl Rectangle {
         self.cruise_speed
     }
 
-    /// Start time and duration [s] of each side's trapezoidal time law.
+    /// Start time and duration \[s\] of each side's trapezoidal time law.
     pub fn side_timing(&self) -> [(f64, f64); 4] {
         std::array::from_fn(|j| (self.starts[j], self.durations[j]))
     }

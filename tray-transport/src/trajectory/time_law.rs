@@ -10,16 +10,16 @@ use super::{positive, TrajectoryError};
 /// value with all derivatives zero.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TimeLaw {
-    /// Trapezoidal velocity: constant acceleration for `acceleration_time` [s], cruise, constant
+    /// Trapezoidal velocity: constant acceleration for `acceleration_time` \[s\], cruise, constant
     /// deceleration for `acceleration_time`. Peak rate 1 / (T - t_a). Acceleration jumps.
     Trapezoidal {
-        /// Duration of each ramp t_a [s], `0 < t_a <= T/2`.
+        /// Duration of each ramp t_a \[s\], `0 < t_a <= T/2`.
         acceleration_time: f64,
     },
     /// Trapezoidal velocity with sin^2-shaped acceleration ramps, so the acceleration is
     /// continuous: same cruise rate 1 / (T - t_a), peak acceleration twice the trapezoid's.
     SmoothTrapezoidal {
-        /// Duration of each ramp t_a [s], `0 < t_a <= T/2`.
+        /// Duration of each ramp t_a \[s\], `0 < t_a <= T/2`.
         acceleration_time: f64,
     },
     /// Quintic polynomial 10 tau^3 - 15 tau^4 + 6 tau^5 (tau = t/T): zero velocity and
@@ -41,7 +41,7 @@ pub struct TimeLawSample {
 }
 
 impl TimeLaw {
-    /// Checks the law's parameters against a duration `duration` [s].
+    /// Checks the law's parameters against a duration `duration` \[s\].
     pub fn validate(&self, duration: f64) -> Result<(), TrajectoryError> {
         positive("duration", duration)?;
         match *self {
@@ -70,7 +70,7 @@ impl TimeLaw {
         }
     }
 
-    /// Evaluates s and its derivatives at time `t` [s] for a law of length `duration` [s].
+    /// Evaluates s and its derivatives at time `t` \[s\] for a law of length `duration` \[s\].
     ///
     /// The parameters must have passed [`TimeLaw::validate`] for `duration`.
     pub fn sample(&self, t: f64, duration: f64) -> TimeLawSample {

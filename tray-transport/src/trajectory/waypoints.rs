@@ -2,7 +2,7 @@
 //!
 //! File format: a header row naming the columns `t, x, y, z` and optionally all of
 //! `qw, qx, qy, qz` (any order, case-insensitive, surrounding spaces ignored), then one
-//! waypoint per row: time [s] strictly increasing, position [m] in the world frame, orientation
+//! waypoint per row: time \[s\] strictly increasing, position \[m\] in the world frame, orientation
 //! as a quaternion (normalised on reading). Lines starting with `#` are comments.
 //!
 //! Interpolation: each position coordinate is a cubic spline in time with zero end velocities
@@ -24,9 +24,9 @@ const QUATERNION_COLUMNS: [&str; 4] = ["qw", "qx", "qy", "qz"];
 /// orientation).
 #[derive(Clone, Debug)]
 pub struct WaypointTrajectory {
-    /// Knot times [s], starting at 0, strictly increasing.
+    /// Knot times \[s\], starting at 0, strictly increasing.
     times: Vec<f64>,
-    /// Waypoint positions [m].
+    /// Waypoint positions \[m\].
     positions: Vec<Vector3<f64>>,
     /// Spline second derivatives at the knots [m/s^2].
     moments: Vec<Vector3<f64>>,
@@ -34,8 +34,8 @@ pub struct WaypointTrajectory {
 }
 
 impl WaypointTrajectory {
-    /// Builds the spline from waypoints: times [s] strictly increasing (shifted to start at 0),
-    /// positions [m], optional orientations (same length). Allocates the knot vectors once.
+    /// Builds the spline from waypoints: times \[s\] strictly increasing (shifted to start at 0),
+    /// positions \[m\], optional orientations (same length). Allocates the knot vectors once.
     pub fn new(
         times: Vec<f64>,
         positions: Vec<Vector3<f64>>,
@@ -206,12 +206,12 @@ impl WaypointTrajectory {
         Self::new(times, positions, has_q.then_some(orientations))
     }
 
-    /// Knot times [s] (shifted to start at 0).
+    /// Knot times \[s\] (shifted to start at 0).
     pub fn times(&self) -> &[f64] {
         &self.times
     }
 
-    /// Waypoint positions [m], world frame.
+    /// Waypoint positions \[m\], world frame.
     pub fn positions(&self) -> &[Vector3<f64>] {
         &self.positions
     }
