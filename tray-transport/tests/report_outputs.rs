@@ -174,3 +174,21 @@ fn lemniscate_path_figure_shows_the_figure_eight() {
     assert!(std::fs::metadata(png).unwrap().len() > 10_000);
     assert!(std::fs::metadata(svg).unwrap().len() > 10_000);
 }
+
+#[test]
+fn constant_signals_still_plot() {
+    // All-zero errors, Lambda and velocities: degenerate axis ranges must not break drawing.
+    let rows: Vec<LogRow> = (0..50)
+        .map(|k| {
+            let mut r = LogRow::zeros(K * N_C);
+            r.time = 0.008 * k as f64;
+            r
+        })
+        .collect();
+    let cfg = PlotConfig::new("At rest", Q_DOT_MAX, K);
+    let dir = out_dir();
+    let [png, _] = plot_tracking(&rows, &cfg, dir.join("at_rest_tracking")).unwrap();
+    let [png2, _] = plot_path(&rows, &cfg, dir.join("at_rest_path")).unwrap();
+    assert!(std::fs::metadata(png).unwrap().len() > 10_000);
+    assert!(std::fs::metadata(png2).unwrap().len() > 10_000);
+}

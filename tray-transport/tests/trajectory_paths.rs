@@ -364,6 +364,9 @@ fn csv_errors_name_file_line_column_and_problem() {
         e.contains("path.csv:3") && e.contains("column 3 `y`") && e.contains("`abc`"),
         "{e}"
     );
+    // Comment lines count: the line number is the file's.
+    let e = csv_err("# a comment\nt,x,y,z\n# another\n0,0,0,0\n1,0,abc,0\n");
+    assert!(e.contains("path.csv:5"), "{e}");
     let e = csv_err("t,x,y,z\n0,0,0,0\n1,0,,0\n");
     assert!(e.contains("path.csv:3") && e.contains("``"), "{e}");
     let e = csv_err("t,x,y,z\n0,0,0,0\n1,0,0,0\n1,1,0,0\n");

@@ -155,14 +155,18 @@ pub fn plot_path(
     )
 }
 
-/// Range `[lo, hi]` padded by 8 % (and widened if degenerate).
+/// Range `[lo, hi]` padded by 8 % of its span (of max(|lo|, |hi|, 1) if lo == hi).
 fn padded(lo: f64, hi: f64) -> std::ops::Range<f64> {
     let (lo, hi) = if lo.is_finite() && hi.is_finite() {
         (lo, hi)
     } else {
         (0.0, 1.0)
     };
-    let span = (hi - lo).max(1e-9 + 1e-3 * hi.abs().max(lo.abs()));
+    let span = if hi > lo {
+        hi - lo
+    } else {
+        hi.abs().max(lo.abs()).max(1.0)
+    };
     (lo - 0.08 * span)..(hi + 0.08 * span)
 }
 
@@ -210,10 +214,10 @@ impl Figure for TrackingFigure<'_> {
                 (FONT, CAPTION_SIZE),
             )
             .x_label_area_size(50)
-            .y_label_area_size(90)
-            .right_y_label_area_size(90)
-            .build_cartesian_2d(t_range.clone(), 0.0..(1.1 * ep_max).max(1e-3))?
-            .set_secondary_coord(t_range.clone(), 0.0..(1.1 * eo_max).max(1e-3));
+            .y_label_area_size(105)
+            .right_y_label_area_size(105)
+            .build_cartesian_2d(t_range.clone(), 0.0..(1.1 * ep_max).max(1e-2))?
+            .set_secondary_coord(t_range.clone(), 0.0..(1.1 * eo_max).max(1e-2));
         top.configure_mesh()
             .x_desc("time [s]")
             .y_desc("e_p [mm]")
@@ -254,13 +258,13 @@ impl Figure for TrackingFigure<'_> {
             .fold((0.0_f64, 0.0_f64), |(a, b), &l| (a.min(l), b.max(l)));
         let mut mid = ChartBuilder::on(&panels[1])
             .margin(12)
-            .margin_right(24 + 90)
+            .margin_right(24 + 105)
             .caption(
                 format!("contact force coefficients \u{039b} ({n_lambda} components)"),
                 (FONT, CAPTION_SIZE),
             )
             .x_label_area_size(50)
-            .y_label_area_size(90)
+            .y_label_area_size(105)
             .build_cartesian_2d(t_range.clone(), padded(lmin, lmax))?;
         mid.configure_mesh()
             .x_desc("time [s]")
@@ -317,13 +321,13 @@ impl Figure for TrackingFigure<'_> {
         let y = 1.12 * qd_lim.max(qd_obs).max(1e-3);
         let mut bot = ChartBuilder::on(&panels[2])
             .margin(12)
-            .margin_right(24 + 90)
+            .margin_right(24 + 105)
             .caption(
                 "joint velocities dq/dt (dashed: \u{00b1} limits)",
                 (FONT, CAPTION_SIZE),
             )
             .x_label_area_size(50)
-            .y_label_area_size(90)
+            .y_label_area_size(105)
             .build_cartesian_2d(t_range.clone(), -y..y)?;
         bot.configure_mesh()
             .x_desc("time [s]")
