@@ -1,0 +1,165 @@
+//! Forward kinematics, the frame Jacobian and its time derivative.
+//!
+//! Jacobian convention (Pinocchio's `LOCAL_WORLD_ALIGNED`): for a point `p` fixed on a body, the
+//! 6 x N matrix `J` maps `q-dot` to `[p-dot; omega]`, the linear velocity of the point and the
+//! angular velocity of the body, both in world (base) coordinates. Its time derivative `J-dot`
+//! gives the classical acceleration `[p-ddot; omega-dot] = J q-ddot + J-dot q-dot`; `J-dot q-dot`
+//! is the acceleration bias of the point (the paper's `J_o-dot q-dot` in equations (3)-(8)).
+
+use nalgebra::{Isometry3, SMatrix, SVector, Vector3, Vector6};
+
+use super::chain::{Chain, FrameId, FrameParent, JointKind, Workspace};
+use super::spatial::{ang, lin, motion_cross, stack};
+
+impl<const N: usize> Chain<N> {
+    /// Forward kinematics: the world pose of every body at `q`.
+    ///
+    /// Fills the workspace's poses and joint motion subspaces; the result borrows the workspace.
+    pub fn forward_kinematics<'w>(
+        &self,
+        ws: &'w mut Workspace<N>,
+        q: &SVector<f64, N>,
+    ) -> &'w [Isometry3<f64>; N] {
+        self.kinematics_pass(ws, q);
+        &ws.pose
+    }
+
+    /// Poses and world-frame motion subspaces `S_k` (reference point at the world origin).
+    pub(crate) fn kinematics_pass(&self, ws: &mut Workspace<N>, q: &SVector<f64, N>) {
+        let mut parent = Isometry3::identity();
+        for k in 0..N {
+            let joint = &self.joints[k];
+            let pose = parent * joint.transform(q[k]);
+            let axis = pose.rotation * joint.axis.into_inner();
+            ws.motion[k] = match joint.kind {
+                JointKind::Revolute => stack(&pose.translation.vector.cross(&axis), &axis),
+                JointKind::Prismatic => stack(&axis, &Vector3::zeros()),
+            };
+            ws.pose[k] = pose;
+            parent = pose;
+        }
+    }
+
+    /// Spatial body velocities `v_k` and `S-dot_k = v_k x S_k`; needs [`Self::kinematics_pass`].
+    pub(crate) fn velocity_pass(&self, ws: &mut Workspace<N>, qd: &SVector<f64, N>) {
+        let mut v = Vector6::zeros();
+        for k in 0..N {
+            v += ws.motion[k] * qd[k];
+            ws.velocity[k] = v;
+            ws.motion_rate[k] = motion_cross(&v, &ws.motion[k]);
+        }
+    }
+
+    /// World pose of a frame with an extra `offset` (the offset is given in the frame).
+    ///
+    /// The result is `T_world_frame(q) * offset`; use `Isometry3::identity()` for the frame itself,
+    /// a translation for, e.g., the object's centre of mass above `tray_surface`.
+    pub fn frame_placement(
+        &self,
+        ws: &mut Workspace<N>,
+        q: &SVector<f64, N>,
+        frame: FrameId,
+        offset: &Isometry3<f64>,
+    ) -> Isometry3<f64> {
+        self.kinematics_pass(ws, q);
+        self.frame_pose_from_workspace(ws, frame, offset)
+    }
+
+    pub(crate) fn frame_pose_from_workspace(
+        &self,
+        ws: &Workspace<N>,
+        frame: FrameId,
+        offset: &Isometry3<f64>,
+    ) -> Isometry3<f64> {
+        let f = &self.frames[frame.0];
+        match f.parent {
+            FrameParent::Base => f.placement * offset,
+            FrameParent::Body(k) => ws.pose[k] * f.placement * offset,
+        }
+    }
+
+    /// Number of joints that move a frame (the body index + 1, 0 on the base).
+    fn supporting_joints(&self, frame: FrameId) -> usize {
+        match self.frames[frame.0].parent {
+            FrameParent::Base => 0,
+            FrameParent::Body(k) => k + 1,
+        }
+    }
+
+    /// Geometric Jacobian `J` (6 x N) of the point at `offset` in `frame`, `LOCAL_WORLD_ALIGNED`.
+    ///
+    /// Rows 0..3: linear velocity of the point in world coordinates (m/s per joint velocity);
+    /// rows 3..6: angular velocity in world coordinates. Columns of joints after the frame's body
+    /// are zero.
+    pub fn frame_jacobian(
+        &self,
+        ws: &mut Workspace<N>,
+        q: &SVector<f64, N>,
+        frame: FrameId,
+        offset: &Isometry3<f64>,
+    ) -> SMatrix<f64, 6, N> {
+        self.kinematics_pass(ws, q);
+        let p = self
+            .frame_pose_from_workspace(ws, frame, offset)
+            .translation
+            .vector;
+        let mut j = SMatrix::<f64, 6, N>::zeros();
+        for k in 0..self.supporting_joints(frame) {
+            let s = &ws.motion[k];
+            let w = ang(s);
+            j.fixed_view_mut::<6, 1>(0, k)
+                .copy_from(&stack(&(lin(s) + w.cross(&p)), &w));
+        }
+        j
+    }
+
+    /// Time derivative `J-dot` (6 x N) of [`Self::frame_jacobian`] along `q-dot`.
+    ///
+    /// Same rows and frame as `J`; `J-dot q-dot` is the classical acceleration of the point (and the
+    /// angular acceleration of the body) at `q-ddot = 0`.
+    pub fn frame_jacobian_time_derivative(
+        &self,
+        ws: &mut Workspace<N>,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        frame: FrameId,
+        offset: &Isometry3<f64>,
+    ) -> SMatrix<f64, 6, N> {
+        self.kinematics_pass(ws, q);
+        self.velocity_pass(ws, qd);
+        let p = self
+            .frame_pose_from_workspace(ws, frame, offset)
+            .translation
+            .vector;
+        let n = self.supporting_joints(frame);
+        let mut jd = SMatrix::<f64, 6, N>::zeros();
+        if n == 0 {
+            return jd;
+        }
+        // Velocity of the point: v + omega x p of its body's spatial velocity.
+        let vb = &ws.velocity[n - 1];
+        let pd = lin(vb) + ang(vb).cross(&p);
+        for k in 0..n {
+            let (s, sd) = (&ws.motion[k], &ws.motion_rate[k]);
+            // d/dt (s_v + s_w x p) = sd_v + sd_w x p + s_w x p-dot.
+            let linear = lin(sd) + ang(sd).cross(&p) + ang(s).cross(&pd);
+            jd.fixed_view_mut::<6, 1>(0, k)
+                .copy_from(&stack(&linear, &ang(sd)));
+        }
+        jd
+    }
+
+    /// Acceleration bias `J-dot q-dot` of the point at `offset` in `frame` (classical, world axes).
+    ///
+    /// `[p-ddot; omega-dot]` at `q-ddot = 0`: rows 0..3 in m/s^2, rows 3..6 in rad/s^2.
+    pub fn frame_acceleration_bias(
+        &self,
+        ws: &mut Workspace<N>,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        frame: FrameId,
+        offset: &Isometry3<f64>,
+    ) -> Vector6<f64> {
+        self.frame_jacobian_time_derivative(ws, q, qd, frame, offset) * qd
+    }
+}
