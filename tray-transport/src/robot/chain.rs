@@ -215,6 +215,10 @@ impl<const N: usize> Chain<N> {
     }
 
     /// The frame behind an id.
+    ///
+    /// Ids are valid only for the chain that issued them; an id from another chain with more
+    /// frames panics here and in every algorithm taking a [`FrameId`] (a programming error, not a
+    /// data error).
     pub fn frame(&self, id: FrameId) -> &NamedFrame {
         &self.frames[id.0]
     }
@@ -283,7 +287,7 @@ pub struct Workspace<const N: usize> {
 }
 
 impl<const N: usize> Workspace<N> {
-    /// A zeroed workspace (about `N * 0.8` kB, no heap).
+    /// A zeroed workspace: about 0.9 kB per joint, held by value, no heap.
     pub fn new() -> Self {
         Self {
             pose: [Isometry3::identity(); N],

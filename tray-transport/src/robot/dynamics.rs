@@ -159,3 +159,100 @@ impl<const N: usize> Chain<N> {
         }
     }
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use nalgebra::{Isometry3, Matrix2, Matrix3, Unit, Vector2, Vector3};
+
+    use super::super::chain::{
+        Chain, FrameParent, Joint, JointKind, JointLimits, NamedFrame, RigidBodyInertia,
+    };
+
+    pub(crate) const L1: f64 = 0.7;
+    pub(crate) const LC1: f64 = 0.3;
+    pub(crate) const LC2: f64 = 0.25;
+    const M1: f64 = 2.0;
+    const M2: f64 = 1.5;
+    const I1: f64 = 0.04;
+    const I2: f64 = 0.03;
+    const G: f64 = 9.81;
+
+    fn joint(name: &str, placement: Isometry3<f64>) -> Joint {
+        Joint {
+            name: name.to_owned(),
+            kind: JointKind::Revolute,
+            axis: Unit::new_normalize(Vector3::z()),
+            placement,
+            limits: JointLimits {
+                lower: -3.0,
+                upper: 3.0,
+                velocity: 1.0,
+                effort: 1.0,
+            },
+            damping: 0.0,
+            friction: 0.0,
+        }
+    }
+
+    /// Planar two-link arm in the x-y plane, joints about z, gravity along -y, links along x.
+    pub(crate) fn planar_arm() -> Chain<2> {
+        let body = |m: f64, lc: f64, i: f64| RigidBodyInertia {
+            mass: m,
+            com: Vector3::new(lc, 0.0, 0.0),
+            inertia: Matrix3::from_diagonal(&Vector3::new(i, i, i)),
+        };
+        let tip = NamedFrame {
+            name: "tip".to_owned(),
+            parent: FrameParent::Body(1),
+            placement: Isometry3::translation(0.5, 0.0, 0.0),
+        };
+        let mut chain = Chain::from_parts(
+            "base".to_owned(),
+            "tip".to_owned(),
+            [
+                joint("shoulder", Isometry3::identity()),
+                joint("elbow", Isometry3::translation(L1, 0.0, 0.0)),
+            ],
+            [body(M1, LC1, I1), body(M2, LC2, I2)],
+            vec![tip],
+        )
+        .unwrap();
+        chain.set_gravity_acceleration(Vector3::new(0.0, -G, 0.0));
+        chain
+    }
+
+    /// Textbook closed forms (Spong, Hutchinson, Vidyasagar, section 7.4): M, the Christoffel C, n.
+    #[test]
+    fn planar_arm_matches_closed_form() {
+        let chain = planar_arm();
+        let mut ws = chain.workspace();
+        let (q, qd) = (
+            Vector2::<f64>::new(0.4, -1.1),
+            Vector2::<f64>::new(0.8, -0.6),
+        );
+        let c2 = q[1].cos();
+        let m11 = M1 * LC1 * LC1 + M2 * (L1 * L1 + LC2 * LC2 + 2.0 * L1 * LC2 * c2) + I1 + I2;
+        let m12 = M2 * (LC2 * LC2 + L1 * LC2 * c2) + I2;
+        let m22 = M2 * LC2 * LC2 + I2;
+        let m = Matrix2::new(m11, m12, m12, m22);
+        assert!((chain.mass_matrix(&mut ws, &q) - m).amax() < 1e-14);
+
+        let h = -M2 * L1 * LC2 * q[1].sin();
+        let c = Matrix2::new(h * qd[1], h * (qd[0] + qd[1]), -h * qd[0], 0.0);
+        assert!((chain.coriolis_matrix(&mut ws, &q, &qd) - c).amax() < 1e-14);
+
+        let c1 = q[0].cos();
+        let c12 = (q[0] + q[1]).cos();
+        let n = Vector2::new(
+            (M1 * LC1 + M2 * L1) * G * c1 + M2 * LC2 * G * c12,
+            M2 * LC2 * G * c12,
+        );
+        assert!((chain.gravity(&mut ws, &q) - n).amax() < 1e-13);
+
+        let qdd = Vector2::new(-0.3, 2.0);
+        let tau = m * qdd + c * qd + n;
+        assert!((chain.rnea(&mut ws, &q, &qd, &qdd) - tau).amax() < 1e-13);
+        let qdd_back = chain.forward_dynamics(&mut ws, &q, &qd, &tau).unwrap();
+        assert!((qdd_back - qdd).amax() < 1e-12);
+    }
+}

@@ -163,3 +163,55 @@ impl<const N: usize> Chain<N> {
         self.frame_jacobian_time_derivative(ws, q, qd, frame, offset) * qd
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Isometry3, Vector2, Vector3};
+
+    use super::super::dynamics::tests::{planar_arm, L1};
+
+    #[test]
+    fn planar_arm_tip_kinematics_match_closed_form() {
+        let chain = planar_arm();
+        let tip = chain.frame_id("tip").unwrap();
+        let mut ws = chain.workspace();
+        let (q, qd) = (
+            Vector2::<f64>::new(0.4, -1.1),
+            Vector2::<f64>::new(0.8, -0.6),
+        );
+        let l2 = 0.5;
+        let (s1, c1) = q[0].sin_cos();
+        let (s12, c12) = (q[0] + q[1]).sin_cos();
+        let p = chain.frame_placement(&mut ws, &q, tip, &Isometry3::identity());
+        let expected = Vector3::new(L1 * c1 + l2 * c12, L1 * s1 + l2 * s12, 0.0);
+        assert!((p.translation.vector - expected).norm() < 1e-15);
+        assert!((p.rotation.angle() - (q[0] + q[1]).abs()).abs() < 1e-15);
+
+        let j = chain.frame_jacobian(&mut ws, &q, tip, &Isometry3::identity());
+        // Linear rows x, y; angular row z.
+        let j_expected = [
+            [-L1 * s1 - l2 * s12, -l2 * s12],
+            [L1 * c1 + l2 * c12, l2 * c12],
+            [0.0, 0.0],
+            [0.0, 0.0],
+            [0.0, 0.0],
+            [1.0, 1.0],
+        ];
+        for (r, row) in j_expected.iter().enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                assert!((j[(r, c)] - v).abs() < 1e-15, "J[{r}, {c}]");
+            }
+        }
+        // Classical acceleration at q-ddot = 0: the tip's centripetal terms.
+        let w1 = qd[0];
+        let w12 = qd[0] + qd[1];
+        let a = Vector3::new(
+            -L1 * c1 * w1 * w1 - l2 * c12 * w12 * w12,
+            -L1 * s1 * w1 * w1 - l2 * s12 * w12 * w12,
+            0.0,
+        );
+        let bias = chain.frame_acceleration_bias(&mut ws, &q, &qd, tip, &Isometry3::identity());
+        assert!((bias.fixed_rows::<3>(0) - a).norm() < 1e-14);
+        assert!(bias.fixed_rows::<3>(3).norm() < 1e-15);
+    }
+}

@@ -561,3 +561,64 @@ fn build<const N: usize>(
         builder.frames,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const ARM: &str = r#"<robot name="t">
+      <link name="a"/>
+      <link name="b">
+        <inertial>
+          <origin xyz="0.1 0.2 0.3" rpy="0 0 1.5707963267948966"/>
+          <mass value="2"/>
+          <inertia ixx="1" ixy="0" ixz="0" iyy="2" iyz="0" izz="3"/>
+        </inertial>
+      </link>
+      <joint name="j" type="continuous">
+        <parent link="a"/><child link="b"/>
+        <axis xyz="0 0 2"/>
+        <limit velocity="3" effort="4"/>
+      </joint>
+    </robot>"#;
+
+    #[test]
+    fn inertial_origin_rotation_is_applied() {
+        let chain = Chain::<1>::from_urdf_str(ARM, "a", "b").unwrap();
+        let body = chain.bodies()[0];
+        assert_eq!(body.mass, 2.0);
+        assert!((body.com - Vector3::new(0.1, 0.2, 0.3)).norm() < 1e-15);
+        // Rotated by 90 degrees about z: ixx and iyy swap.
+        let expected = Matrix3::from_diagonal(&Vector3::new(2.0, 1.0, 3.0));
+        assert!((body.inertia - expected).amax() < 1e-15);
+    }
+
+    #[test]
+    fn continuous_joint_keeps_velocity_and_effort_and_normalises_axis() {
+        let chain = Chain::<1>::from_urdf_str(ARM, "a", "b").unwrap();
+        let j = &chain.joints()[0];
+        assert_eq!(
+            j.limits,
+            JointLimits {
+                lower: f64::NEG_INFINITY,
+                upper: f64::INFINITY,
+                velocity: 3.0,
+                effort: 4.0
+            }
+        );
+        assert_eq!(j.axis.into_inner(), Vector3::z());
+    }
+
+    #[test]
+    fn error_messages_name_the_element() {
+        let bad = ARM.replace(r#"<mass value="2"/>"#, r#"<mass value="-1"/>"#);
+        let e = Chain::<1>::from_urdf_str(&bad, "a", "b").unwrap_err();
+        assert_eq!(e.to_string(), "link `b` has non-positive mass -1 kg");
+        let bad = ARM.replace("continuous", "spherical");
+        let e = Chain::<1>::from_urdf_str(&bad, "a", "b").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "joint `j` has unsupported type `spherical` (supported: revolute, continuous, prismatic, fixed)"
+        );
+    }
+}
