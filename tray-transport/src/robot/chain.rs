@@ -284,10 +284,14 @@ pub struct Workspace<const N: usize> {
     pub(crate) inertia: [Matrix6<f64>; N],
     /// Coriolis factor `B` of each body, composite after the backward pass.
     pub(crate) coriolis: [Matrix6<f64>; N],
+    /// `I^c_k S-dot_k + B^c_k S_k`, the columns of the upper triangle of `C`.
+    pub(crate) coriolis_column: [Vector6<f64>; N],
+    /// `B^c_k^T S_k`, for the rows of the lower triangle of `C`.
+    pub(crate) coriolis_row: [Vector6<f64>; N],
 }
 
 impl<const N: usize> Workspace<N> {
-    /// A zeroed workspace: about 0.9 kB per joint, held by value, no heap.
+    /// A zeroed workspace: about 1 kB per joint, held by value, no heap.
     pub fn new() -> Self {
         Self {
             pose: [Isometry3::identity(); N],
@@ -298,6 +302,8 @@ impl<const N: usize> Workspace<N> {
             force: [Vector6::zeros(); N],
             inertia: [Matrix6::zeros(); N],
             coriolis: [Matrix6::zeros(); N],
+            coriolis_column: [Vector6::zeros(); N],
+            coriolis_row: [Vector6::zeros(); N],
         }
     }
 

@@ -125,12 +125,22 @@ impl<const N: usize> Chain<N> {
             ws.inertia[k - 1] += i;
             ws.coriolis[k - 1] += b;
         }
+        // Upper triangle and diagonal (a <= b, m = b): C_ab = S_a . (I^c_b S-dot_b + B^c_b S_b).
+        // Lower triangle (a > b, m = a): C_ab = (I^c_a S_a) . S-dot_b + (B^c_a^T S_a) . S_b.
         let mut c = SMatrix::<f64, N, N>::zeros();
+        for k in 0..N {
+            let (i, b, s) = (&ws.inertia[k], &ws.coriolis[k], &ws.motion[k]);
+            ws.coriolis_column[k] = i * ws.motion_rate[k] + b * s;
+            ws.coriolis_row[k] = b.tr_mul(s);
+        }
         for a in 0..N {
+            let row_inertia = ws.inertia[a] * ws.motion[a];
             for b in 0..N {
-                let m = a.max(b);
-                let f = ws.inertia[m] * ws.motion_rate[b] + ws.coriolis[m] * ws.motion[b];
-                c[(a, b)] = ws.motion[a].dot(&f);
+                c[(a, b)] = if a <= b {
+                    ws.motion[a].dot(&ws.coriolis_column[b])
+                } else {
+                    row_inertia.dot(&ws.motion_rate[b]) + ws.coriolis_row[a].dot(&ws.motion[b])
+                };
             }
         }
         c
