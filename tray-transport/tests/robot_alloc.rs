@@ -66,6 +66,10 @@ fn algorithms_do_not_allocate() {
         checksum += chain
             .frame_acceleration_bias(&mut ws, &q, &qd, tray, &offset)
             .norm();
+        checksum += chain
+            .frame_kinematics(&mut ws, &q, &qd, tray, &offset)
+            .acceleration_bias
+            .norm();
         let m = chain.mass_matrix(&mut ws, &q);
         let c = chain.coriolis_matrix(&mut ws, &q, &qd);
         let n = chain.gravity(&mut ws, &q);

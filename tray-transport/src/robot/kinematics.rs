@@ -103,12 +103,22 @@ impl<const N: usize> Chain<N> {
             .frame_pose_from_workspace(ws, frame, offset)
             .translation
             .vector;
+        self.jacobian_from_workspace(ws, frame, &p)
+    }
+
+    /// `J` of the world point `p` fixed on `frame`'s body; needs the kinematics pass.
+    fn jacobian_from_workspace(
+        &self,
+        ws: &Workspace<N>,
+        frame: FrameId,
+        p: &Vector3<f64>,
+    ) -> SMatrix<f64, 6, N> {
         let mut j = SMatrix::<f64, 6, N>::zeros();
         for k in 0..self.supporting_joints(frame) {
             let s = &ws.motion[k];
             let w = ang(s);
             j.fixed_view_mut::<6, 1>(0, k)
-                .copy_from(&stack(&(lin(s) + w.cross(&p)), &w));
+                .copy_from(&stack(&(lin(s) + w.cross(p)), &w));
         }
         j
     }
@@ -131,6 +141,16 @@ impl<const N: usize> Chain<N> {
             .frame_pose_from_workspace(ws, frame, offset)
             .translation
             .vector;
+        self.jacobian_dot_from_workspace(ws, frame, &p)
+    }
+
+    /// `J-dot` of the world point `p` fixed on `frame`'s body; needs the velocity pass.
+    fn jacobian_dot_from_workspace(
+        &self,
+        ws: &Workspace<N>,
+        frame: FrameId,
+        p: &Vector3<f64>,
+    ) -> SMatrix<f64, 6, N> {
         let n = self.supporting_joints(frame);
         let mut jd = SMatrix::<f64, 6, N>::zeros();
         if n == 0 {
@@ -138,11 +158,11 @@ impl<const N: usize> Chain<N> {
         }
         // Velocity of the point: v + omega x p of its body's spatial velocity.
         let vb = &ws.velocity[n - 1];
-        let pd = lin(vb) + ang(vb).cross(&p);
+        let pd = lin(vb) + ang(vb).cross(p);
         for k in 0..n {
             let (s, sd) = (&ws.motion[k], &ws.motion_rate[k]);
             // d/dt (s_v + s_w x p) = sd_v + sd_w x p + s_w x p-dot.
-            let linear = lin(sd) + ang(sd).cross(&p) + ang(s).cross(&pd);
+            let linear = lin(sd) + ang(sd).cross(p) + ang(s).cross(&pd);
             jd.fixed_view_mut::<6, 1>(0, k)
                 .copy_from(&stack(&linear, &ang(sd)));
         }
@@ -162,6 +182,49 @@ impl<const N: usize> Chain<N> {
     ) -> Vector6<f64> {
         self.frame_jacobian_time_derivative(ws, q, qd, frame, offset) * qd
     }
+
+    /// Placement, `J`, `J-dot`, velocity and acceleration bias of a frame point in one pass.
+    ///
+    /// The same values as [`Self::frame_placement`], [`Self::frame_jacobian`],
+    /// [`Self::frame_jacobian_time_derivative`] and [`Self::frame_acceleration_bias`], for the
+    /// per-stage parameters of a controller that needs all of them at one `(q, q-dot)`.
+    pub fn frame_kinematics(
+        &self,
+        ws: &mut Workspace<N>,
+        q: &SVector<f64, N>,
+        qd: &SVector<f64, N>,
+        frame: FrameId,
+        offset: &Isometry3<f64>,
+    ) -> FrameKinematics<N> {
+        self.kinematics_pass(ws, q);
+        self.velocity_pass(ws, qd);
+        let placement = self.frame_pose_from_workspace(ws, frame, offset);
+        let p = placement.translation.vector;
+        let jacobian = self.jacobian_from_workspace(ws, frame, &p);
+        let jacobian_time_derivative = self.jacobian_dot_from_workspace(ws, frame, &p);
+        FrameKinematics {
+            placement,
+            velocity: jacobian * qd,
+            acceleration_bias: jacobian_time_derivative * qd,
+            jacobian,
+            jacobian_time_derivative,
+        }
+    }
+}
+
+/// Kinematics of one frame point at `(q, q-dot)`, all in world axes (`LOCAL_WORLD_ALIGNED`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameKinematics<const N: usize> {
+    /// World pose of the frame (with its offset).
+    pub placement: Isometry3<f64>,
+    /// Geometric Jacobian `J` (6 x N): rows `[linear velocity of the point; angular velocity]`.
+    pub jacobian: SMatrix<f64, 6, N>,
+    /// Its time derivative `J-dot` (6 x N).
+    pub jacobian_time_derivative: SMatrix<f64, 6, N>,
+    /// `J q-dot = [p-dot; omega]` (m/s, rad/s).
+    pub velocity: Vector6<f64>,
+    /// `J-dot q-dot = [p-ddot; omega-dot]` at `q-ddot = 0` (m/s^2, rad/s^2).
+    pub acceleration_bias: Vector6<f64>,
 }
 
 #[cfg(test)]
@@ -213,5 +276,14 @@ mod tests {
         let bias = chain.frame_acceleration_bias(&mut ws, &q, &qd, tip, &Isometry3::identity());
         assert!((bias.fixed_rows::<3>(0) - a).norm() < 1e-14);
         assert!(bias.fixed_rows::<3>(3).norm() < 1e-15);
+
+        let all = chain.frame_kinematics(&mut ws, &q, &qd, tip, &Isometry3::identity());
+        assert_eq!(all.placement, p);
+        assert_eq!(all.jacobian, j);
+        assert_eq!(all.acceleration_bias, bias);
+        assert_eq!(all.velocity, j * qd);
+        let jd =
+            chain.frame_jacobian_time_derivative(&mut ws, &q, &qd, tip, &Isometry3::identity());
+        assert_eq!(all.jacobian_time_derivative, jd);
     }
 }

@@ -18,6 +18,28 @@
 //!
 //! The shipped model is the KUKA LBR iiwa 14 R820 with a force/torque sensor and a tray,
 //! [`IIWA14_TRAY_URDF`], loaded by [`iiwa14_tray`].
+//!
+//! ```
+//! use nalgebra::{Isometry3, SVector};
+//! use tray_transport::robot::{iiwa14_tray, IIWA14_TIP_LINK};
+//!
+//! let chain = iiwa14_tray()?;
+//! let mut ws = chain.workspace(); // scratch space, created once
+//! let tray = chain.frame_id(IIWA14_TIP_LINK)?;
+//! // The paper's object: its centre of mass 35 mm above the tray surface.
+//! let object_com = Isometry3::translation(0.0, 0.0, 0.035);
+//! let q = SVector::<f64, 7>::from_column_slice(&[0.0, 0.5, 0.0, -1.2, 0.0, 1.4, 0.0]);
+//! let qd = SVector::<f64, 7>::repeat(0.1);
+//!
+//! let m = chain.mass_matrix(&mut ws, &q); // M(q)
+//! let c = chain.coriolis_matrix(&mut ws, &q, &qd); // C(q, q-dot)
+//! let n = chain.gravity(&mut ws, &q); // n(q)
+//! let object = chain.frame_kinematics(&mut ws, &q, &qd, tray, &object_com); // J_o, J_o-dot
+//! let tau = m * SVector::repeat(0.2) + c * qd + n;
+//! assert!((chain.rnea(&mut ws, &q, &qd, &SVector::repeat(0.2)) - tau).amax() < 1e-9);
+//! assert!(object.placement.translation.z > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 pub mod chain;
 pub mod dynamics;
@@ -30,6 +52,7 @@ pub use chain::{
     Workspace,
 };
 pub use dynamics::DynamicsError;
+pub use kinematics::FrameKinematics;
 pub use urdf::ChainError;
 
 /// The shipped URDF of the KUKA LBR iiwa 14 R820 with flange, F/T sensor and tray.

@@ -168,7 +168,8 @@ impl<const N: usize> Chain<N> {
     /// Load the serial chain from link `base` to link `tip` of a URDF given as a string.
     ///
     /// Allocates the names and the frame list. See the [module docs](self) for what is merged,
-    /// ignored and rejected.
+    /// ignored and rejected. The base link's frame is the world frame of the chain; gravity
+    /// defaults to `[0, 0, -9.81]` m/s^2 in it ([`Chain::set_gravity_acceleration`] changes it).
     pub fn from_urdf_str(xml: &str, base: &str, tip: &str) -> Result<Self, ChainError> {
         let robot = urdf_rs::read_from_string(xml)?;
         build(&robot, base, tip)
