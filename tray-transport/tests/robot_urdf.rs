@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 use tray_transport::robot::{
     iiwa14_tray, Chain, ChainError, FrameParent, JointKind, IIWA14_TRAY_URDF,
 };
@@ -64,6 +64,26 @@ fn shipped_model_has_the_reference_limits_and_frames() {
     assert_eq!(
         chain.frame(chain.frame_id("link_0").unwrap()).parent,
         FrameParent::Base
+    );
+
+    // What the F/T sensor carries: the tray alone, 1 kg with its COM 8 mm above the sensor face.
+    let carried = chain.rigid_subtree_inertia(chain.frame_id("ft_sensor").unwrap());
+    assert_eq!(carried.mass, 1.0);
+    assert!((carried.com - Vector3::new(0.0, 0.0, 0.008)).norm() < 1e-15);
+    let (ixx, izz) = ((0.2f64.powi(2) + 0.016f64.powi(2)) / 12.0, 0.08 / 12.0);
+    assert!(
+        (carried.inertia - Matrix3::from_diagonal(&Vector3::new(ixx, ixx, izz))).amax() < 1e-15
+    );
+    // Everything fixed to link_7 is body 7.
+    let body7 = chain.rigid_subtree_inertia(chain.frame_id("link_7").unwrap());
+    assert!((body7.mass - last.mass).abs() < 1e-15 && (body7.com - last.com).norm() < 1e-15);
+    assert!((body7.inertia - last.inertia).amax() < 1e-15);
+    // Nothing is carried beyond the tray surface.
+    assert_eq!(
+        chain
+            .rigid_subtree_inertia(chain.frame_id("tray_surface").unwrap())
+            .mass,
+        0.0
     );
     assert!(matches!(
         chain.frame_id("gripper"),

@@ -125,6 +125,10 @@ pub struct NamedFrame {
     pub parent: FrameParent,
     /// Pose of the frame in the parent body's frame.
     pub placement: Isometry3<f64>,
+    /// The frame of the URDF parent link (`None` for the base).
+    pub parent_frame: Option<FrameId>,
+    /// The link's own `<inertial>`, in the link's frame (already merged into the body as well).
+    pub inertia: RigidBodyInertia,
 }
 
 /// Index of a named frame of a [`Chain`], obtained with [`Chain::frame_id`].
@@ -221,6 +225,39 @@ impl<const N: usize> Chain<N> {
     /// data error).
     pub fn frame(&self, id: FrameId) -> &NamedFrame {
         &self.frames[id.0]
+    }
+
+    /// Inertia of a frame's link and of everything fixed to it beyond it, in that frame.
+    ///
+    /// The links whose parent-frame chain reaches `frame` without crossing a moving joint: for the
+    /// shipped model, `ft_sensor` gives the tray (what the F/T sensor carries), `link_7` gives
+    /// everything merged into body 7. Allocates nothing.
+    pub fn rigid_subtree_inertia(&self, frame: FrameId) -> RigidBodyInertia {
+        let root = &self.frames[frame.0];
+        let to_root = root.placement.inverse();
+        let mut total = RigidBodyInertia::zero();
+        for (i, f) in self.frames.iter().enumerate() {
+            if f.parent != root.parent || !self.is_fixed_descendant(FrameId(i), frame) {
+                continue;
+            }
+            total = total.merged(&f.inertia, &(to_root * f.placement));
+        }
+        total
+    }
+
+    /// Whether `frame` is `ancestor` or below it on the same body.
+    fn is_fixed_descendant(&self, frame: FrameId, ancestor: FrameId) -> bool {
+        let mut current = Some(frame);
+        while let Some(id) = current {
+            if id == ancestor {
+                return true;
+            }
+            if self.frames[id.0].parent != self.frames[ancestor.0].parent {
+                return false;
+            }
+            current = self.frames[id.0].parent_frame;
+        }
+        false
     }
 
     /// Gravitational acceleration in the base frame (m/s^2); default `[0, 0, -9.81]`.

@@ -215,6 +215,8 @@ pub(crate) mod tests {
             name: "tip".to_owned(),
             parent: FrameParent::Body(1),
             placement: Isometry3::translation(0.5, 0.0, 0.0),
+            parent_frame: None,
+            inertia: RigidBodyInertia::zero(),
         };
         let mut chain = Chain::from_parts(
             "base".to_owned(),

@@ -24,7 +24,7 @@ use nalgebra::{Isometry3, Matrix3, SymmetricEigen, Translation3, Unit, UnitQuate
 use thiserror::Error;
 
 use super::chain::{
-    Chain, FrameParent, Joint, JointKind, JointLimits, NamedFrame, RigidBodyInertia,
+    Chain, FrameId, FrameParent, Joint, JointKind, JointLimits, NamedFrame, RigidBodyInertia,
 };
 
 /// Why a URDF could not be turned into a [`Chain`]; every variant names the offending element.
@@ -393,11 +393,13 @@ impl Builder<'_> {
     }
 
     /// Keep `link` (at `placement` in the current body) as a frame and merge its inertia.
+    /// Returns the new frame's index.
     fn attach(
         &mut self,
         link: &urdf_rs::Link,
         placement: Isometry3<f64>,
-    ) -> Result<(), ChainError> {
+        parent_frame: usize,
+    ) -> Result<usize, ChainError> {
         let inertia = link_inertia(link)?;
         if let Some(body) = self.bodies.last_mut() {
             *body = body.merged(&inertia, &placement);
@@ -406,14 +408,17 @@ impl Builder<'_> {
             name: link.name.clone(),
             parent: self.current(),
             placement,
+            parent_frame: Some(FrameId(parent_frame)),
+            inertia,
         });
-        Ok(())
+        Ok(self.frames.len() - 1)
     }
 
     /// Merge the fixed-joint subtrees of `link` that are not on the path.
     fn attach_fixed_subtrees(
         &mut self,
         link: &str,
+        frame: usize,
         placement: Isometry3<f64>,
         on_path: &HashSet<&str>,
     ) -> Result<(), ChainError> {
@@ -427,8 +432,8 @@ impl Builder<'_> {
                 continue;
             }
             let at = placement * pose(&joint.origin, &format!("joint `{}`", joint.name))?;
-            self.attach(self.tree.links[child], at)?;
-            self.attach_fixed_subtrees(child, at, on_path)?;
+            let child_frame = self.attach(self.tree.links[child], at, frame)?;
+            self.attach_fixed_subtrees(child, child_frame, at, on_path)?;
         }
         Ok(())
     }
@@ -479,7 +484,10 @@ fn build<const N: usize>(
         name: base.to_owned(),
         parent: FrameParent::Base,
         placement: Isometry3::identity(),
+        parent_frame: None,
+        inertia: RigidBodyInertia::zero(),
     });
+    let mut previous_frame = 0;
     // Pose of the current link in the current body's frame.
     let mut placement = Isometry3::identity();
     for &link in &path[1..] {
@@ -531,8 +539,8 @@ fn build<const N: usize>(
                 placement = Isometry3::identity();
             }
         }
-        builder.attach(tree.links[link], placement)?;
-        builder.attach_fixed_subtrees(link, placement, &on_path)?;
+        previous_frame = builder.attach(tree.links[link], placement, previous_frame)?;
+        builder.attach_fixed_subtrees(link, previous_frame, placement, &on_path)?;
     }
 
     // A joint moves the bodies from its own to the tip; all of them massless is an error.
