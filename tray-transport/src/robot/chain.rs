@@ -154,8 +154,10 @@ pub struct Chain<const N: usize> {
 impl<const N: usize> Chain<N> {
     /// Build a chain from its parts (normally done by the URDF loader).
     ///
-    /// `frames` must name bodies `< N`; `gravity` is the gravitational acceleration in the base
-    /// frame (m/s^2). Fails with [`ChainError::UnknownFrame`] if a frame names a body out of range.
+    /// Joint `k` moves body `k`; `frames` must name bodies `< N` and parent frames inside the list.
+    /// Gravity starts at `[0, 0, -9.81]` m/s^2 in the base frame. Unlike the URDF loader this
+    /// checks only the indices (masses and inertias are taken as given). Fails with
+    /// [`ChainError::UnknownFrame`] naming the first frame with an index out of range.
     pub fn from_parts(
         base_name: String,
         tip_name: String,
@@ -164,6 +166,12 @@ impl<const N: usize> Chain<N> {
         frames: Vec<NamedFrame>,
     ) -> Result<Self, ChainError> {
         for f in &frames {
+            let bad_parent = f.parent_frame.is_some_and(|p| p.0 >= frames.len());
+            if bad_parent {
+                return Err(ChainError::UnknownFrame {
+                    name: f.name.clone(),
+                });
+            }
             if let FrameParent::Body(k) = f.parent {
                 if k >= N {
                     return Err(ChainError::UnknownFrame {
@@ -248,7 +256,9 @@ impl<const N: usize> Chain<N> {
     /// Whether `frame` is `ancestor` or below it on the same body.
     fn is_fixed_descendant(&self, frame: FrameId, ancestor: FrameId) -> bool {
         let mut current = Some(frame);
-        while let Some(id) = current {
+        // At most one step per frame, so that a cyclic list from `from_parts` cannot hang.
+        for _ in 0..=self.frames.len() {
+            let Some(id) = current else { break };
             if id == ancestor {
                 return true;
             }
