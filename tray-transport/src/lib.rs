@@ -3,4 +3,5 @@
 #![deny(missing_docs)]
 
 pub mod report;
+pub mod robot;
 pub mod trajectory;
