@@ -28,10 +28,10 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use nalgebra::{Matrix3, Vector3, Vector6};
+use nalgebra::{Matrix3, SVector, Vector3, Vector6};
 
 use super::cuboid::NUM_CONTACTS;
-use super::{Cuboid, ObjectError};
+use super::{Cuboid, ObjectError, ObjectFrameKinematics};
 
 const NUM_VARS: usize = 3 * NUM_CONTACTS + 1;
 const NUM_ROWS: usize = 6 + 3 * NUM_CONTACTS;
@@ -50,6 +50,26 @@ pub struct ObjectMotion {
     /// Classical acceleration of the origin of {O} (the centre of mass) in world (m/s^2),
     /// gravity not included.
     pub linear_acceleration: Vector3<f64>,
+}
+
+impl ObjectMotion {
+    /// The object frame's motion from the robot's joint motion: a = J_v q-ddot + J_v-dot q-dot,
+    /// omega = J_w q-dot, alpha = J_w q-ddot + J_w-dot q-dot with the LOCAL_WORLD_ALIGNED
+    /// Jacobian of `frame` (whose `angular_velocity` is not used here).
+    pub fn from_joint_motion<const N: usize>(
+        frame: &ObjectFrameKinematics<N>,
+        qdot: &SVector<f64, N>,
+        qddot: &SVector<f64, N>,
+    ) -> Self {
+        let twist = frame.jacobian * qdot;
+        let acc = frame.jacobian * qddot + frame.jacobian_dot * qdot;
+        Self {
+            rotation: frame.rotation,
+            angular_velocity: twist.fixed_rows::<3>(3).into_owned(),
+            angular_acceleration: acc.fixed_rows::<3>(3).into_owned(),
+            linear_acceleration: acc.fixed_rows::<3>(0).into_owned(),
+        }
+    }
 }
 
 /// How a slip check ended.
