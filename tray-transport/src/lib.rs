@@ -2,6 +2,7 @@
 //! tray along a trajectory without letting it slide (Selvaggio, Ruggiero, Siciliano).
 #![deny(missing_docs)]
 
+pub mod object;
 pub mod report;
 pub mod robot;
 pub mod trajectory;
