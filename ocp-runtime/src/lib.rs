@@ -2,13 +2,23 @@
 //!
 //! - [`model`]: the [`OcpModel`] trait the macro implements.
 //! - [`qp`]: the stage-wise QP, its solution, and the solvers for it.
+//! - [`integrator`]: the discrete map `F` and its sensitivities (explicit Euler, RK4).
+//! - [`sqp_rti`]: SQP real-time iterations (`prepare` / `feedback`), [`stats`], [`error`].
 //!
 //! Panic policy: nothing in a solve or control-loop path panics on data; bad data are
 //! reported as errors or statuses. Slices of the wrong length passed to a model are a
 //! caller bug and may panic.
 #![deny(missing_docs)]
 
+pub mod error;
+pub mod integrator;
 pub mod model;
 pub mod qp;
+pub mod sqp_rti;
+pub mod stats;
 
+pub use error::Error;
+pub use integrator::{DiscreteDynamics, Erk, ErkMethod};
 pub use model::{OcpModel, Sparsity};
+pub use sqp_rti::{Feedback, SqpRti, SqpSettings};
+pub use stats::{SqpStats, SqpStatus};

@@ -1,0 +1,312 @@
+//! Discretisation of the continuous-time dynamics: the map `x_{k+1} = F(x_k, u_k, p_k)`
+//! over one shooting interval and its exact sensitivities `dF/dx`, `dF/du`.
+//!
+//! [`Erk`] is an explicit Runge-Kutta integrator (explicit Euler or the classical RK4)
+//! with a fixed number of substeps. Its sensitivities are propagated forward through the
+//! stages, as acados's ERK does: with `S = [dx/dx0  dx/du]` (nx x (nx + nu)) and stage
+//! states `X_i = x + h sum_j a_ij K_j`,
+//!
+//! ```text
+//! K_i  = f(X_i, u, p)
+//! dK_i = f_x(X_i) (S + h sum_j a_ij dK_j) + [0  f_u(X_i)]
+//! x   <- x + h sum_i b_i K_i,      S <- S + h sum_i b_i dK_i
+//! ```
+//!
+//! which is the exact derivative of the discrete map (internal numerical
+//! differentiation), not an approximation of the derivative of the exact flow. The
+//! products with `f_x`, `f_u` skip their structural zeros (the model's sparsity consts).
+//!
+//! A user-supplied discrete map implements [`DiscreteDynamics`] directly.
+//!
+//! Matrices are row-major slices, `jac[i * ncols + j] = d F_i / d in_j`. All buffers are
+//! allocated by the constructor; integrating allocates nothing.
+
+use std::marker::PhantomData;
+
+use crate::error::Error;
+use crate::model::OcpModel;
+
+/// A discrete-time dynamics map `x_next = F(x, u, p)` with exact sensitivities.
+///
+/// Implemented by [`Erk`] for every [`OcpModel`]; implement it yourself for a map you
+/// know in closed form (an exact discretisation, a hand-written integrator, ...). The
+/// model is passed in so that one integrator object can serve the solver that owns the
+/// model. Slices have the model's lengths (`x`: NX, `u`: NU, `p`: NP, `x_next`: NX,
+/// `jac_x`: NX x NX, `jac_u`: NX x NU, row-major); other lengths are a caller bug.
+/// Implementations must not allocate.
+pub trait DiscreteDynamics<M: OcpModel> {
+    /// Writes `F(x, u, p)` into `x_next`.
+    fn simulate(&mut self, model: &M, x: &[f64], u: &[f64], p: &[f64], x_next: &mut [f64]);
+
+    /// Writes `F(x, u, p)` into `x_next` and its Jacobians `dF/dx` into `jac_x` and
+    /// `dF/du` into `jac_u` (row-major).
+    #[allow(clippy::too_many_arguments)]
+    fn simulate_with_sensitivities(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        x_next: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    );
+}
+
+/// The Butcher tableau of an explicit Runge-Kutta method.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ErkMethod {
+    /// Explicit (forward) Euler, order 1, one stage.
+    Euler,
+    /// The classical fourth-order Runge-Kutta method, four stages.
+    Rk4,
+}
+
+impl ErkMethod {
+    /// Number of stages.
+    pub const fn stages(self) -> usize {
+        match self {
+            ErkMethod::Euler => 1,
+            ErkMethod::Rk4 => 4,
+        }
+    }
+
+    /// Coefficient `a_ij` (stage `i` from stage `j < i`) of the tableau.
+    const fn a(self, i: usize, j: usize) -> f64 {
+        match self {
+            ErkMethod::Euler => 0.0,
+            ErkMethod::Rk4 => {
+                if j + 1 == i && i < 3 {
+                    0.5
+                } else if j + 1 == i && i == 3 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// Weight `b_i` of the tableau.
+    const fn b(self, i: usize) -> f64 {
+        match self {
+            ErkMethod::Euler => 1.0,
+            ErkMethod::Rk4 => {
+                if i == 0 || i == 3 {
+                    1.0 / 6.0
+                } else {
+                    1.0 / 3.0
+                }
+            }
+        }
+    }
+}
+
+/// Explicit Runge-Kutta integrator over one shooting interval of length `dt` split into
+/// `num_steps` equal substeps, with forward sensitivities (see the module docs).
+///
+/// Holds its workspace, sized for `M` at construction (about `(stages + 3) * NX * (NX + NU)`
+/// doubles); integrating allocates nothing. Time-invariant over the interval: `u` and `p`
+/// are held constant (zero-order hold).
+#[derive(Debug, Clone)]
+pub struct Erk<M: OcpModel> {
+    method: ErkMethod,
+    dt: f64,
+    num_steps: usize,
+    /// Current state of the substep loop (NX).
+    x: Vec<f64>,
+    /// Current sensitivity `[dx/dx0 dx/du]` (NX x NV, row-major).
+    s: Vec<f64>,
+    /// Stage state (NX).
+    x_stage: Vec<f64>,
+    /// Stage sensitivity (NX x NV).
+    s_stage: Vec<f64>,
+    /// Stage derivatives `K_i` (stages x NX).
+    k: Vec<f64>,
+    /// Stage derivative sensitivities `dK_i` (stages x NX x NV).
+    dk: Vec<f64>,
+    /// `f_x` at the stage point (NX x NX).
+    fx: Vec<f64>,
+    /// `f_u` at the stage point (NX x NU).
+    fu: Vec<f64>,
+    _model: PhantomData<fn() -> M>,
+}
+
+impl<M: OcpModel> Erk<M> {
+    /// An integrator of the given method over `dt` seconds with `num_steps` substeps.
+    ///
+    /// Allocates its workspace. Fails if `dt` is not finite and positive or `num_steps`
+    /// is zero.
+    pub fn new(method: ErkMethod, dt: f64, num_steps: usize) -> Result<Self, Error> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::InvalidSetting {
+                name: "dt",
+                reason: "the interval length must be finite and > 0",
+            });
+        }
+        if num_steps == 0 {
+            return Err(Error::InvalidSetting {
+                name: "num_steps",
+                reason: "at least one substep is needed",
+            });
+        }
+        let (nx, nu) = (M::NX, M::NU);
+        let nv = nx + nu;
+        let ns = method.stages();
+        Ok(Self {
+            method,
+            dt,
+            num_steps,
+            x: vec![0.0; nx],
+            s: vec![0.0; nx * nv],
+            x_stage: vec![0.0; nx],
+            s_stage: vec![0.0; nx * nv],
+            k: vec![0.0; ns * nx],
+            dk: vec![0.0; ns * nx * nv],
+            fx: vec![0.0; nx * nx],
+            fu: vec![0.0; nx * nu],
+            _model: PhantomData,
+        })
+    }
+
+    /// Explicit Euler over `dt` with `num_steps` substeps.
+    pub fn euler(dt: f64, num_steps: usize) -> Result<Self, Error> {
+        Self::new(ErkMethod::Euler, dt, num_steps)
+    }
+
+    /// Classical RK4 over `dt` with `num_steps` substeps.
+    pub fn rk4(dt: f64, num_steps: usize) -> Result<Self, Error> {
+        Self::new(ErkMethod::Rk4, dt, num_steps)
+    }
+
+    /// Interval length in seconds.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Number of substeps per interval.
+    pub fn num_steps(&self) -> usize {
+        self.num_steps
+    }
+
+    /// The Runge-Kutta method.
+    pub fn method(&self) -> ErkMethod {
+        self.method
+    }
+
+    /// Stage state `X_i = x + h sum_{j<i} a_ij K_j` into `x_stage`.
+    fn stage_state(&mut self, i: usize, h: f64) {
+        let nx = M::NX;
+        self.x_stage.copy_from_slice(&self.x);
+        for j in 0..i {
+            let a = self.method.a(i, j);
+            if a != 0.0 {
+                let kj = &self.k[j * nx..(j + 1) * nx];
+                for (xs, kv) in self.x_stage.iter_mut().zip(kj) {
+                    *xs += h * a * kv;
+                }
+            }
+        }
+    }
+}
+
+impl<M: OcpModel> DiscreteDynamics<M> for Erk<M> {
+    fn simulate(&mut self, model: &M, x: &[f64], u: &[f64], p: &[f64], x_next: &mut [f64]) {
+        let nx = M::NX;
+        let ns = self.method.stages();
+        let h = self.dt / self.num_steps as f64;
+        self.x.copy_from_slice(x);
+        for _ in 0..self.num_steps {
+            for i in 0..ns {
+                self.stage_state(i, h);
+                model.dynamics(&self.x_stage, u, p, &mut self.k[i * nx..(i + 1) * nx]);
+            }
+            for i in 0..ns {
+                let hb = h * self.method.b(i);
+                for (xv, kv) in self.x.iter_mut().zip(&self.k[i * nx..(i + 1) * nx]) {
+                    *xv += hb * kv;
+                }
+            }
+        }
+        x_next.copy_from_slice(&self.x);
+    }
+
+    fn simulate_with_sensitivities(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        x_next: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    ) {
+        let (nx, nu) = (M::NX, M::NU);
+        let nv = nx + nu;
+        let ns = self.method.stages();
+        let h = self.dt / self.num_steps as f64;
+        let nz_x = M::DYNAMICS_JAC_X.nonzeros;
+        let nz_u = M::DYNAMICS_JAC_U.nonzeros;
+
+        self.x.copy_from_slice(x);
+        self.s.fill(0.0);
+        for i in 0..nx {
+            self.s[i * nv + i] = 1.0;
+        }
+        for _ in 0..self.num_steps {
+            for i in 0..ns {
+                // Stage point and its sensitivity.
+                self.stage_state(i, h);
+                self.s_stage.copy_from_slice(&self.s);
+                for j in 0..i {
+                    let a = self.method.a(i, j);
+                    if a != 0.0 {
+                        let dkj = &self.dk[j * nx * nv..(j + 1) * nx * nv];
+                        for (sv, dv) in self.s_stage.iter_mut().zip(dkj) {
+                            *sv += h * a * dv;
+                        }
+                    }
+                }
+                model.dynamics_jacobian(
+                    &self.x_stage,
+                    u,
+                    p,
+                    &mut self.k[i * nx..(i + 1) * nx],
+                    &mut self.fx,
+                    &mut self.fu,
+                );
+                // dK_i = f_x S_stage + [0 f_u], over the structural non-zeros only.
+                let dki = &mut self.dk[i * nx * nv..(i + 1) * nx * nv];
+                dki.fill(0.0);
+                for &(r, c) in nz_x {
+                    let v = self.fx[r * nx + c];
+                    let src = &self.s_stage[c * nv..(c + 1) * nv];
+                    for (d, s) in dki[r * nv..(r + 1) * nv].iter_mut().zip(src) {
+                        *d += v * s;
+                    }
+                }
+                for &(r, c) in nz_u {
+                    dki[r * nv + nx + c] += self.fu[r * nu + c];
+                }
+            }
+            for i in 0..ns {
+                let hb = h * self.method.b(i);
+                for (xv, kv) in self.x.iter_mut().zip(&self.k[i * nx..(i + 1) * nx]) {
+                    *xv += hb * kv;
+                }
+                for (sv, dv) in self
+                    .s
+                    .iter_mut()
+                    .zip(&self.dk[i * nx * nv..(i + 1) * nx * nv])
+                {
+                    *sv += hb * dv;
+                }
+            }
+        }
+        x_next.copy_from_slice(&self.x);
+        for r in 0..nx {
+            jac_x[r * nx..(r + 1) * nx].copy_from_slice(&self.s[r * nv..r * nv + nx]);
+            jac_u[r * nu..(r + 1) * nu].copy_from_slice(&self.s[r * nv + nx..(r + 1) * nv]);
+        }
+    }
+}

@@ -1,0 +1,245 @@
+//! Memory kept between calls (plan and problem data) and scratch workspace, both sized
+//! once at construction (acados's memory / workspace split).
+//!
+//! Everything is a flat, stage-major `Vec<f64>`: stage `k` of a quantity of size `m` is
+//! `[k * m .. (k + 1) * m]`; matrices are row-major within their stage.
+
+/// Plan and problem data, kept between calls.
+#[derive(Debug, Clone)]
+pub(crate) struct SqpMemory {
+    /// Horizon N.
+    pub n: usize,
+    /// Linearisation point / current plan of states, `(N + 1) x NX`.
+    pub x: Vec<f64>,
+    /// Linearisation point / current plan of inputs, `N x NU`.
+    pub u: Vec<f64>,
+    /// Parameters `p_k`, `(N + 1) x NP`.
+    pub p: Vec<f64>,
+    /// Stage references `y_ref_k`, `N x NY`.
+    pub y_ref: Vec<f64>,
+    /// Terminal reference, NYN.
+    pub y_ref_n: Vec<f64>,
+    /// Stage weights `W_k`, `N x NY x NY`, symmetric, row-major.
+    pub w: Vec<f64>,
+    /// Terminal weight `W_N`, NYN x NYN, symmetric, row-major.
+    pub w_n: Vec<f64>,
+    /// State bounds, `(N + 1) x NX` (stage 0 unused).
+    pub lbx: Vec<f64>,
+    /// State bounds, `(N + 1) x NX` (stage 0 unused).
+    pub ubx: Vec<f64>,
+    /// Input bounds, `N x NU`.
+    pub lbu: Vec<f64>,
+    /// Input bounds, `N x NU`.
+    pub ubu: Vec<f64>,
+    /// Path-constraint bounds, `N x NH`.
+    pub lh: Vec<f64>,
+    /// Path-constraint bounds, `N x NH`.
+    pub uh: Vec<f64>,
+    /// Whether the next `prepare` shifts the plan (a `feedback` ran since the last one).
+    pub needs_shift: bool,
+    /// Whether the QP data match the current plan (a linearisation ran since the last
+    /// update of the plan).
+    pub prepared: bool,
+    /// Whether the QP solution holds a usable warm start.
+    pub qp_warm: bool,
+}
+
+impl SqpMemory {
+    /// Memory for horizon `n` and the given model sizes: zero plan, zero parameters and
+    /// references, identity weights, no bounds.
+    pub fn new(
+        n: usize,
+        nx: usize,
+        nu: usize,
+        np: usize,
+        ny: usize,
+        nyn: usize,
+        nh: usize,
+    ) -> Self {
+        let inf = f64::INFINITY;
+        let eye = |m: usize, count: usize| {
+            let mut w = vec![0.0; count * m * m];
+            for k in 0..count {
+                for i in 0..m {
+                    w[k * m * m + i * m + i] = 1.0;
+                }
+            }
+            w
+        };
+        Self {
+            n,
+            x: vec![0.0; (n + 1) * nx],
+            u: vec![0.0; n * nu],
+            p: vec![0.0; (n + 1) * np],
+            y_ref: vec![0.0; n * ny],
+            y_ref_n: vec![0.0; nyn],
+            w: eye(ny, n),
+            w_n: eye(nyn, 1),
+            lbx: vec![-inf; (n + 1) * nx],
+            ubx: vec![inf; (n + 1) * nx],
+            lbu: vec![-inf; n * nu],
+            ubu: vec![inf; n * nu],
+            lh: vec![-inf; n * nh],
+            uh: vec![inf; n * nh],
+            needs_shift: false,
+            prepared: false,
+            qp_warm: false,
+        }
+    }
+}
+
+/// Scratch buffers of one stage evaluation, overwritten freely.
+#[derive(Debug, Clone)]
+pub(crate) struct SqpWorkspace {
+    /// `F(x_k, u_k, p_k)`, NX.
+    pub f: Vec<f64>,
+    /// `dF/dx`, NX x NX.
+    pub jac_fx: Vec<f64>,
+    /// `dF/du`, NX x NU.
+    pub jac_fu: Vec<f64>,
+    /// Residual value minus reference, max(NY, NYN).
+    pub res: Vec<f64>,
+    /// `W (y - y_ref)`, max(NY, NYN).
+    pub w_res: Vec<f64>,
+    /// Residual Jacobian `[dy/dx dy/du]`, max(NY, NYN) x NV, row-major. Only the
+    /// structural non-zeros are ever written, the rest stays zero.
+    pub jac_y: Vec<f64>,
+    /// Scratch for the model's `dy/dx`, max(NY, NYN) x NX.
+    pub jac_yx: Vec<f64>,
+    /// Scratch for the model's `dy/du`, NY x NU.
+    pub jac_yu: Vec<f64>,
+    /// `W J`, max(NY, NYN) x NV, row-major.
+    pub wj: Vec<f64>,
+    /// Gauss-Newton Hessian `J' W J`, NV x NV, row-major.
+    pub hess: Vec<f64>,
+    /// Gradient `J' W (y - y_ref)`, NV.
+    pub grad: Vec<f64>,
+    /// `h(x_k, u_k, p_k)`, NH.
+    pub h: Vec<f64>,
+    /// `dh/dx`, NH x NX.
+    pub jac_hx: Vec<f64>,
+    /// `dh/du`, NH x NU.
+    pub jac_hu: Vec<f64>,
+    /// Structural non-zeros of `[dy/dx dy/du]` as `(row, column in 0..NV)`.
+    pub nz_y: Vec<(usize, usize)>,
+    /// Structural non-zeros of `dyN/dx`.
+    pub nz_yn: Vec<(usize, usize)>,
+}
+
+impl SqpWorkspace {
+    /// Workspace for the given sizes and residual sparsity.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        nx: usize,
+        nu: usize,
+        ny: usize,
+        nyn: usize,
+        nh: usize,
+        nz_yx: &[(usize, usize)],
+        nz_yu: &[(usize, usize)],
+        nz_yn: &[(usize, usize)],
+    ) -> Self {
+        let nv = nx + nu;
+        let nym = ny.max(nyn);
+        let mut nz_y: Vec<(usize, usize)> = nz_yx
+            .iter()
+            .copied()
+            .chain(nz_yu.iter().map(|&(r, c)| (r, nx + c)))
+            .collect();
+        nz_y.sort_unstable();
+        Self {
+            f: vec![0.0; nx],
+            jac_fx: vec![0.0; nx * nx],
+            jac_fu: vec![0.0; nx * nu],
+            res: vec![0.0; nym],
+            w_res: vec![0.0; nym],
+            jac_y: vec![0.0; nym * nv],
+            jac_yx: vec![0.0; nym * nx],
+            jac_yu: vec![0.0; ny * nu],
+            wj: vec![0.0; nym * nv],
+            hess: vec![0.0; nv * nv],
+            grad: vec![0.0; nv],
+            h: vec![0.0; nh],
+            jac_hx: vec![0.0; nh * nx],
+            jac_hu: vec![0.0; nh * nu],
+            nz_y,
+            nz_yn: nz_yn.to_vec(),
+        }
+    }
+
+    /// Gauss-Newton Hessian and gradient of `1/2 ||r + J d||^2_W` over `nv` variables:
+    /// `hess = J' W J`, `grad = J' W r`, with `J` (`ny x nv`, row-major in `jac_y`) read
+    /// only at its structural non-zeros `nz`, `W` (`ny x ny`, row-major, symmetric) and
+    /// `r` in `res`. Returns `1/2 r' W r`. Cost `O(nnz (ny + nv) + ny^2)`, no allocation.
+    pub fn gauss_newton(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
+        let nz = if terminal { &self.nz_yn } else { &self.nz_y };
+        let (jac, wj, res, w_res) = (&self.jac_y, &mut self.wj, &self.res, &mut self.w_res);
+        // w_res = W r
+        let mut cost = 0.0;
+        for i in 0..ny {
+            let row = &w[i * ny..(i + 1) * ny];
+            let v: f64 = row.iter().zip(&res[..ny]).map(|(a, b)| a * b).sum();
+            w_res[i] = v;
+            cost += 0.5 * res[i] * v;
+        }
+        // wj = W J: column c of J has entries at its non-zeros (r, c).
+        wj[..ny * nv].fill(0.0);
+        for &(r, c) in nz.iter() {
+            let j = jac[r * nv + c];
+            for i in 0..ny {
+                wj[i * nv + c] += w[i * ny + r] * j;
+            }
+        }
+        // hess = J' (W J), grad = J' (W r).
+        self.hess[..nv * nv].fill(0.0);
+        self.grad[..nv].fill(0.0);
+        for &(r, a) in nz.iter() {
+            let j = jac[r * nv + a];
+            let src = &wj[r * nv..(r + 1) * nv];
+            for (h, s) in self.hess[a * nv..(a + 1) * nv].iter_mut().zip(src) {
+                *h += j * s;
+            }
+            self.grad[a] += j * w_res[r];
+        }
+        cost
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gauss_newton_matches_dense_products() {
+        // J = [[1, 2, 0], [0, 3, 4]] with the zero at (0, 2), (1, 0) structural.
+        let (nx, nu, ny) = (2, 1, 2);
+        let nz_x = [(0, 0), (0, 1), (1, 1)];
+        let nz_u = [(1, 0)];
+        let mut ws = SqpWorkspace::new(nx, nu, ny, 1, 0, &nz_x, &nz_u, &[(0, 0)]);
+        let jac = [1.0, 2.0, 0.0, 0.0, 3.0, 4.0];
+        ws.jac_y[..6].copy_from_slice(&jac);
+        ws.res[..2].copy_from_slice(&[0.5, -1.0]);
+        let w = [2.0, 0.5, 0.5, 1.0];
+        let cost = ws.gauss_newton(ny, 3, &w, false);
+        // Dense reference.
+        let mut wj = [0.0; 6];
+        for i in 0..2 {
+            for c in 0..3 {
+                for r in 0..2 {
+                    wj[i * 3 + c] += w[i * 2 + r] * jac[r * 3 + c];
+                }
+            }
+        }
+        for a in 0..3 {
+            for b in 0..3 {
+                let h: f64 = (0..2).map(|r| jac[r * 3 + a] * wj[r * 3 + b]).sum();
+                assert!((ws.hess[a * 3 + b] - h).abs() < 1e-14);
+            }
+            let wr: Vec<f64> = (0..2).map(|i| w[i * 2] * 0.5 - w[i * 2 + 1]).collect();
+            let g: f64 = (0..2).map(|r| jac[r * 3 + a] * wr[r]).sum();
+            assert!((ws.grad[a] - g).abs() < 1e-14);
+        }
+        let expect = 0.5 * (0.5 * (2.0 * 0.5 - 0.5) - (0.5 * 0.5 - 1.0));
+        assert!((cost - expect).abs() < 1e-14);
+    }
+}

@@ -1,0 +1,536 @@
+//! SQP real-time iterations (SQP-RTI) for multiple-shooting OCPs in least-squares form.
+//!
+//! The problem (issue 3), over horizon N with stage-varying data:
+//!
+//! ```text
+//! min  sum_{k<N} 1/2 ||y(x_k, u_k, p_k) - y_ref_k||^2_{W_k} + 1/2 ||yN(x_N, p_N) - yN_ref||^2_{W_N}
+//!      + soft-constraint penalties (see [`SoftConstraint`])
+//! s.t. x_0 = x0 (measured),  x_{k+1} = F(x_k, u_k, p_k)          k = 0..N-1
+//!      lbu_k <= u_k <= ubu_k                                    k = 0..N-1
+//!      lbx_k <= x_k <= ubx_k                                    k = 1..N
+//!      lh_k  <= h(x_k, u_k, p_k) <= uh_k                        k = 0..N-1
+//! ```
+//!
+//! Each SQP iteration linearises around the plan `(x̄, ū)` and solves for the step
+//! `(dx, du)` the Gauss-Newton QP (Hessian `J' W J` with `J = [dy/dx dy/du]`, gradient
+//! `J' W (y - y_ref)`, dynamics `dx_{k+1} = A_k dx_k + B_k du_k + (F(x̄_k, ū_k) - x̄_{k+1})`,
+//! bounds shifted by the plan), then sets `x̄ <- x̄ + alpha dx`, `ū <- ū + alpha du`.
+//!
+//! The real-time split is acados's: [`SqpRti::prepare`] shifts the previous plan and
+//! builds the QP (everything that does not need the measured state), and
+//! [`SqpRti::feedback`] only embeds `dx_0 = x0 - x̄_0`, solves and returns `u_0`, so the
+//! feedback delay is one QP solve. [`SqpRti::step`] does both. With
+//! [`SqpSettings::max_iterations`] `> 1`, `feedback` continues with full SQP iterations
+//! (fixed step length, no line search) until the step is below the tolerance.
+//!
+//! Memory: everything (plan, data, QP, QP solution, workspaces) is allocated by
+//! [`SqpRti::new`]; `prepare`, `feedback` and `step` allocate nothing themselves (the
+//! QP backend must not either for the loop to be allocation-free; the Clarabel backend
+//! does allocate per solve).
+
+mod feedback;
+mod memory;
+mod prepare;
+mod settings;
+mod shift;
+mod soft;
+
+pub use feedback::Feedback;
+pub use settings::{ShiftMode, SqpSettings};
+pub use soft::{ConstraintRow, SoftConstraint};
+
+pub use crate::stats::{SqpStats, SqpStatus};
+
+use crate::error::{Error, What};
+use crate::integrator::DiscreteDynamics;
+use crate::model::OcpModel;
+use crate::qp::{OcpQp, QpDims, QpError, QpSolution, QpSolver};
+use memory::{SqpMemory, SqpWorkspace};
+
+/// The SQP-RTI solver for model `M`, discretised by `D`, with QP backend `Q`.
+///
+/// Construct once with [`SqpRti::new`], set parameters, references, weights and bounds
+/// with the setters (which check dimensions), then call [`SqpRti::step`] (or
+/// [`SqpRti::prepare`] and [`SqpRti::feedback`]) every sampling instant.
+pub struct SqpRti<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> {
+    model: M,
+    dynamics: D,
+    qp_solver: Q,
+    settings: SqpSettings,
+    soft: Vec<SoftConstraint>,
+    mem: SqpMemory,
+    ws: SqpWorkspace,
+    qp: OcpQp,
+    qp_sol: QpSolution,
+    stats: SqpStats,
+}
+
+impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
+    /// A solver over `horizon` intervals with the given soft constraints and settings.
+    ///
+    /// `make_qp` builds the QP backend for the QP this solver fills (its dimensions are
+    /// `qp.dims`: `ng_k = NH` for `k < N`, `ng_N = 0`, soft rows from `soft`). Allocates
+    /// all memory: the plan, the data of every stage, the QP and its solution and the
+    /// workspaces. Defaults: zero plan, parameters and references, identity weights,
+    /// no bounds. Fails on a zero horizon, bad settings, or a soft constraint that names
+    /// a non-existing component, has a negative penalty or is listed twice.
+    pub fn new(
+        model: M,
+        dynamics: D,
+        horizon: usize,
+        soft: &[SoftConstraint],
+        settings: SqpSettings,
+        make_qp: impl FnOnce(&OcpQp) -> Result<Q, QpError>,
+    ) -> Result<Self, Error> {
+        let (nx, nu, np, ny, nyn, nh) = (M::NX, M::NU, M::NP, M::NY, M::NYN, M::NH);
+        settings.validate()?;
+        if horizon == 0 {
+            return Err(Error::InvalidSetting {
+                name: "horizon",
+                reason: "must be at least 1",
+            });
+        }
+        for (j, s) in soft.iter().enumerate() {
+            s.validate(nx, nu, nh)?;
+            if soft[..j].iter().any(|t| t.row == s.row) {
+                return Err(Error::DuplicateSoft {
+                    what: s.row.kind(),
+                    index: s.row.index(),
+                });
+            }
+        }
+        let n = horizon;
+        let mut dims = QpDims::new(n, nx, nu);
+        for k in 0..n {
+            dims.ng[k] = nh;
+        }
+        for k in 0..=n {
+            dims.soft_idx[k] = soft
+                .iter()
+                .filter_map(|s| s.row.qp_row(k, n, nx, nu))
+                .collect();
+        }
+        let mut qp = OcpQp::new(dims)?;
+        for k in 0..=n {
+            let mut j = 0;
+            for s in soft {
+                if s.row.qp_row(k, n, nx, nu).is_some() {
+                    qp.zl[k][j] = s.l1_lower;
+                    qp.zu[k][j] = s.l1_upper;
+                    qp.zl2[k][j] = s.l2_lower;
+                    qp.zu2[k][j] = s.l2_upper;
+                    j += 1;
+                }
+            }
+        }
+        let qp_sol = QpSolution::new(&qp.dims);
+        let qp_solver = make_qp(&qp)?;
+        Ok(Self {
+            model,
+            dynamics,
+            qp_solver,
+            settings,
+            soft: soft.to_vec(),
+            mem: SqpMemory::new(n, nx, nu, np, ny, nyn, nh),
+            ws: SqpWorkspace::new(
+                nx,
+                nu,
+                ny,
+                nyn,
+                nh,
+                M::STAGE_RESIDUAL_JAC_X.nonzeros,
+                M::STAGE_RESIDUAL_JAC_U.nonzeros,
+                M::TERMINAL_RESIDUAL_JAC_X.nonzeros,
+            ),
+            qp,
+            qp_sol,
+            stats: SqpStats::default(),
+        })
+    }
+
+    /// Horizon N (number of shooting intervals).
+    pub fn horizon(&self) -> usize {
+        self.mem.n
+    }
+
+    /// The model.
+    pub fn model(&self) -> &M {
+        &self.model
+    }
+
+    /// The discretisation.
+    pub fn dynamics(&self) -> &D {
+        &self.dynamics
+    }
+
+    /// The QP backend.
+    pub fn qp_solver(&self) -> &Q {
+        &self.qp_solver
+    }
+
+    /// The QP of the latest linearisation (in step variables `dx, du`).
+    pub fn qp(&self) -> &OcpQp {
+        &self.qp
+    }
+
+    /// The latest QP solution (step `dx, du`, multipliers, slacks).
+    pub fn qp_solution(&self) -> &QpSolution {
+        &self.qp_sol
+    }
+
+    /// The soft constraints given at construction.
+    pub fn soft_constraints(&self) -> &[SoftConstraint] {
+        &self.soft
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &SqpSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings (validated first; on error the old ones stay).
+    pub fn set_settings(&mut self, settings: SqpSettings) -> Result<(), Error> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// Timing and statistics of the latest `prepare` / `feedback`.
+    pub fn stats(&self) -> &SqpStats {
+        &self.stats
+    }
+
+    /// Planned state at stage `k` (`0..=N`), NX. After a successful `feedback` this is the
+    /// new plan; after a failed one, the previous (shifted) plan.
+    ///
+    /// Panics if `k > N` (an index bug, not data).
+    pub fn state_plan(&self, k: usize) -> &[f64] {
+        &self.mem.x[k * M::NX..(k + 1) * M::NX]
+    }
+
+    /// Planned input at stage `k` (`0..N`), NU. See [`Self::state_plan`].
+    ///
+    /// Panics if `k >= N` (an index bug, not data).
+    pub fn input_plan(&self, k: usize) -> &[f64] {
+        &self.mem.u[k * M::NU..(k + 1) * M::NU]
+    }
+
+    /// Sets the whole plan (the initial guess) to constant `x` and `u`.
+    pub fn initialize(&mut self, x: &[f64], u: &[f64]) -> Result<(), Error> {
+        check_vec("initial state guess", x, M::NX, 0, false)?;
+        check_vec("initial input guess", u, M::NU, 0, false)?;
+        for xk in self.mem.x.chunks_exact_mut(M::NX) {
+            xk.copy_from_slice(x);
+        }
+        for uk in self.mem.u.chunks_exact_mut(M::NU) {
+            uk.copy_from_slice(u);
+        }
+        self.invalidate_plan();
+        Ok(())
+    }
+
+    /// Sets the state guess of stage `k` (`0..=N`).
+    pub fn set_state_guess(&mut self, k: usize, x: &[f64]) -> Result<(), Error> {
+        check_stage("state guess", k, 0, self.mem.n)?;
+        check_vec("state guess", x, M::NX, k, false)?;
+        self.mem.x[k * M::NX..(k + 1) * M::NX].copy_from_slice(x);
+        self.invalidate_plan();
+        Ok(())
+    }
+
+    /// Sets the input guess of stage `k` (`0..N`).
+    pub fn set_input_guess(&mut self, k: usize, u: &[f64]) -> Result<(), Error> {
+        check_stage("input guess", k, 0, self.mem.n - 1)?;
+        check_vec("input guess", u, M::NU, k, false)?;
+        self.mem.u[k * M::NU..(k + 1) * M::NU].copy_from_slice(u);
+        self.invalidate_plan();
+        Ok(())
+    }
+
+    /// Sets the parameters `p_k` of stage `k` (`0..=N`; `p_N` enters the terminal
+    /// cost). Only the length is checked here: non-finite entries are reported by
+    /// `prepare` / `feedback`, which then refuse to run until they are replaced.
+    pub fn set_params(&mut self, k: usize, p: &[f64]) -> Result<(), Error> {
+        check_stage("parameters", k, 0, self.mem.n)?;
+        check_len("parameters", p, M::NP)?;
+        self.mem.p[k * M::NP..(k + 1) * M::NP].copy_from_slice(p);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the same parameters at every stage `0..=N`.
+    pub fn set_params_all(&mut self, p: &[f64]) -> Result<(), Error> {
+        check_len("parameters", p, M::NP)?;
+        if M::NP > 0 {
+            for pk in self.mem.p.chunks_exact_mut(M::NP) {
+                pk.copy_from_slice(p);
+            }
+        }
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the stage reference `y_ref_k` (`k` in `0..N`, NY). Non-finite entries are
+    /// reported by `prepare` / `feedback` (see [`Self::set_params`]).
+    pub fn set_reference(&mut self, k: usize, y_ref: &[f64]) -> Result<(), Error> {
+        check_stage("y_ref", k, 0, self.mem.n - 1)?;
+        check_len("y_ref", y_ref, M::NY)?;
+        self.mem.y_ref[k * M::NY..(k + 1) * M::NY].copy_from_slice(y_ref);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the same stage reference at every stage `0..N`.
+    pub fn set_reference_all(&mut self, y_ref: &[f64]) -> Result<(), Error> {
+        check_len("y_ref", y_ref, M::NY)?;
+        for r in self.mem.y_ref.chunks_exact_mut(M::NY) {
+            r.copy_from_slice(y_ref);
+        }
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the terminal reference `yN_ref` (NYN).
+    pub fn set_terminal_reference(&mut self, y_ref: &[f64]) -> Result<(), Error> {
+        check_len("yN_ref", y_ref, M::NYN)?;
+        self.mem.y_ref_n.copy_from_slice(y_ref);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the full stage weight `W_k` (`k` in `0..N`; NY x NY, row-major, symmetric,
+    /// finite). It should be positive semi-definite for the Gauss-Newton Hessian to be.
+    pub fn set_weight(&mut self, k: usize, w: &[f64]) -> Result<(), Error> {
+        check_stage("W", k, 0, self.mem.n - 1)?;
+        check_weight("W", w, M::NY, k)?;
+        let m = M::NY * M::NY;
+        self.mem.w[k * m..(k + 1) * m].copy_from_slice(w);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets a diagonal stage weight `W_k = diag(w)` (NY entries, finite, >= 0).
+    pub fn set_weight_diag(&mut self, k: usize, w: &[f64]) -> Result<(), Error> {
+        check_stage("W", k, 0, self.mem.n - 1)?;
+        check_diag("W", w, M::NY, k)?;
+        let ny = M::NY;
+        let wk = &mut self.mem.w[k * ny * ny..(k + 1) * ny * ny];
+        fill_diag(wk, w);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the same diagonal weight at every stage `0..N`.
+    pub fn set_weight_diag_all(&mut self, w: &[f64]) -> Result<(), Error> {
+        check_diag("W", w, M::NY, 0)?;
+        let ny = M::NY;
+        if ny > 0 {
+            for wk in self.mem.w.chunks_exact_mut(ny * ny) {
+                fill_diag(wk, w);
+            }
+        }
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the full terminal weight `W_N` (NYN x NYN, row-major, symmetric, finite).
+    pub fn set_terminal_weight(&mut self, w: &[f64]) -> Result<(), Error> {
+        check_weight("W_N", w, M::NYN, self.mem.n)?;
+        self.mem.w_n.copy_from_slice(w);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets a diagonal terminal weight `W_N = diag(w)` (NYN entries, finite, >= 0).
+    pub fn set_terminal_weight_diag(&mut self, w: &[f64]) -> Result<(), Error> {
+        check_diag("W_N", w, M::NYN, self.mem.n)?;
+        fill_diag(&mut self.mem.w_n, w);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the state bounds of stage `k` (`1..=N`; `x_0` is fixed by the measurement).
+    /// Infinite entries mean unbounded; NaN or `lb > ub` is rejected.
+    pub fn set_state_bounds(&mut self, k: usize, lb: &[f64], ub: &[f64]) -> Result<(), Error> {
+        check_stage("state bounds", k, 1, self.mem.n)?;
+        check_bounds("state bounds", lb, ub, M::NX, k)?;
+        let r = k * M::NX..(k + 1) * M::NX;
+        self.mem.lbx[r.clone()].copy_from_slice(lb);
+        self.mem.ubx[r].copy_from_slice(ub);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the same state bounds at every stage `1..=N`.
+    pub fn set_state_bounds_all(&mut self, lb: &[f64], ub: &[f64]) -> Result<(), Error> {
+        for k in 1..=self.mem.n {
+            self.set_state_bounds(k, lb, ub)?;
+        }
+        Ok(())
+    }
+
+    /// Sets the input bounds of stage `k` (`0..N`). Infinite entries mean unbounded.
+    pub fn set_input_bounds(&mut self, k: usize, lb: &[f64], ub: &[f64]) -> Result<(), Error> {
+        check_stage("input bounds", k, 0, self.mem.n - 1)?;
+        check_bounds("input bounds", lb, ub, M::NU, k)?;
+        let r = k * M::NU..(k + 1) * M::NU;
+        self.mem.lbu[r.clone()].copy_from_slice(lb);
+        self.mem.ubu[r].copy_from_slice(ub);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the same input bounds at every stage `0..N`.
+    pub fn set_input_bounds_all(&mut self, lb: &[f64], ub: &[f64]) -> Result<(), Error> {
+        for k in 0..self.mem.n {
+            self.set_input_bounds(k, lb, ub)?;
+        }
+        Ok(())
+    }
+
+    /// Sets the bounds of the path constraints `h` at stage `k` (`0..N`).
+    pub fn set_path_bounds(&mut self, k: usize, lh: &[f64], uh: &[f64]) -> Result<(), Error> {
+        check_stage("path constraint bounds", k, 0, self.mem.n - 1)?;
+        check_bounds("path constraint bounds", lh, uh, M::NH, k)?;
+        let r = k * M::NH..(k + 1) * M::NH;
+        self.mem.lh[r.clone()].copy_from_slice(lh);
+        self.mem.uh[r].copy_from_slice(uh);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
+    /// Sets the same path-constraint bounds at every stage `0..N`.
+    pub fn set_path_bounds_all(&mut self, lh: &[f64], uh: &[f64]) -> Result<(), Error> {
+        for k in 0..self.mem.n {
+            self.set_path_bounds(k, lh, uh)?;
+        }
+        Ok(())
+    }
+
+    /// Marks the QP as stale and drops the QP warm start after the plan was replaced.
+    fn invalidate_plan(&mut self) {
+        self.mem.prepared = false;
+        self.mem.needs_shift = false;
+        self.mem.qp_warm = false;
+    }
+}
+
+/// Checks a slice length.
+fn check_len(what: What, v: &[f64], expected: usize) -> Result<(), Error> {
+    if v.len() != expected {
+        return Err(Error::DimensionMismatch {
+            what,
+            expected,
+            got: v.len(),
+        });
+    }
+    Ok(())
+}
+
+/// Checks a slice length and, unless `allow_inf`, that every entry is finite.
+pub(crate) fn check_vec(
+    what: What,
+    v: &[f64],
+    expected: usize,
+    stage: usize,
+    allow_inf: bool,
+) -> Result<(), Error> {
+    check_len(what, v, expected)?;
+    first_non_finite(what, v, stage, allow_inf)
+}
+
+/// The first entry that is NaN (or infinite unless `allow_inf`), as an error.
+pub(crate) fn first_non_finite(
+    what: What,
+    v: &[f64],
+    stage: usize,
+    allow_inf: bool,
+) -> Result<(), Error> {
+    match v
+        .iter()
+        .position(|e| e.is_nan() || (!allow_inf && e.is_infinite()))
+    {
+        Some(index) => Err(Error::NonFinite {
+            what,
+            stage,
+            index,
+            value: v[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Checks a stage index against `first..=last`.
+fn check_stage(what: What, stage: usize, first: usize, last: usize) -> Result<(), Error> {
+    if stage < first || stage > last {
+        return Err(Error::StageOutOfRange {
+            what,
+            stage,
+            first,
+            last,
+        });
+    }
+    Ok(())
+}
+
+/// Checks a full weight: size, finite, symmetric (to a relative 1e-12).
+fn check_weight(what: What, w: &[f64], m: usize, stage: usize) -> Result<(), Error> {
+    check_vec(what, w, m * m, stage, false)?;
+    for i in 0..m {
+        for j in 0..i {
+            let (a, b) = (w[i * m + j], w[j * m + i]);
+            if (a - b).abs() > 1e-12 * a.abs().max(b.abs()).max(1.0) {
+                return Err(Error::AsymmetricWeight {
+                    what,
+                    stage,
+                    row: i,
+                    col: j,
+                    a,
+                    b,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Checks a diagonal weight: size, finite, non-negative.
+fn check_diag(what: What, w: &[f64], m: usize, stage: usize) -> Result<(), Error> {
+    check_vec(what, w, m, stage, false)?;
+    if let Some(index) = w.iter().position(|&v| v < 0.0) {
+        return Err(Error::Negative {
+            what,
+            stage,
+            index,
+            value: w[index],
+        });
+    }
+    Ok(())
+}
+
+/// Checks a pair of bound vectors: sizes, no NaN, `lb <= ub`.
+fn check_bounds(what: What, lb: &[f64], ub: &[f64], m: usize, stage: usize) -> Result<(), Error> {
+    check_vec(what, lb, m, stage, true)?;
+    check_vec(what, ub, m, stage, true)?;
+    for (index, (&lower, &upper)) in lb.iter().zip(ub).enumerate() {
+        if lower > upper || lower == f64::INFINITY || upper == f64::NEG_INFINITY {
+            return Err(Error::InvalidBounds {
+                what,
+                stage,
+                index,
+                lower,
+                upper,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Writes `diag(d)` into the row-major square matrix `w`.
+fn fill_diag(w: &mut [f64], d: &[f64]) {
+    let m = d.len();
+    w.fill(0.0);
+    for (i, &v) in d.iter().enumerate() {
+        w[i * m + i] = v;
+    }
+}

@@ -1,0 +1,182 @@
+//! Preparation phase: shift the previous plan, linearise around it, build the QP.
+
+use std::time::Instant;
+
+use super::{first_non_finite, ShiftMode, SqpRti};
+use crate::error::Error;
+use crate::integrator::DiscreteDynamics;
+use crate::model::OcpModel;
+use crate::qp::QpSolver;
+
+impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
+    /// Preparation phase: shifts the previous plan (per [`super::SqpSettings::shift`],
+    /// once per `feedback`) and builds the Gauss-Newton QP around it, everything that does
+    /// not need the measured state.
+    ///
+    /// Fails, changing nothing, if a parameter or reference is NaN or infinite (the
+    /// error names the entry). Allocates nothing.
+    pub fn prepare(&mut self) -> Result<(), Error> {
+        let t0 = Instant::now();
+        self.stats.time_linearization = 0.0;
+        self.check_data()?;
+        if self.mem.needs_shift && self.settings.shift == ShiftMode::Shift {
+            self.shift();
+        }
+        self.mem.needs_shift = false;
+        self.linearize();
+        self.stats.time_prepare = t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// The first non-finite parameter or reference, as an error.
+    pub(super) fn check_data(&self) -> Result<(), Error> {
+        let (n, np, ny) = (self.mem.n, M::NP, M::NY);
+        for k in 0..=n {
+            first_non_finite("parameter", &self.mem.p[k * np..(k + 1) * np], k, false)?;
+        }
+        for k in 0..n {
+            first_non_finite("y_ref", &self.mem.y_ref[k * ny..(k + 1) * ny], k, false)?;
+        }
+        first_non_finite("yN_ref", &self.mem.y_ref_n, n, false)
+    }
+
+    /// Builds the QP in step variables around the current plan; records the cost and
+    /// the dynamics defect in the stats.
+    // Index loops: the same index runs over several row-major and column-major blocks.
+    #[allow(clippy::needless_range_loop)]
+    pub(super) fn linearize(&mut self) {
+        let t0 = Instant::now();
+        let (n, nx, nu, np, ny, nyn, nh) = (self.mem.n, M::NX, M::NU, M::NP, M::NY, M::NYN, M::NH);
+        let nv = nx + nu;
+        let lm = self.settings.levenberg_marquardt;
+        let (mem, ws, qp) = (&self.mem, &mut self.ws, &mut self.qp);
+        let mut cost = 0.0;
+        let mut defect: f64 = 0.0;
+
+        for k in 0..n {
+            let x = &mem.x[k * nx..(k + 1) * nx];
+            let u = &mem.u[k * nu..(k + 1) * nu];
+            let p = &mem.p[k * np..(k + 1) * np];
+
+            // Dynamics: A_k, B_k and the defect b_k = F(x_k, u_k) - x_{k+1}.
+            self.dynamics.simulate_with_sensitivities(
+                &self.model,
+                x,
+                u,
+                p,
+                &mut ws.f,
+                &mut ws.jac_fx,
+                &mut ws.jac_fu,
+            );
+            let x_next = &mem.x[(k + 1) * nx..(k + 2) * nx];
+            let (a, b, b_off) = (&mut qp.a[k], &mut qp.b[k], &mut qp.b_offset[k]);
+            for i in 0..nx {
+                for j in 0..nx {
+                    a[(i, j)] = ws.jac_fx[i * nx + j];
+                }
+                for j in 0..nu {
+                    b[(i, j)] = ws.jac_fu[i * nu + j];
+                }
+                let d = ws.f[i] - x_next[i];
+                b_off[i] = d;
+                defect = defect.max(d.abs());
+            }
+
+            // Gauss-Newton cost of the stage residual.
+            self.model.stage_residual_jacobian(
+                x,
+                u,
+                p,
+                &mut ws.res[..ny],
+                &mut ws.jac_yx[..ny * nx],
+                &mut ws.jac_yu[..ny * nu],
+            );
+            let y_ref = &mem.y_ref[k * ny..(k + 1) * ny];
+            for (r, yr) in ws.res[..ny].iter_mut().zip(y_ref) {
+                *r -= yr;
+            }
+            for &(r, c) in M::STAGE_RESIDUAL_JAC_X.nonzeros {
+                ws.jac_y[r * nv + c] = ws.jac_yx[r * nx + c];
+            }
+            for &(r, c) in M::STAGE_RESIDUAL_JAC_U.nonzeros {
+                ws.jac_y[r * nv + nx + c] = ws.jac_yu[r * nu + c];
+            }
+            cost += ws.gauss_newton(ny, nv, &mem.w[k * ny * ny..(k + 1) * ny * ny], false);
+            let (qh, rh, sc) = (&mut qp.q_hess[k], &mut qp.r_hess[k], &mut qp.s_cross[k]);
+            for i in 0..nx {
+                for j in 0..nx {
+                    qh[(i, j)] = ws.hess[i * nv + j];
+                }
+                qh[(i, i)] += lm;
+                qp.q_grad[k][i] = ws.grad[i];
+            }
+            for i in 0..nu {
+                for j in 0..nx {
+                    sc[(i, j)] = ws.hess[(nx + i) * nv + j];
+                }
+                for j in 0..nu {
+                    rh[(i, j)] = ws.hess[(nx + i) * nv + nx + j];
+                }
+                rh[(i, i)] += lm;
+                qp.r_grad[k][i] = ws.grad[nx + i];
+            }
+
+            // Bounds in step variables.
+            for i in 0..nu {
+                qp.lbu[k][i] = mem.lbu[k * nu + i] - u[i];
+                qp.ubu[k][i] = mem.ubu[k * nu + i] - u[i];
+            }
+            if k > 0 {
+                for i in 0..nx {
+                    qp.lbx[k][i] = mem.lbx[k * nx + i] - x[i];
+                    qp.ubx[k][i] = mem.ubx[k * nx + i] - x[i];
+                }
+            }
+
+            // Path constraints, linearised.
+            if nh > 0 {
+                self.model
+                    .constraints_jacobian(x, u, p, &mut ws.h, &mut ws.jac_hx, &mut ws.jac_hu);
+                let (c, d) = (&mut qp.c[k], &mut qp.d[k]);
+                for i in 0..nh {
+                    for j in 0..nx {
+                        c[(i, j)] = ws.jac_hx[i * nx + j];
+                    }
+                    for j in 0..nu {
+                        d[(i, j)] = ws.jac_hu[i * nu + j];
+                    }
+                    qp.lg[k][i] = mem.lh[k * nh + i] - ws.h[i];
+                    qp.ug[k][i] = mem.uh[k * nh + i] - ws.h[i];
+                }
+            }
+        }
+
+        // Terminal stage.
+        let x = &mem.x[n * nx..(n + 1) * nx];
+        let p = &mem.p[n * np..(n + 1) * np];
+        self.model
+            .terminal_residual_jacobian(x, p, &mut ws.res[..nyn], &mut ws.jac_yx[..nyn * nx]);
+        for (r, yr) in ws.res[..nyn].iter_mut().zip(&mem.y_ref_n) {
+            *r -= yr;
+        }
+        for &(r, c) in M::TERMINAL_RESIDUAL_JAC_X.nonzeros {
+            ws.jac_y[r * nx + c] = ws.jac_yx[r * nx + c];
+        }
+        cost += ws.gauss_newton(nyn, nx, &mem.w_n, true);
+        let qh = &mut qp.q_hess[n];
+        for i in 0..nx {
+            for j in 0..nx {
+                qh[(i, j)] = ws.hess[i * nx + j];
+            }
+            qh[(i, i)] += lm;
+            qp.q_grad[n][i] = ws.grad[i];
+            qp.lbx[n][i] = mem.lbx[n * nx + i] - x[i];
+            qp.ubx[n][i] = mem.ubx[n * nx + i] - x[i];
+        }
+
+        self.stats.cost = cost;
+        self.stats.dynamics_defect = defect;
+        self.mem.prepared = true;
+        self.stats.time_linearization += t0.elapsed().as_secs_f64();
+    }
+}
