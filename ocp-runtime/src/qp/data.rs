@@ -65,7 +65,9 @@ impl QpDims {
     /// Checks sizes and soft indices.
     pub fn validate(&self) -> Result<(), QpError> {
         if self.n == 0 {
-            return Err(QpError::InvalidDimension("horizon N must be at least 1".into()));
+            return Err(QpError::InvalidDimension(
+                "horizon N must be at least 1".into(),
+            ));
         }
         if self.nx == 0 {
             return Err(QpError::InvalidDimension("nx must be at least 1".into()));
@@ -189,7 +191,9 @@ impl OcpQp {
             lbx: vec![DVector::from_element(nx, -inf); n + 1],
             ubx: vec![DVector::from_element(nx, inf); n + 1],
             c: (0..=n).map(|k| DMatrix::zeros(ng[k], nx)).collect(),
-            d: (0..=n).map(|k| DMatrix::zeros(ng[k], dims.nu_at(k))).collect(),
+            d: (0..=n)
+                .map(|k| DMatrix::zeros(ng[k], dims.nu_at(k)))
+                .collect(),
             lg: per_stage_vec(&|k| ng[k], n + 1, -inf),
             ug: per_stage_vec(&|k| ng[k], n + 1, inf),
             zl: per_stage_vec(&|k| ns[k], n + 1, 0.0),
@@ -245,9 +249,9 @@ impl OcpQp {
     /// Bounds may be infinite; every other number must be finite.
     pub fn first_bad_entry(&self) -> Option<String> {
         fn vec_bad(name: &str, k: usize, v: &DVector<f64>, allow_inf: bool) -> Option<String> {
-            v.iter().position(|e| e.is_nan() || (!allow_inf && e.is_infinite())).map(|i| {
-                format!("{name}[{k}][{i}] = {}", v[i])
-            })
+            v.iter()
+                .position(|e| e.is_nan() || (!allow_inf && e.is_infinite()))
+                .map(|i| format!("{name}[{k}][{i}] = {}", v[i]))
         }
         fn mat_bad(name: &str, k: usize, m: &DMatrix<f64>) -> Option<String> {
             for i in 0..m.nrows() {
@@ -337,8 +341,16 @@ impl QpSolution {
             pi: vec![DVector::zeros(nx); n],
             lam_lower: (0..=n).map(|k| DVector::zeros(dims.rows_at(k))).collect(),
             lam_upper: (0..=n).map(|k| DVector::zeros(dims.rows_at(k))).collect(),
-            sl: dims.soft_idx.iter().map(|s| DVector::zeros(s.len())).collect(),
-            su: dims.soft_idx.iter().map(|s| DVector::zeros(s.len())).collect(),
+            sl: dims
+                .soft_idx
+                .iter()
+                .map(|s| DVector::zeros(s.len()))
+                .collect(),
+            su: dims
+                .soft_idx
+                .iter()
+                .map(|s| DVector::zeros(s.len()))
+                .collect(),
         }
     }
 

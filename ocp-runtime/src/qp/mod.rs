@@ -19,9 +19,13 @@
 //!
 //! All memory is allocated by [`OcpQp::new`]; the data are then updated in place.
 
+pub mod clarabel;
 mod data;
+pub mod residuals;
 
+pub use clarabel::{ClarabelQp, ClarabelSettings};
 pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus};
+pub use residuals::{kkt_residuals, KktResiduals};
 
 /// A solver for [`OcpQp`]: constructed once for given dimensions, then called repeatedly.
 pub trait QpSolver {
