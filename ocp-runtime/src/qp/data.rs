@@ -219,19 +219,33 @@ impl OcpQp {
     }
 
     /// Cost of a primal point (without constant terms), slack costs included.
+    ///
+    /// Allocation-free (plain loops over the column-major data), so a control loop may call it.
     pub fn objective(&self, sol: &QpSolution) -> f64 {
+        fn quad(m: &DMatrix<f64>, y: &DVector<f64>, x: &DVector<f64>) -> f64 {
+            // y' M x
+            let mut s = 0.0;
+            for j in 0..m.ncols() {
+                let mut c = 0.0;
+                for i in 0..m.nrows() {
+                    c += m[(i, j)] * y[i];
+                }
+                s += c * x[j];
+            }
+            s
+        }
         let n = self.dims.n;
         let mut obj = 0.0;
         for k in 0..n {
             let (x, u) = (&sol.x[k], &sol.u[k]);
-            obj += 0.5 * x.dot(&(&self.q_hess[k] * x))
-                + 0.5 * u.dot(&(&self.r_hess[k] * u))
-                + u.dot(&(&self.s_cross[k] * x))
+            obj += 0.5 * quad(&self.q_hess[k], x, x)
+                + 0.5 * quad(&self.r_hess[k], u, u)
+                + quad(&self.s_cross[k], u, x)
                 + self.q_grad[k].dot(x)
                 + self.r_grad[k].dot(u);
         }
         let x = &sol.x[n];
-        obj += 0.5 * x.dot(&(&self.q_hess[n] * x)) + self.q_grad[n].dot(x);
+        obj += 0.5 * quad(&self.q_hess[n], x, x) + self.q_grad[n].dot(x);
         for k in 0..=n {
             let (sl, su) = (&sol.sl[k], &sol.su[k]);
             for j in 0..sl.len() {

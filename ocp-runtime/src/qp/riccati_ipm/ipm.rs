@@ -1,0 +1,453 @@
+//! The primal-dual interior-point loop: starting point, Mehrotra predictor-corrector,
+//! condensing of the constraint barrier terms, step length and update.
+//!
+//! Per constraint side with `c(v) = a'v - beta` (`a = row`, `beta = lb` for the lower
+//! side; `a = -row`, `beta = -ub` for the upper) and residuals as in `residuals.rs`, the
+//! Newton equations for `t, lam` (and, on soft rows, `sig, nu`) are eliminated:
+//!
+//! ```text
+//! d = lam / t,  w = Z2 + d + nu / sig,  rho = -r_s - (r_m + lam r_c) / t - r_mn / sig
+//! d_eff = d (Z2 + nu / sig) / w          (hard rows: d_eff = d)
+//! gamma = (r_m + lam r_c) / t + d rho / w (hard rows: gamma = (r_m + lam r_c) / t)
+//! H~ = H + sum a d_eff a',   g~ = r_z + sum a gamma
+//! ```
+//!
+//! and recovered after the Riccati solve as `dsig = (rho - d a'dv) / w`,
+//! `dt = a'dv + dsig + r_c`, `dlam = -(r_m + lam dt) / t`, `dnu = -(r_mn + nu dsig) / sig`.
+//! A side without a bound (infinite, or a state bound of stage 0) is masked: no `t, lam`;
+//! its soft slack, if any, keeps only `Z2 sig + z - nu = 0`.
+
+// Index loops mirror the notation above.
+#![allow(clippy::needless_range_loop)]
+
+use super::residuals::{self, ResNorms};
+use super::riccati;
+use super::settings::IpmSettings;
+use super::workspace::{SideWs, Workspace, HARD};
+use crate::qp::{QpSolution, QpStatus};
+
+/// Outcome of the loop.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LoopResult {
+    pub(crate) status: QpStatus,
+    pub(crate) iterations: usize,
+    pub(crate) res: ResNorms,
+}
+
+/// Starting point. Cold: `v = 0` (`x_0` fixed), `pi = 0`, `t = max(c(v) + sig, t_min)`,
+/// `lam = mu0 / t`, soft slacks `sig = max(t_min, -c(v) + t_min)`, `nu = mu0 / sig`.
+/// Warm: `v, pi, lam, sig` from `sol`, then pushed into the interior: every slack at
+/// least `sqrt(mu_warm)` and every multiplier at least `mu_warm / slack`.
+pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &IpmSettings) {
+    let n = ws.stages.len() - 1;
+    let (t_floor, mu) = if warm {
+        (s.mu_warm.sqrt(), s.mu_warm)
+    } else {
+        (s.t_min_init, s.mu0)
+    };
+    for k in 0..=n {
+        let st = &mut ws.stages[k];
+        let nu = st.nu;
+        if warm {
+            st.v[..nu].copy_from_slice(sol.u.get(k).map_or(&[][..], |u| u.as_slice()));
+            if k > 0 {
+                st.v[nu..].copy_from_slice(sol.x[k].as_slice());
+            }
+            if k < n {
+                st.pi.copy_from_slice(sol.pi[k].as_slice());
+            }
+        } else {
+            st.v[..nu].fill(0.0);
+            if k > 0 {
+                st.v[nu..].fill(0.0);
+            }
+            st.pi.fill(0.0);
+        }
+        for i in 0..st.nc {
+            st.row[i] = st.row_value(i, &st.v);
+        }
+        for upper in [false, true] {
+            let side = if upper { &mut st.up } else { &mut st.lo };
+            let lam_prev = if upper {
+                &sol.lam_upper[k]
+            } else {
+                &sol.lam_lower[k]
+            };
+            let sig_prev = if upper { &sol.su[k] } else { &sol.sl[k] };
+            for i in 0..st.nc {
+                let js = st.soft_of_row[i];
+                let c = if upper {
+                    side.bound[i] - st.row[i]
+                } else {
+                    st.row[i] - side.bound[i]
+                };
+                if js != HARD {
+                    let sig = if warm && sig_prev[js].is_finite() {
+                        sig_prev[js].max(t_floor)
+                    } else if side.active[i] {
+                        t_floor.max(t_floor - c)
+                    } else {
+                        t_floor
+                    };
+                    side.sig[js] = sig;
+                    side.nu[js] = mu / sig;
+                }
+                if !side.active[i] {
+                    side.t[i] = 1.0;
+                    side.lam[i] = 0.0;
+                    continue;
+                }
+                let sig = if js == HARD { 0.0 } else { side.sig[js] };
+                let t = (c + sig).max(t_floor);
+                side.t[i] = t;
+                let lam0 = mu / t;
+                side.lam[i] = if warm && lam_prev[i].is_finite() {
+                    lam_prev[i].max(lam0)
+                } else {
+                    lam0
+                };
+            }
+        }
+    }
+}
+
+/// Condensed Hessian terms of one side (sets `d_eff` and the soft `w`).
+fn side_weights(side: &mut SideWs, soft_of_row: &[usize], z2: &[f64]) {
+    for i in 0..side.active.len() {
+        let js = soft_of_row[i];
+        let d = if side.active[i] {
+            side.lam[i] / side.t[i]
+        } else {
+            0.0
+        };
+        if js == HARD {
+            side.d_eff[i] = d;
+        } else {
+            let rest = z2[js] + side.nu[js] / side.sig[js];
+            let w = d + rest;
+            side.w[js] = w;
+            side.d_eff[i] = if d == 0.0 { 0.0 } else { d * rest / w };
+        }
+    }
+}
+
+/// Builds `H~_k` in every stage's factor buffer.
+fn assemble_hessians(ws: &mut Workspace) {
+    for st in ws.stages.iter_mut() {
+        side_weights(&mut st.lo, &st.soft_of_row, &st.zl2);
+        side_weights(&mut st.up, &st.soft_of_row, &st.zu2);
+        let nv = st.nv;
+        st.h.copy_from_slice(&st.rsq);
+        for i in 0..st.nc {
+            let d = st.lo.d_eff[i] + st.up.d_eff[i];
+            if d == 0.0 {
+                continue;
+            }
+            if i < nv {
+                st.h[i * nv + i] += d;
+            } else {
+                let r = i - nv;
+                let row = &st.dc[r * nv..(r + 1) * nv];
+                for j in 0..nv {
+                    let c = d * row[j];
+                    if c == 0.0 {
+                        continue;
+                    }
+                    for l in j..nv {
+                        st.h[j * nv + l] += c * row[l];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The condensed right-hand-side term of one side (sets `gam` and the soft `rho`).
+fn side_rhs(side: &mut SideWs, soft_of_row: &[usize]) {
+    for i in 0..side.active.len() {
+        let js = soft_of_row[i];
+        let (base, d) = if side.active[i] {
+            let t = side.t[i];
+            (
+                (side.r_m[i] + side.lam[i] * side.r_c[i]) / t,
+                side.lam[i] / t,
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        if js == HARD {
+            side.gam[i] = base;
+        } else {
+            let rho = -side.r_s[js] - base - side.r_mn[js] / side.sig[js];
+            side.rho[js] = rho;
+            side.gam[i] = base + d * rho / side.w[js];
+        }
+    }
+}
+
+/// Builds `g~_k = r_z + sum a gamma` in every stage.
+fn assemble_rhs(ws: &mut Workspace) {
+    for st in ws.stages.iter_mut() {
+        side_rhs(&mut st.lo, &st.soft_of_row);
+        side_rhs(&mut st.up, &st.soft_of_row);
+        let nv = st.nv;
+        st.g.copy_from_slice(&st.r_z);
+        for i in 0..st.nc {
+            let m = st.lo.gam[i] - st.up.gam[i];
+            if m == 0.0 {
+                continue;
+            }
+            if i < nv {
+                st.g[i] += m;
+            } else {
+                let r = i - nv;
+                for j in 0..nv {
+                    st.g[j] += st.dc[r * nv + j] * m;
+                }
+            }
+        }
+    }
+}
+
+/// Recovers the slack and multiplier directions of one side; `adv` is `a'dv` per row
+/// (`drow` for the lower side, `-drow` for the upper, passed as `sign`).
+fn side_directions(side: &mut SideWs, soft_of_row: &[usize], drow: &[f64], sign: f64) {
+    for i in 0..side.active.len() {
+        let js = soft_of_row[i];
+        let adv = sign * drow[i];
+        let (d, active) = if side.active[i] {
+            (side.lam[i] / side.t[i], true)
+        } else {
+            (0.0, false)
+        };
+        let dsig = if js == HARD {
+            0.0
+        } else {
+            let ds = (side.rho[js] - d * adv) / side.w[js];
+            side.dsig[js] = ds;
+            side.dnu[js] = -(side.r_mn[js] + side.nu[js] * ds) / side.sig[js];
+            ds
+        };
+        if active {
+            let dt = adv + dsig + side.r_c[i];
+            side.dt[i] = dt;
+            side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) / side.t[i];
+        } else {
+            side.dt[i] = 0.0;
+            side.dlam[i] = 0.0;
+        }
+    }
+}
+
+fn directions(ws: &mut Workspace) {
+    for st in ws.stages.iter_mut() {
+        for i in 0..st.nc {
+            st.drow[i] = st.row_value(i, &st.dv);
+        }
+        side_directions(&mut st.lo, &st.soft_of_row, &st.drow, 1.0);
+        side_directions(&mut st.up, &st.soft_of_row, &st.drow, -1.0);
+    }
+}
+
+/// Largest `alpha <= 1` keeping `t, lam, sig, nu` nonnegative along the direction.
+fn max_step(ws: &Workspace) -> f64 {
+    let mut alpha = 1.0_f64;
+    let mut limit = |x: f64, dx: f64| {
+        if dx < 0.0 {
+            alpha = alpha.min(-x / dx);
+        }
+    };
+    for st in &ws.stages {
+        for side in [&st.lo, &st.up] {
+            for i in 0..st.nc {
+                if side.active[i] {
+                    limit(side.t[i], side.dt[i]);
+                    limit(side.lam[i], side.dlam[i]);
+                }
+            }
+            for j in 0..st.ns() {
+                limit(side.sig[j], side.dsig[j]);
+                limit(side.nu[j], side.dnu[j]);
+            }
+        }
+    }
+    alpha
+}
+
+/// Mean complementarity after a step `alpha` along the current direction.
+fn mu_after(ws: &Workspace, alpha: f64) -> f64 {
+    if ws.n_pairs == 0 {
+        return 0.0;
+    }
+    let mut s = 0.0;
+    for st in &ws.stages {
+        for side in [&st.lo, &st.up] {
+            for i in 0..st.nc {
+                if side.active[i] {
+                    s += (side.t[i] + alpha * side.dt[i]) * (side.lam[i] + alpha * side.dlam[i]);
+                }
+            }
+            for j in 0..st.ns() {
+                s += (side.sig[j] + alpha * side.dsig[j]) * (side.nu[j] + alpha * side.dnu[j]);
+            }
+        }
+    }
+    s / ws.n_pairs as f64
+}
+
+/// Sets the complementarity residuals: `lam t + corr - sigma mu`, where `corr` is the
+/// Mehrotra second-order term of the affine direction (when `corrector`).
+fn set_complementarity_rhs(ws: &mut Workspace, target: f64, corrector: bool) {
+    for st in ws.stages.iter_mut() {
+        let nc = st.nc;
+        let ns = st.ns();
+        for side in [&mut st.lo, &mut st.up] {
+            for i in 0..nc {
+                if side.active[i] {
+                    let corr = if corrector {
+                        side.dt[i] * side.dlam[i]
+                    } else {
+                        0.0
+                    };
+                    side.r_m[i] = side.lam[i] * side.t[i] + corr - target;
+                } else {
+                    side.r_m[i] = 0.0;
+                }
+            }
+            for j in 0..ns {
+                let corr = if corrector {
+                    side.dsig[j] * side.dnu[j]
+                } else {
+                    0.0
+                };
+                side.r_mn[j] = side.nu[j] * side.sig[j] + corr - target;
+            }
+        }
+    }
+}
+
+fn take_step(ws: &mut Workspace, alpha: f64) {
+    let n = ws.stages.len() - 1;
+    for (k, st) in ws.stages.iter_mut().enumerate() {
+        // x_0 is fixed: at stage 0 only u moves.
+        let len = if k == 0 { st.nu } else { st.nv };
+        for j in 0..len {
+            st.v[j] += alpha * st.dv[j];
+        }
+        if k < n {
+            for j in 0..st.nx {
+                st.pi[j] += alpha * st.dpi[j];
+            }
+        }
+        let nc = st.nc;
+        let ns = st.ns();
+        for side in [&mut st.lo, &mut st.up] {
+            for i in 0..nc {
+                if side.active[i] {
+                    side.t[i] += alpha * side.dt[i];
+                    side.lam[i] += alpha * side.dlam[i];
+                }
+            }
+            for j in 0..ns {
+                side.sig[j] += alpha * side.dsig[j];
+                side.nu[j] += alpha * side.dnu[j];
+            }
+        }
+    }
+}
+
+/// Runs the interior-point iterations on the loaded and initialised workspace.
+pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
+    let mut res = residuals::compute(ws);
+    for it in 0..s.max_iter {
+        if !res.is_finite() {
+            return LoopResult {
+                status: QpStatus::NumericalFailure,
+                iterations: it,
+                res,
+            };
+        }
+        if res.stationarity <= s.tol_stationarity
+            && res.equality <= s.tol_equality
+            && res.inequality <= s.tol_inequality
+            && res.mu <= s.tol_complementarity
+        {
+            return LoopResult {
+                status: QpStatus::Solved,
+                iterations: it,
+                res,
+            };
+        }
+        if res.max_multiplier >= s.infeasibility_lambda
+            && residuals::farkas(ws).certifies(s.infeasibility_tol)
+        {
+            return LoopResult {
+                status: QpStatus::PrimalInfeasible,
+                iterations: it,
+                res,
+            };
+        }
+        assemble_hessians(ws);
+        if riccati::factorize(ws, s.pivot_tol).is_err() {
+            return LoopResult {
+                status: QpStatus::NumericalFailure,
+                iterations: it,
+                res,
+            };
+        }
+        // Predictor (affine scaling).
+        set_complementarity_rhs(ws, 0.0, false);
+        assemble_rhs(ws);
+        riccati::solve(ws);
+        directions(ws);
+        let alpha_aff = max_step(ws);
+        let mu_aff = mu_after(ws, alpha_aff);
+        let sigma = if res.mu > 0.0 {
+            (mu_aff / res.mu).clamp(0.0, 1.0).powi(3)
+        } else {
+            0.0
+        };
+        // Corrector (centring plus second-order term).
+        set_complementarity_rhs(ws, sigma * res.mu, true);
+        assemble_rhs(ws);
+        riccati::solve(ws);
+        directions(ws);
+        let alpha = (s.fraction_to_boundary * max_step(ws)).min(1.0);
+        take_step(ws, alpha);
+        res = residuals::compute(ws);
+    }
+    let status = if res.is_finite() && residuals::farkas(ws).certifies(s.infeasibility_tol) {
+        QpStatus::PrimalInfeasible
+    } else if res.is_finite() {
+        QpStatus::MaxIterations
+    } else {
+        QpStatus::NumericalFailure
+    };
+    LoopResult {
+        status,
+        iterations: s.max_iter,
+        res,
+    }
+}
+
+/// Copies the iterate into `sol` (masked sides get zero multipliers).
+pub(crate) fn write_solution(ws: &Workspace, x0: &[f64], sol: &mut QpSolution) {
+    let n = ws.stages.len() - 1;
+    sol.x[0].as_mut_slice().copy_from_slice(x0);
+    for (k, st) in ws.stages.iter().enumerate() {
+        let nu = st.nu;
+        if k < n {
+            sol.u[k].as_mut_slice().copy_from_slice(&st.v[..nu]);
+            sol.pi[k].as_mut_slice().copy_from_slice(&st.pi);
+        }
+        if k > 0 {
+            sol.x[k].as_mut_slice().copy_from_slice(&st.v[nu..]);
+        }
+        for i in 0..st.nc {
+            sol.lam_lower[k][i] = if st.lo.active[i] { st.lo.lam[i] } else { 0.0 };
+            sol.lam_upper[k][i] = if st.up.active[i] { st.up.lam[i] } else { 0.0 };
+        }
+        sol.sl[k].as_mut_slice().copy_from_slice(&st.lo.sig);
+        sol.su[k].as_mut_slice().copy_from_slice(&st.up.sig);
+    }
+}

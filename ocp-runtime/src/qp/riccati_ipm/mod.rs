@@ -1,0 +1,126 @@
+//! Structured primal-dual interior-point solver for [`OcpQp`]: Mehrotra
+//! predictor-corrector, Newton systems solved by a backward Riccati recursion (HPIPM's
+//! approach).
+//!
+//! - [`settings`]: tolerances, iteration cap, starting-point parameters (documented defaults).
+//! - `workspace`: every buffer, sized once in [`RiccatiIpm::new`].
+//! - `kernels`: small dense and column-sparse kernels on those buffers.
+//! - `riccati`: factorisation and solve of the Newton system over the stages.
+//! - `ipm`: starting point, predictor-corrector loop, condensing of the bound, general and
+//!   soft constraints into the stage Hessians.
+//! - `residuals`: KKT residuals, termination and the Farkas infeasibility test.
+//!
+//! Cost per iteration: one factorisation (`O(N (nx + nu)^3)` dense, less with sparse
+//! `[B A]`) and two solves (`O(N (nx + nu)^2)`). No allocation after construction.
+//!
+//! Outcomes: [`QpStatus::Solved`] when all four residual norms are below their
+//! tolerances; [`QpStatus::PrimalInfeasible`] when the multipliers certify infeasibility
+//! (rule in `residuals`: multipliers above `infeasibility_lambda` whose constraint part of
+//! the Lagrangian is a positive constant to relative tolerance `infeasibility_tol`, tested
+//! every iteration once the multipliers are that large and once more at the iteration cap);
+//! [`QpStatus::NumericalFailure`] when a Cholesky pivot of `H_bar_uu` is not positive or an
+//! iterate becomes non-finite; [`QpStatus::NanInData`] when [`OcpQp::first_bad_entry`]
+//! finds a bad number (nothing is solved); otherwise [`QpStatus::MaxIterations`].
+//! Unbounded (dual infeasible) QPs are not detected: they end in `MaxIterations` or
+//! `NumericalFailure`.
+
+mod ipm;
+mod kernels;
+mod residuals;
+mod riccati;
+pub mod settings;
+mod workspace;
+
+pub use settings::{IpmSettings, IpmSettingsError};
+
+use super::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+use workspace::Workspace;
+
+/// Error constructing a [`RiccatiIpm`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IpmError {
+    /// The QP dimensions are invalid.
+    #[error(transparent)]
+    Dims(#[from] QpError),
+    /// A setting is out of range.
+    #[error(transparent)]
+    Settings(#[from] IpmSettingsError),
+}
+
+/// The Riccati interior-point QP solver (see the module docs).
+#[derive(Debug, Clone)]
+pub struct RiccatiIpm {
+    dims: QpDims,
+    settings: IpmSettings,
+    ws: Workspace,
+}
+
+impl RiccatiIpm {
+    /// Allocates all memory for QPs of dimensions `dims`. This is the only allocation:
+    /// per stage the factor `(nu + nx)^2`, the full `P_k` (`nx^2`), the sparse `[B A]`
+    /// (dense capacity), the general rows, and `O(nu + nx + rows)` vectors.
+    pub fn new(dims: &QpDims, settings: IpmSettings) -> Result<Self, IpmError> {
+        dims.validate()?;
+        settings.validate()?;
+        Ok(Self {
+            dims: dims.clone(),
+            settings,
+            ws: Workspace::new(dims),
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &IpmSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings after validating them.
+    pub fn set_settings(&mut self, settings: IpmSettings) -> Result<(), IpmSettingsError> {
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// The dimensions the solver was built for.
+    pub fn dims(&self) -> &QpDims {
+        &self.dims
+    }
+}
+
+/// Whether every number of `sol` is finite (a usable warm start).
+fn finite_solution(sol: &QpSolution) -> bool {
+    let all = |v: &[nalgebra::DVector<f64>]| v.iter().all(|x| x.iter().all(|e| e.is_finite()));
+    all(&sol.x)
+        && all(&sol.u)
+        && all(&sol.pi)
+        && all(&sol.lam_lower)
+        && all(&sol.lam_upper)
+        && all(&sol.sl)
+        && all(&sol.su)
+}
+
+impl QpSolver for RiccatiIpm {
+    fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo {
+        let start = std::time::Instant::now();
+        if qp.dims != self.dims || sol.x.len() != self.dims.n + 1 {
+            return QpInfo::failed(QpStatus::NumericalFailure);
+        }
+        if qp.first_bad_entry().is_some() {
+            return QpInfo::failed(QpStatus::NanInData);
+        }
+        let warm = warm_start && self.settings.warm_start && finite_solution(sol);
+        self.ws.load(qp);
+        ipm::initialize(&mut self.ws, sol, warm, &self.settings);
+        let out = ipm::run(&mut self.ws, &self.settings);
+        ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);
+        QpInfo {
+            status: out.status,
+            iterations: out.iterations,
+            objective: qp.objective(sol),
+            primal_residual: out.res.equality.max(out.res.inequality),
+            dual_residual: out.res.stationarity,
+            complementarity: out.res.mu,
+            solve_time: start.elapsed().as_secs_f64(),
+        }
+    }
+}

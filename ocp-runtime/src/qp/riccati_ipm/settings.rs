@@ -1,0 +1,139 @@
+//! Settings of the Riccati interior-point solver, with documented defaults and a validate step.
+
+/// A setting out of its allowed range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IpmSettingsError {
+    /// A tolerance or threshold is not a finite positive number.
+    #[error("setting `{name}` must be finite and > 0, got {value}")]
+    NotPositive {
+        /// Field name.
+        name: &'static str,
+        /// Value given.
+        value: f64,
+    },
+    /// The fraction-to-boundary factor is not in (0, 1).
+    #[error("setting `fraction_to_boundary` must lie in (0, 1), got {0}")]
+    FractionToBoundary(f64),
+    /// The iteration cap is zero.
+    #[error("setting `max_iter` must be at least 1")]
+    ZeroIterations,
+}
+
+/// Settings of [`RiccatiIpm`](super::RiccatiIpm).
+///
+/// Tolerances are absolute infinity norms, as in HPIPM: stationarity of the Lagrangian
+/// (`res_g`), dynamics defects (`res_b`), inequality residuals (`res_d`) and the mean
+/// complementarity product (`res_m`, i.e. `mu`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct IpmSettings {
+    /// Iteration cap. Default 50.
+    pub max_iter: usize,
+    /// Stationarity tolerance. Default 1e-6.
+    pub tol_stationarity: f64,
+    /// Dynamics (equality) tolerance. Default 1e-6.
+    pub tol_equality: f64,
+    /// Inequality residual tolerance. Default 1e-6.
+    pub tol_inequality: f64,
+    /// Complementarity tolerance on the mean of `lam * t`. Default 1e-6.
+    pub tol_complementarity: f64,
+    /// Initial barrier parameter of a cold start: multipliers start at `mu0 / t`.
+    /// Default 1.0.
+    pub mu0: f64,
+    /// Barrier parameter a warm start is pushed to: slacks and multipliers of the
+    /// previous solution are raised so that every product is at least `mu_warm`.
+    /// Default 1e-3.
+    pub mu_warm: f64,
+    /// Smallest constraint slack `t` (and soft slack) of a cold starting point. Default 1.0:
+    /// with smaller values a start far outside the bounds gets huge multipliers and stalls.
+    pub t_min_init: f64,
+    /// Whether `solve(.., warm_start = true)` really warm starts from the given solution.
+    /// Default `true`; with `false` every solve is a cold start.
+    pub warm_start: bool,
+    /// Fraction-to-boundary factor of the step length (HPIPM's `alpha_min` analogue).
+    /// Default 0.995.
+    pub fraction_to_boundary: f64,
+    /// Multiplier size above which the Farkas infeasibility test is run. Default 1e6.
+    pub infeasibility_lambda: f64,
+    /// Relative tolerance of the Farkas certificate. Default 1e-6.
+    pub infeasibility_tol: f64,
+    /// Smallest accepted Cholesky pivot, relative to the largest diagonal entry of its
+    /// block: a smaller pivot is a numerical failure. Default 1e-13.
+    pub pivot_tol: f64,
+}
+
+impl Default for IpmSettings {
+    fn default() -> Self {
+        Self {
+            max_iter: 50,
+            tol_stationarity: 1e-6,
+            tol_equality: 1e-6,
+            tol_inequality: 1e-6,
+            tol_complementarity: 1e-6,
+            mu0: 1.0,
+            mu_warm: 1e-3,
+            t_min_init: 1.0,
+            warm_start: true,
+            fraction_to_boundary: 0.995,
+            infeasibility_lambda: 1e6,
+            infeasibility_tol: 1e-6,
+            pivot_tol: 1e-13,
+        }
+    }
+}
+
+impl IpmSettings {
+    /// Checks that every setting is in its allowed range.
+    pub fn validate(&self) -> Result<(), IpmSettingsError> {
+        if self.max_iter == 0 {
+            return Err(IpmSettingsError::ZeroIterations);
+        }
+        let positive = [
+            ("tol_stationarity", self.tol_stationarity),
+            ("tol_equality", self.tol_equality),
+            ("tol_inequality", self.tol_inequality),
+            ("tol_complementarity", self.tol_complementarity),
+            ("mu0", self.mu0),
+            ("mu_warm", self.mu_warm),
+            ("t_min_init", self.t_min_init),
+            ("infeasibility_lambda", self.infeasibility_lambda),
+            ("infeasibility_tol", self.infeasibility_tol),
+            ("pivot_tol", self.pivot_tol),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(IpmSettingsError::NotPositive { name, value });
+            }
+        }
+        let f = self.fraction_to_boundary;
+        if !(f > 0.0 && f < 1.0) {
+            return Err(IpmSettingsError::FractionToBoundary(f));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_validate_and_bad_values_are_named() {
+        assert_eq!(IpmSettings::default().validate(), Ok(()));
+        let s = IpmSettings {
+            tol_equality: -1.0,
+            ..IpmSettings::default()
+        };
+        let e = s.validate().unwrap_err();
+        assert!(e.to_string().contains("tol_equality"), "{e}");
+        let s = IpmSettings {
+            fraction_to_boundary: 1.0,
+            ..IpmSettings::default()
+        };
+        assert_eq!(s.validate(), Err(IpmSettingsError::FractionToBoundary(1.0)));
+        let s = IpmSettings {
+            max_iter: 0,
+            ..IpmSettings::default()
+        };
+        assert_eq!(s.validate(), Err(IpmSettingsError::ZeroIterations));
+    }
+}

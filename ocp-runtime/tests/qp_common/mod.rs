@@ -1,0 +1,229 @@
+//! Random OCP QPs for the solver tests: seeded, feasible by construction unless asked
+//! otherwise.
+//!
+//! A reference trajectory `(x*, u*)` is simulated first; every finite bound is placed
+//! around it (`lb <= g(x*, u*) <= ub`), so the QP is feasible. Gradients pull the optimum
+//! away from `x*`, which makes random subsets of the bounds active. Kinds:
+//! - `Regular`: bounds of width 0.1..2 around the reference, about half of them finite.
+//! - `Degenerate`: singular state Hessians (Q = 0 on some stages), duplicated rows (a
+//!   general row equal to an input bound), lower = upper bounds (equalities written as
+//!   two inequalities).
+//! - `NearlyInfeasible`: many bounds of width 1e-4 around the reference.
+//! - `Infeasible`: hard, finite input bounds and a state bound of stage 1 out of reach.
+#![allow(dead_code, clippy::needless_range_loop)]
+
+use nalgebra::{DMatrix, DVector};
+use ocp_runtime::qp::{OcpQp, QpDims};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Which family of QP to draw.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Regular,
+    Degenerate,
+    NearlyInfeasible,
+    Infeasible,
+}
+
+/// Shape of one random QP.
+#[derive(Debug, Clone, Copy)]
+pub struct Shape {
+    pub n: usize,
+    pub nx: usize,
+    pub nu: usize,
+    pub ng: usize,
+    pub soft: bool,
+    pub kind: Kind,
+    pub seed: u64,
+}
+
+fn randn(rng: &mut ChaCha8Rng) -> f64 {
+    // Sum of uniforms: cheap, symmetric, unit-ish variance.
+    (0..4).map(|_| rng.random::<f64>() - 0.5).sum::<f64>() * 1.7
+}
+
+fn mat(rng: &mut ChaCha8Rng, r: usize, c: usize, s: f64) -> DMatrix<f64> {
+    DMatrix::from_fn(r, c, |_, _| s * randn(rng))
+}
+
+fn vecr(rng: &mut ChaCha8Rng, r: usize, s: f64) -> DVector<f64> {
+    DVector::from_fn(r, |_, _| s * randn(rng))
+}
+
+/// Draws a QP of the given shape; also returns whether it is strictly convex (unique
+/// primal solution).
+pub fn random_qp(sh: &Shape) -> (OcpQp, bool) {
+    let mut rng = ChaCha8Rng::seed_from_u64(sh.seed);
+    let (n, nx, nu, ng) = (sh.n, sh.nx, sh.nu, sh.ng);
+    let mut dims = QpDims::new(n, nx, nu);
+    dims.ng = vec![ng; n + 1];
+    if sh.soft {
+        for k in 0..=n {
+            let rows = dims.rows_at(k);
+            let mut idx: Vec<usize> = (0..rows).filter(|_| rng.random::<f64>() < 0.3).collect();
+            if sh.kind == Kind::Infeasible && k <= 1 {
+                idx.retain(|&i| i >= dims.nu_at(k) + nx || k == 0 && i >= nu);
+                // Keep the input bounds of stage 0 and the state bounds of stage 1 hard.
+                if k == 0 {
+                    idx.retain(|&i| i >= nu);
+                }
+            }
+            dims.soft_idx[k] = idx;
+        }
+    }
+    let mut qp = OcpQp::new(dims.clone()).expect("valid dims");
+    let degenerate = sh.kind == Kind::Degenerate;
+    let mut strictly_convex = !degenerate;
+    qp.x0 = vecr(&mut rng, nx, 1.0);
+    for k in 0..n {
+        qp.a[k] = DMatrix::identity(nx, nx) * 0.9 + mat(&mut rng, nx, nx, 0.3 / (nx as f64).sqrt());
+        qp.b[k] = mat(&mut rng, nx, nu, 1.0 / (nu as f64).sqrt());
+        qp.b_offset[k] = vecr(&mut rng, nx, 0.1);
+    }
+    for k in 0..=n {
+        let nuk = dims.nu_at(k);
+        let nv = nx + nuk;
+        let g = mat(&mut rng, nv, nv, 1.0);
+        let mut h = &g * g.transpose() / nv as f64;
+        let singular_q = degenerate && rng.random::<f64>() < 0.5;
+        for i in 0..nv {
+            h[(i, i)] += if i < nuk {
+                0.1
+            } else if singular_q {
+                0.0
+            } else {
+                0.05
+            };
+        }
+        if singular_q {
+            // Zero the state block and the cross terms: Q_k = 0, S_k = 0.
+            for i in nuk..nv {
+                for j in 0..nv {
+                    h[(i, j)] = 0.0;
+                    h[(j, i)] = 0.0;
+                }
+            }
+        }
+        qp.q_hess[k] = h.view((nuk, nuk), (nx, nx)).into_owned();
+        qp.q_grad[k] = vecr(&mut rng, nx, 2.0);
+        if k < n {
+            qp.r_hess[k] = h.view((0, 0), (nuk, nuk)).into_owned();
+            qp.s_cross[k] = h.view((0, nuk), (nuk, nx)).into_owned();
+            qp.r_grad[k] = vecr(&mut rng, nu, 2.0);
+        }
+        qp.c[k] = mat(&mut rng, ng, nx, 1.0 / (nx as f64).sqrt());
+        if nuk > 0 {
+            qp.d[k] = mat(&mut rng, ng, nuk, 1.0 / (nuk as f64).sqrt());
+        }
+        if degenerate && ng > 0 && nuk > 0 {
+            // General row 0 duplicates the bound on u_0.
+            qp.c[k].row_mut(0).fill(0.0);
+            qp.d[k].row_mut(0).fill(0.0);
+            qp.d[k][(0, 0)] = 1.0;
+        }
+    }
+    // Reference trajectory.
+    let mut xs = vec![qp.x0.clone()];
+    let mut us = Vec::new();
+    for k in 0..n {
+        let u = vecr(&mut rng, nu, 0.5);
+        let x = &qp.a[k] * &xs[k] + &qp.b[k] * &u + &qp.b_offset[k];
+        us.push(u);
+        xs.push(x);
+    }
+    let width = |rng: &mut ChaCha8Rng| match sh.kind {
+        Kind::NearlyInfeasible if rng.random::<f64>() < 0.6 => 1e-4,
+        _ => rng.random_range(0.1..2.0),
+    };
+    for k in 0..=n {
+        let nuk = dims.nu_at(k);
+        for i in 0..dims.rows_at(k) {
+            let gref = if i < nuk {
+                us[k][i]
+            } else if i < nuk + nx {
+                xs[k][i - nuk]
+            } else {
+                let r = i - nuk - nx;
+                let mut v = (qp.c[k].row(r) * &xs[k])[0];
+                if nuk > 0 {
+                    v += (qp.d[k].row(r) * &us[k])[0];
+                }
+                v
+            };
+            let p = rng.random::<f64>();
+            let (mut lb, mut ub) = (f64::NEG_INFINITY, f64::INFINITY);
+            if p < 0.35 {
+                lb = gref - width(&mut rng);
+                ub = gref + width(&mut rng);
+            } else if p < 0.5 {
+                lb = gref - width(&mut rng);
+            } else if p < 0.65 {
+                ub = gref + width(&mut rng);
+            }
+            if degenerate && rng.random::<f64>() < 0.1 {
+                lb = gref;
+                ub = gref;
+            }
+            set_row_bounds(&mut qp, k, i, lb, ub);
+        }
+        for j in 0..dims.soft_idx[k].len() {
+            qp.zl[k][j] = rng.random_range(0.1..10.0);
+            qp.zu[k][j] = rng.random_range(0.1..10.0);
+            qp.zl2[k][j] = if rng.random::<f64>() < 0.5 {
+                0.0
+            } else {
+                rng.random_range(0.1..5.0)
+            };
+            qp.zu2[k][j] = if rng.random::<f64>() < 0.5 {
+                0.0
+            } else {
+                rng.random_range(0.1..5.0)
+            };
+        }
+    }
+    if degenerate {
+        // L1-only soft rows make slacks non-unique at zero penalty margin; keep it simple.
+        strictly_convex = false;
+    }
+    if sh.kind == Kind::Infeasible {
+        let w = 0.3;
+        for i in 0..nu {
+            qp.lbu[0][i] = us[0][i] - w;
+            qp.ubu[0][i] = us[0][i] + w;
+        }
+        let reach: f64 = (0..nu).map(|j| qp.b[0][(0, j)].abs() * 2.0 * w).sum();
+        qp.lbx[1][0] = xs[1][0] + reach + 1.0;
+        qp.ubx[1][0] = f64::INFINITY;
+    }
+    (qp, strictly_convex)
+}
+
+/// Sets the bounds of constraint row `i` of stage `k` (HPIPM numbering).
+pub fn set_row_bounds(qp: &mut OcpQp, k: usize, i: usize, lb: f64, ub: f64) {
+    let nu = qp.dims.nu_at(k);
+    let nx = qp.dims.nx;
+    if i < nu {
+        qp.lbu[k][i] = lb;
+        qp.ubu[k][i] = ub;
+    } else if i < nu + nx {
+        qp.lbx[k][i - nu] = lb;
+        qp.ubx[k][i - nu] = ub;
+    } else {
+        qp.lg[k][i - nu - nx] = lb;
+        qp.ug[k][i - nu - nx] = ub;
+    }
+}
+
+/// Largest relative difference between two solutions' states and inputs.
+pub fn primal_rel_diff(a: &ocp_runtime::qp::QpSolution, b: &ocp_runtime::qp::QpSolution) -> f64 {
+    let mut scale = 1.0_f64;
+    let mut diff = 0.0_f64;
+    for (x, y) in a.x.iter().zip(&b.x).chain(a.u.iter().zip(&b.u)) {
+        for (p, q) in x.iter().zip(y.iter()) {
+            scale = scale.max(p.abs()).max(q.abs());
+            diff = diff.max((p - q).abs());
+        }
+    }
+    diff / scale
+}
