@@ -65,7 +65,9 @@ impl QpDims {
     /// Checks sizes and soft indices.
     pub fn validate(&self) -> Result<(), QpError> {
         if self.n == 0 {
-            return Err(QpError::InvalidDimension("horizon N must be at least 1".into()));
+            return Err(QpError::InvalidDimension(
+                "horizon N must be at least 1".into(),
+            ));
         }
         if self.nx == 0 {
             return Err(QpError::InvalidDimension("nx must be at least 1".into()));
@@ -189,7 +191,9 @@ impl OcpQp {
             lbx: vec![DVector::from_element(nx, -inf); n + 1],
             ubx: vec![DVector::from_element(nx, inf); n + 1],
             c: (0..=n).map(|k| DMatrix::zeros(ng[k], nx)).collect(),
-            d: (0..=n).map(|k| DMatrix::zeros(ng[k], dims.nu_at(k))).collect(),
+            d: (0..=n)
+                .map(|k| DMatrix::zeros(ng[k], dims.nu_at(k)))
+                .collect(),
             lg: per_stage_vec(&|k| ng[k], n + 1, -inf),
             ug: per_stage_vec(&|k| ng[k], n + 1, inf),
             zl: per_stage_vec(&|k| ns[k], n + 1, 0.0),
@@ -215,19 +219,33 @@ impl OcpQp {
     }
 
     /// Cost of a primal point (without constant terms), slack costs included.
+    ///
+    /// Allocation-free (plain loops over the column-major data), so a control loop may call it.
     pub fn objective(&self, sol: &QpSolution) -> f64 {
+        fn quad(m: &DMatrix<f64>, y: &DVector<f64>, x: &DVector<f64>) -> f64 {
+            // y' M x
+            let mut s = 0.0;
+            for j in 0..m.ncols() {
+                let mut c = 0.0;
+                for i in 0..m.nrows() {
+                    c += m[(i, j)] * y[i];
+                }
+                s += c * x[j];
+            }
+            s
+        }
         let n = self.dims.n;
         let mut obj = 0.0;
         for k in 0..n {
             let (x, u) = (&sol.x[k], &sol.u[k]);
-            obj += 0.5 * x.dot(&(&self.q_hess[k] * x))
-                + 0.5 * u.dot(&(&self.r_hess[k] * u))
-                + u.dot(&(&self.s_cross[k] * x))
+            obj += 0.5 * quad(&self.q_hess[k], x, x)
+                + 0.5 * quad(&self.r_hess[k], u, u)
+                + quad(&self.s_cross[k], u, x)
                 + self.q_grad[k].dot(x)
                 + self.r_grad[k].dot(u);
         }
         let x = &sol.x[n];
-        obj += 0.5 * x.dot(&(&self.q_hess[n] * x)) + self.q_grad[n].dot(x);
+        obj += 0.5 * quad(&self.q_hess[n], x, x) + self.q_grad[n].dot(x);
         for k in 0..=n {
             let (sl, su) = (&sol.sl[k], &sol.su[k]);
             for j in 0..sl.len() {
@@ -245,9 +263,9 @@ impl OcpQp {
     /// Bounds may be infinite; every other number must be finite.
     pub fn first_bad_entry(&self) -> Option<String> {
         fn vec_bad(name: &str, k: usize, v: &DVector<f64>, allow_inf: bool) -> Option<String> {
-            v.iter().position(|e| e.is_nan() || (!allow_inf && e.is_infinite())).map(|i| {
-                format!("{name}[{k}][{i}] = {}", v[i])
-            })
+            v.iter()
+                .position(|e| e.is_nan() || (!allow_inf && e.is_infinite()))
+                .map(|i| format!("{name}[{k}][{i}] = {}", v[i]))
         }
         fn mat_bad(name: &str, k: usize, m: &DMatrix<f64>) -> Option<String> {
             for i in 0..m.nrows() {
@@ -337,8 +355,16 @@ impl QpSolution {
             pi: vec![DVector::zeros(nx); n],
             lam_lower: (0..=n).map(|k| DVector::zeros(dims.rows_at(k))).collect(),
             lam_upper: (0..=n).map(|k| DVector::zeros(dims.rows_at(k))).collect(),
-            sl: dims.soft_idx.iter().map(|s| DVector::zeros(s.len())).collect(),
-            su: dims.soft_idx.iter().map(|s| DVector::zeros(s.len())).collect(),
+            sl: dims
+                .soft_idx
+                .iter()
+                .map(|s| DVector::zeros(s.len()))
+                .collect(),
+            su: dims
+                .soft_idx
+                .iter()
+                .map(|s| DVector::zeros(s.len()))
+                .collect(),
         }
     }
 
