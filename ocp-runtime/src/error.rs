@@ -118,4 +118,7 @@ pub enum Error {
     /// The QP could not be set up for these dimensions.
     #[error("QP setup: {0}")]
     Qp(#[from] QpError),
+    /// The QP backend could not be constructed (its own message).
+    #[error("QP backend: {0}")]
+    QpBackend(String),
 }

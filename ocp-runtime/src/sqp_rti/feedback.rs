@@ -56,9 +56,14 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                 *d = m - p;
             }
             let warm = self.settings.warm_start_qp && self.mem.qp_warm;
-            let info = self.qp_solver.solve(&self.qp, &mut self.qp_sol, warm);
+            let mut info = self.qp_solver.solve(&self.qp, &mut self.qp_sol, warm);
             time_qp += info.solve_time;
             qp_iterations += info.iterations;
+            if warm && self.settings.retry_cold_qp && info.status != QpStatus::Solved {
+                info = self.qp_solver.solve(&self.qp, &mut self.qp_sol, false);
+                time_qp += info.solve_time;
+                qp_iterations += info.iterations;
+            }
             self.stats.qp_status = info.status;
             self.stats.qp_primal_residual = info.primal_residual;
             self.stats.qp_dual_residual = info.dual_residual;

@@ -44,7 +44,7 @@ pub use crate::stats::{SqpStats, SqpStatus};
 use crate::error::{Error, What};
 use crate::integrator::DiscreteDynamics;
 use crate::model::OcpModel;
-use crate::qp::{OcpQp, QpDims, QpError, QpSolution, QpSolver};
+use crate::qp::{OcpQp, QpDims, QpSolution, QpSolver};
 use memory::{SqpMemory, SqpWorkspace};
 
 /// The SQP-RTI solver for model `M`, discretised by `D`, with QP backend `Q`.
@@ -69,18 +69,20 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     /// A solver over `horizon` intervals with the given soft constraints and settings.
     ///
     /// `make_qp` builds the QP backend for the QP this solver fills (its dimensions are
-    /// `qp.dims`: `ng_k = NH` for `k < N`, `ng_N = 0`, soft rows from `soft`). Allocates
+    /// `qp.dims`: `ng_k = NH` for `k < N`, `ng_N = 0`, soft rows from `soft`), for
+    /// example `|qp| RiccatiIpm::new(&qp.dims, IpmSettings::default())`; its error is
+    /// reported as [`Error::QpBackend`]. Allocates
     /// all memory: the plan, the data of every stage, the QP and its solution and the
     /// workspaces. Defaults: zero plan, parameters and references, identity weights,
     /// no bounds. Fails on a zero horizon, bad settings, or a soft constraint that names
     /// a non-existing component, has a negative penalty or is listed twice.
-    pub fn new(
+    pub fn new<E: std::fmt::Display>(
         model: M,
         dynamics: D,
         horizon: usize,
         soft: &[SoftConstraint],
         settings: SqpSettings,
-        make_qp: impl FnOnce(&OcpQp) -> Result<Q, QpError>,
+        make_qp: impl FnOnce(&OcpQp) -> Result<Q, E>,
     ) -> Result<Self, Error> {
         let (nx, nu, np, ny, nyn, nh) = (M::NX, M::NU, M::NP, M::NY, M::NYN, M::NH);
         settings.validate()?;
@@ -124,7 +126,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             }
         }
         let qp_sol = QpSolution::new(&qp.dims);
-        let qp_solver = make_qp(&qp)?;
+        let qp_solver = make_qp(&qp).map_err(|e| Error::QpBackend(e.to_string()))?;
         Ok(Self {
             model,
             dynamics,

@@ -36,6 +36,10 @@ pub struct SqpSettings {
     pub shift: ShiftMode,
     /// Warm-start the QP solver with its previous (shifted) solution. Default `true`.
     pub warm_start_qp: bool,
+    /// When a warm-started QP solve does not end `Solved`, solve the same QP once more
+    /// from a cold start before giving up (an interior-point warm start can stall near a
+    /// changed active set). Default `true`. Both solves count in the stats.
+    pub retry_cold_qp: bool,
 }
 
 impl Default for SqpSettings {
@@ -47,6 +51,7 @@ impl Default for SqpSettings {
             levenberg_marquardt: 0.0,
             shift: ShiftMode::Shift,
             warm_start_qp: true,
+            retry_cold_qp: true,
         }
     }
 }
