@@ -6,8 +6,7 @@
 //! away from `x*`, which makes random subsets of the bounds active. Kinds:
 //! - `Regular`: bounds of width 0.1..2 around the reference, about half of them finite.
 //! - `Degenerate`: singular state Hessians (Q = 0 on some stages), duplicated rows (a
-//!   general row equal to an input bound), lower = upper bounds (equalities written as
-//!   two inequalities).
+//!   general row equal to an input bound), equality-like bounds (`ub - lb = 1e-6`).
 //! - `NearlyInfeasible`: many bounds of width 1e-4 around the reference.
 //! - `Infeasible`: hard, finite input bounds and a state bound of stage 1 out of reach.
 #![allow(dead_code, clippy::needless_range_loop)]
@@ -162,8 +161,10 @@ pub fn random_qp(sh: &Shape) -> (OcpQp, bool) {
                 ub = gref + width(&mut rng);
             }
             if degenerate && rng.random::<f64>() < 0.1 {
-                lb = gref;
-                ub = gref;
+                // Equality-like: a box of width 1e-6 (an exact lb = ub has an empty
+                // interior; see the solver's docs for how far that converges).
+                lb = gref - 5e-7;
+                ub = gref + 5e-7;
             }
             set_row_bounds(&mut qp, k, i, lb, ub);
         }
@@ -215,15 +216,55 @@ pub fn set_row_bounds(qp: &mut OcpQp, k: usize, i: usize, lb: f64, ub: f64) {
     }
 }
 
-/// Largest relative difference between two solutions' states and inputs.
+/// Relative difference of two solutions' stacked states and inputs `z = (x, u)`:
+/// `|z_a - z_b|_2 / max(1, |z_b|_2)`.
 pub fn primal_rel_diff(a: &ocp_runtime::qp::QpSolution, b: &ocp_runtime::qp::QpSolution) -> f64 {
-    let mut scale = 1.0_f64;
+    let mut norm = 0.0_f64;
     let mut diff = 0.0_f64;
     for (x, y) in a.x.iter().zip(&b.x).chain(a.u.iter().zip(&b.u)) {
         for (p, q) in x.iter().zip(y.iter()) {
-            scale = scale.max(p.abs()).max(q.abs());
-            diff = diff.max((p - q).abs());
+            norm += q * q;
+            diff += (p - q) * (p - q);
         }
     }
-    diff / scale
+    diff.sqrt() / norm.sqrt().max(1.0)
+}
+
+/// Smallest `max(multiplier, constraint slack)` over the finite constraint sides of `sol`
+/// (0 when a row is weakly active: both zero). Large means strictly complementary.
+pub fn strict_complementarity_margin(qp: &OcpQp, sol: &ocp_runtime::qp::QpSolution) -> f64 {
+    let d = &qp.dims;
+    let mut margin = f64::INFINITY;
+    for k in 0..=d.n {
+        let nu = d.nu_at(k);
+        for i in 0..d.rows_at(k) {
+            if k == 0 && i >= nu && i < nu + d.nx {
+                continue;
+            }
+            let g = if i < nu {
+                sol.u[k][i]
+            } else if i < nu + d.nx {
+                sol.x[k][i - nu]
+            } else {
+                let r = i - nu - d.nx;
+                let mut v = (qp.c[k].row(r) * &sol.x[k])[0];
+                if nu > 0 {
+                    v += (qp.d[k].row(r) * &sol.u[k])[0];
+                }
+                v
+            };
+            let (sl, su) = match d.soft_idx[k].iter().position(|&s| s == i) {
+                Some(j) => (sol.sl[k][j], sol.su[k][j]),
+                None => (0.0, 0.0),
+            };
+            let (lb, ub) = qp.row_bounds(k, i);
+            if lb.is_finite() {
+                margin = margin.min(sol.lam_lower[k][i].max(g - lb + sl));
+            }
+            if ub.is_finite() {
+                margin = margin.min(sol.lam_upper[k][i].max(ub - g + su));
+            }
+        }
+    }
+    margin
 }

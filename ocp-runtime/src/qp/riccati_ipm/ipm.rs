@@ -20,6 +20,7 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
+use super::refinement;
 use super::residuals::{self, ResNorms};
 use super::riccati;
 use super::settings::IpmSettings;
@@ -131,13 +132,17 @@ fn side_weights(side: &mut SideWs, soft_of_row: &[usize], z2: &[f64]) {
     }
 }
 
-/// Builds `H~_k` in every stage's factor buffer.
-fn assemble_hessians(ws: &mut Workspace) {
+/// Builds `H~_k` in every stage's factor buffer, plus `reg` on the diagonal (a static
+/// primal regularisation, 0 unless a factorisation failed).
+fn assemble_hessians(ws: &mut Workspace, reg: f64) {
     for st in ws.stages.iter_mut() {
         side_weights(&mut st.lo, &st.soft_of_row, &st.zl2);
         side_weights(&mut st.up, &st.soft_of_row, &st.zu2);
         let nv = st.nv;
         st.h.copy_from_slice(&st.rsq);
+        for i in 0..nv {
+            st.h[i * nv + i] += reg;
+        }
         for i in 0..st.nc {
             let d = st.lo.d_eff[i] + st.up.d_eff[i];
             if d == 0.0 {
@@ -387,13 +392,19 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
                 res,
             };
         }
-        assemble_hessians(ws);
+        assemble_hessians(ws, 0.0);
         if riccati::factorize(ws, s.pivot_tol).is_err() {
-            return LoopResult {
-                status: QpStatus::NumericalFailure,
-                iterations: it,
-                res,
-            };
+            // Cancellation made some H_bar_uu indefinite (degenerate constraints with huge
+            // barrier weights): retry once with a static regularisation; the refinement
+            // steps below correct the direction towards the unregularised system.
+            assemble_hessians(ws, s.regularization);
+            if riccati::factorize(ws, s.pivot_tol).is_err() {
+                return LoopResult {
+                    status: QpStatus::NumericalFailure,
+                    iterations: it,
+                    res,
+                };
+            }
         }
         // Predictor (affine scaling).
         set_complementarity_rhs(ws, 0.0, false);
@@ -407,11 +418,28 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         } else {
             0.0
         };
-        // Corrector (centring plus second-order term).
-        set_complementarity_rhs(ws, sigma * res.mu, true);
+        // Corrector (centring plus second-order term). The centring target never drops
+        // below a tenth of the complementarity tolerance: pushing mu far past it only
+        // inflates the barrier weights lam/t and ruins the accuracy of the Newton step.
+        // When the affine step is very short its direction is huge and its second-order
+        // term unreliable (it makes Mehrotra's method cycle on degenerate QPs): then only
+        // centre (safeguarded Mehrotra).
+        let target = (sigma * res.mu).max(0.1 * s.tol_complementarity);
+        set_complementarity_rhs(ws, target, alpha_aff >= 0.1);
         assemble_rhs(ws);
         riccati::solve(ws);
         directions(ws);
+        for _ in 0..s.refinement_steps {
+            let e = refinement::residual_of_direction(ws);
+            if e <= 0.1 * s.tol_stationarity {
+                refinement::restore(ws, false);
+                break;
+            }
+            assemble_rhs(ws);
+            riccati::solve(ws);
+            directions(ws);
+            refinement::restore(ws, true);
+        }
         let alpha = (s.fraction_to_boundary * max_step(ws)).min(1.0);
         take_step(ws, alpha);
         res = residuals::compute(ws);

@@ -122,9 +122,14 @@ impl SparseCols {
 }
 
 /// In-place Cholesky `H = L L'` of the leading `n x n` block (lower triangle read and
-/// overwritten). Fails with the pivot index when a pivot is not finite or not above
-/// `pivot_tol * max(1, H_jj)` (relative to its own diagonal entry before elimination, so
-/// huge barrier weights elsewhere do not reject well-conditioned columns).
+/// overwritten).
+///
+/// A pivot is judged against its own diagonal entry before elimination, `h0 = max(1, H_jj)`
+/// (so huge barrier weights elsewhere do not reject well-conditioned columns): above
+/// `pivot_tol h0` it is used; between `-sqrt(eps) h0` and that it is a rounding casualty of
+/// near-dependent columns (duplicated or equality-like constraints near the solution) and
+/// is replaced by `pivot_tol h0`, a tiny static regularisation of that column; below, or
+/// not finite, the block is not positive definite and the index is returned.
 pub(crate) fn cholesky_lower(
     h: &mut [f64],
     ld: usize,
@@ -132,7 +137,7 @@ pub(crate) fn cholesky_lower(
     pivot_tol: f64,
 ) -> Result<(), usize> {
     for j in 0..n {
-        let diag0 = h[j * ld + j];
+        let h0 = h[j * ld + j].abs().max(1.0);
         // Left-looking: column j -= sum_{m<j} L[j,m] L[:,m].
         for m in 0..j {
             let ljm = h[m * ld + j];
@@ -142,10 +147,12 @@ pub(crate) fn cholesky_lower(
                 }
             }
         }
-        let d = h[j * ld + j];
-        let accepted = d.is_finite() && d > pivot_tol * diag0.abs().max(1.0);
-        if !accepted {
+        let mut d = h[j * ld + j];
+        if !d.is_finite() || d < -f64::EPSILON.sqrt() * h0 {
             return Err(j);
+        }
+        if d <= pivot_tol * h0 {
+            d = pivot_tol * h0;
         }
         let s = d.sqrt();
         h[j * ld + j] = s;
@@ -276,9 +283,13 @@ mod tests {
     }
 
     #[test]
-    fn cholesky_rejects_indefinite() {
+    fn cholesky_rejects_indefinite_and_regularises_rounding() {
         let mut buf = vec![1.0, 2.0, 2.0, 1.0];
         assert_eq!(cholesky_lower(&mut buf, 2, 2, 1e-14), Err(1));
+        // Singular to rounding: [1 1; 1 1] gets the pivot 1e-14 * 1 instead of failing.
+        let mut sing = vec![1.0, 1.0, 1.0, 1.0];
+        assert_eq!(cholesky_lower(&mut sing, 2, 2, 1e-14), Ok(()));
+        assert!((sing[3] - 1e-7).abs() < 1e-12);
         let mut nan = vec![f64::NAN];
         assert_eq!(cholesky_lower(&mut nan, 1, 1, 1e-14), Err(0));
     }

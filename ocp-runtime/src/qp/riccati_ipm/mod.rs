@@ -8,6 +8,7 @@
 //! - `riccati`: factorisation and solve of the Newton system over the stages.
 //! - `ipm`: starting point, predictor-corrector loop, condensing of the bound, general and
 //!   soft constraints into the stage Hessians.
+//! - `refinement`: iterative refinement of the Newton direction on the unreduced system.
 //! - `residuals`: KKT residuals, termination and the Farkas infeasibility test.
 //!
 //! Cost per iteration: one factorisation (`O(N (nx + nu)^3)` dense, less with sparse
@@ -26,6 +27,7 @@
 
 mod ipm;
 mod kernels;
+mod refinement;
 mod residuals;
 mod riccati;
 pub mod settings;

@@ -56,9 +56,17 @@ pub struct IpmSettings {
     pub infeasibility_lambda: f64,
     /// Relative tolerance of the Farkas certificate. Default 1e-6.
     pub infeasibility_tol: f64,
-    /// Smallest accepted Cholesky pivot, relative to the largest diagonal entry of its
-    /// block: a smaller pivot is a numerical failure. Default 1e-13.
+    /// Smallest Cholesky pivot of `H_bar_uu`, relative to its diagonal entry before
+    /// elimination (at least 1): smaller nonnegative pivots (rounding) are raised to it, a
+    /// clearly negative pivot is a numerical failure. Default 1e-13.
     pub pivot_tol: f64,
+    /// Iterative-refinement steps on the corrector direction (HPIPM's robust mode): taken
+    /// while the unreduced Newton residual is above `tol_stationarity / 10`. Default 2.
+    pub refinement_steps: usize,
+    /// Static regularisation added to every stage Hessian diagonal when a factorisation
+    /// fails, before giving up with [`QpStatus::NumericalFailure`](crate::qp::QpStatus).
+    /// Default 1e-8.
+    pub regularization: f64,
 }
 
 impl Default for IpmSettings {
@@ -77,6 +85,8 @@ impl Default for IpmSettings {
             infeasibility_lambda: 1e6,
             infeasibility_tol: 1e-6,
             pivot_tol: 1e-13,
+            refinement_steps: 2,
+            regularization: 1e-8,
         }
     }
 }
@@ -98,6 +108,7 @@ impl IpmSettings {
             ("infeasibility_lambda", self.infeasibility_lambda),
             ("infeasibility_tol", self.infeasibility_tol),
             ("pivot_tol", self.pivot_tol),
+            ("regularization", self.regularization),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {

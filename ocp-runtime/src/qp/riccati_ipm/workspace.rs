@@ -125,6 +125,35 @@ pub(crate) struct StageWs {
     pub(crate) drow: Vec<f64>,
     pub(crate) lo: SideWs,
     pub(crate) up: SideWs,
+    /// Saved direction and right-hand side during iterative refinement.
+    pub(crate) saved: Saved,
+}
+
+/// Copies of a stage's direction and Newton right-hand side, for iterative refinement.
+#[derive(Debug, Clone)]
+pub(crate) struct Saved {
+    pub(crate) dv: Vec<f64>,
+    pub(crate) dpi: Vec<f64>,
+    pub(crate) r_z: Vec<f64>,
+    pub(crate) r_pi: Vec<f64>,
+    /// Per side (lower, upper): `dt, dlam, r_c, r_m` (nc each), `dsig, dnu, r_s, r_mn` (ns each).
+    pub(crate) rows: [[Vec<f64>; 4]; 2],
+    pub(crate) soft: [[Vec<f64>; 4]; 2],
+}
+
+impl Saved {
+    fn new(nv: usize, nx: usize, nc: usize, ns: usize) -> Self {
+        let z = |n: usize| vec![0.0; n];
+        let four = |n: usize| [z(n), z(n), z(n), z(n)];
+        Self {
+            dv: z(nv),
+            dpi: z(nx),
+            r_z: z(nv),
+            r_pi: z(nx),
+            rows: [four(nc), four(nc)],
+            soft: [four(ns), four(ns)],
+        }
+    }
 }
 
 impl StageWs {
@@ -171,6 +200,7 @@ impl StageWs {
             drow: z(nc),
             lo: SideWs::new(nc, ns),
             up: SideWs::new(nc, ns),
+            saved: Saved::new(nv, nx, nc, ns),
         }
     }
 

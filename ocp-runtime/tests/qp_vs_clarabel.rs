@@ -1,0 +1,152 @@
+//! The Riccati interior-point solver agrees with the Clarabel backend on random OCP QPs.
+//!
+//! Property tests with shrinking over the shape (horizon 1..30, nx 1..40, nu 1..10,
+//! general rows, soft rows) and the seed of the data (see `qp_common` for how the
+//! feasible, degenerate, nearly infeasible and infeasible families are drawn). Most cases
+//! are small so the suite stays fast at opt-level 1; one in six is large.
+
+mod qp_common;
+
+use ocp_runtime::qp::{
+    kkt_residuals, ClarabelQp, ClarabelSettings, IpmSettings, QpSolution, QpSolver, QpStatus,
+    RiccatiIpm,
+};
+use proptest::prelude::*;
+use qp_common::{primal_rel_diff, random_qp, strict_complementarity_margin, Kind, Shape};
+
+/// Tolerances of the structured solver in the comparison: tight enough that its
+/// solution error is well under the 1e-6 the test asks for. Degenerate QPs (equality-like
+/// bound pairs, duplicated rows) lose digits in the condensed Newton system as `lam / t`
+/// grows (below mu ~ 1e-11 a pivot can fail); their solution is not unique anyway, so
+/// they are held to 1e-8 / 1e-9 and compared on the objective.
+fn tight(kind: Kind) -> IpmSettings {
+    IpmSettings {
+        tol_stationarity: if kind == Kind::Degenerate { 1e-8 } else { 1e-9 },
+        tol_equality: 1e-10,
+        tol_inequality: 1e-10,
+        tol_complementarity: if kind == Kind::Degenerate {
+            1e-9
+        } else {
+            1e-12
+        },
+        max_iter: 100,
+        ..IpmSettings::default()
+    }
+}
+
+fn shape(kind: Kind) -> impl Strategy<Value = Shape> {
+    let small = (1usize..=8, 1usize..=8, 1usize..=4, 0usize..=3);
+    let large = (8usize..=30, 8usize..=40, 3usize..=10, 0usize..=6);
+    let sizes = prop_oneof![5 => small, 1 => large];
+    (sizes, any::<bool>(), any::<u64>()).prop_map(move |((n, nx, nu, ng), soft, seed)| Shape {
+        n,
+        nx,
+        nu,
+        ng,
+        soft,
+        kind,
+        seed,
+    })
+}
+
+/// Solves with both solvers and checks agreement; returns an error message on failure.
+fn compare(sh: &Shape) -> Result<(), TestCaseError> {
+    let (qp, strictly_convex) = random_qp(sh);
+    // Clarabel's duality-gap test is on its equilibrated problem; at 1e-10 single
+    // products lambda * t of nearly weakly-active rows stay near 1e-8, which moves the
+    // solution by ~1e-6. The reference is held to 1e-12 where the solution is compared
+    // (degenerate QPs, compared on the objective, keep the backend's 1e-10).
+    let tol = if sh.kind == Kind::Degenerate {
+        1e-10
+    } else {
+        1e-12
+    };
+    let reference = ClarabelSettings {
+        tol_gap: tol,
+        tol_feas: tol,
+        accept_almost_solved: sh.kind == Kind::Degenerate,
+        ..ClarabelSettings::default()
+    };
+    let mut clarabel = ClarabelQp::new(&qp.dims, reference).unwrap();
+    let mut ipm = RiccatiIpm::new(&qp.dims, tight(sh.kind)).unwrap();
+    let mut sc = QpSolution::new(&qp.dims);
+    let mut sr = QpSolution::new(&qp.dims);
+    let ic = clarabel.solve(&qp, &mut sc, false);
+    let ir = ipm.solve(&qp, &mut sr, false);
+    if sh.kind == Kind::Infeasible {
+        prop_assert_eq!(
+            ic.status,
+            QpStatus::PrimalInfeasible,
+            "clarabel on {:?}",
+            sh
+        );
+        prop_assert_eq!(ir.status, QpStatus::PrimalInfeasible, "riccati on {:?}", sh);
+        return Ok(());
+    }
+    prop_assert_eq!(
+        ic.status,
+        QpStatus::Solved,
+        "clarabel on {:?}: {:?}",
+        sh,
+        ic
+    );
+    prop_assert_eq!(ir.status, QpStatus::Solved, "riccati on {:?}: {:?}", sh, ir);
+    let scale = ic.objective.abs().max(1.0);
+    prop_assert!(
+        (ir.objective - ic.objective).abs() <= 1e-6 * scale,
+        "objective {} vs clarabel {} on {:?}",
+        ir.objective,
+        ic.objective,
+        sh
+    );
+    // An independent KKT check of the structured solver's point.
+    let kkt = kkt_residuals(&qp, &sr);
+    prop_assert!(
+        kkt.primal < 1e-8 && kkt.dual < 1e-6 && kkt.complementarity < 1e-6,
+        "KKT residuals {:?} on {:?}",
+        kkt,
+        sh
+    );
+    // The primal solution is compared where it is well posed: strictly convex, and
+    // strictly complementary at the reference (no row with both its multiplier and its
+    // slack below 1e-5; on such weakly active rows the solution moves like sqrt(mu)).
+    if strictly_convex && strict_complementarity_margin(&qp, &sc) >= 1e-5 {
+        let d = primal_rel_diff(&sr, &sc);
+        prop_assert!(
+            d <= 1e-6,
+            "solutions differ by {:e} (relative) on {:?}",
+            d,
+            sh
+        );
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
+    #[test]
+    fn agrees_on_regular_qps(sh in shape(Kind::Regular)) {
+        compare(&sh)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 60, ..ProptestConfig::default() })]
+    #[test]
+    fn agrees_on_degenerate_qps(sh in shape(Kind::Degenerate)) {
+        compare(&sh)?;
+    }
+
+    #[test]
+    fn agrees_on_nearly_infeasible_qps(sh in shape(Kind::NearlyInfeasible)) {
+        compare(&sh)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
+    #[test]
+    fn both_detect_infeasible_qps(sh in shape(Kind::Infeasible)) {
+        compare(&sh)?;
+    }
+}
