@@ -193,7 +193,6 @@ fn pendulum_with_unbounded_path_rows_swings_up_clarabel() {
 }
 
 #[test]
-#[ignore = "RiccatiIpm (qp branch 92553e8) stalls at MaxIterations on general rows with infinite bounds; Clarabel solves the same QPs (reported to the qp engineer)"]
 fn pendulum_with_unbounded_path_rows_swings_up_riccati() {
     let mut mpc = pendulum_mpc(60, |qp| {
         RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap()
