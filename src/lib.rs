@@ -1,2 +1,7 @@
 //! Examples and cross-crate tests of the ocp-derive / ocp-runtime / tray-transport toolkit.
-//! This package holds no code of its own; see `examples/` and `tests/`.
+//!
+//! The package's library holds only the example models in [`models`], so that an example,
+//! a test and a benchmark use the same model without copying it.
+#![deny(missing_docs)]
+
+pub mod models;

@@ -1,10 +1,50 @@
 //! `#[ocp]`: declare an optimal-control problem as a Rust module and get exact, unrolled
 //! residuals and Jacobians generated at compile time.
+//!
+//! See the [`ocp`] attribute for what a module may contain and what is generated.
+
+mod check;
+mod dag;
+mod diff;
+mod emit;
+mod expand;
+mod interp;
+mod lower;
+mod parse;
+mod shape;
 
 use proc_macro::TokenStream;
 
-/// Reads an optimal-control problem written as a module and emits its derivatives.
+/// Reads an optimal-control problem written as a module and emits its exact Jacobians.
+///
+/// The module stays as written (it is plain `f64` Rust) and gains, beside its items:
+///
+/// - `pub const NX, NU, NP, NY, NYN, NH: usize`;
+/// - `to_array(&self) -> [f64; N]` / `from_array(&[f64; N]) -> Self` on `State`, `Input`,
+///   `Params` (fields in declaration order, arrays row-major);
+/// - `dynamics_jacobian(x, u, p) -> ([f64; NX], [[f64; NX]; NX], [[f64; NU]; NX])`,
+///   `stage_residual_jacobian(x, u, p)`, `terminal_residual_jacobian(x, p)` and, when
+///   declared, `constraints_jacobian(x, u, p)`: value and Jacobians over fixed-size arrays,
+///   row-major, `jac[i][j] = d out_i / d in_j`;
+/// - `DYNAMICS_JAC_X`, `DYNAMICS_JAC_U`, `STAGE_RESIDUAL_JAC_X`, ... : the structural
+///   non-zeros of each Jacobian as `ocp_runtime::Sparsity` consts;
+/// - `pub struct Model;` implementing `ocp_runtime::OcpModel`.
+///
+/// Function bodies may use `let` / `let mut`, assignment and compound assignment, numeric
+/// literals and `const`s, unary `-`, `+ - * /`, the `f64` methods
+/// `sin cos tan exp ln sqrt powi powf abs tanh atan2 min max`, field access, array literals
+/// and `[v; N]`, indexing with compile-time indices, `for i in a..b` with constant bounds
+/// (unrolled) and calls to non-generic functions of the module (inlined). Anything else is a
+/// compile error at the offending tokens.
+///
+/// Derivatives are exact (symbolic, forward or reverse over the expression DAG, whichever
+/// emits less code). Non-smooth functions get one-sided derivatives: `abs` has derivative
+/// `signum(x)` (`+1` at `0.0`), `a.min(b)` / `a.max(b)` the derivative of the selected
+/// argument (of `a` at ties). Where a derivative is undefined (`sqrt` at 0, division by
+/// zero, `ln` at 0) the generated code evaluates to what the `f64` formula gives there,
+/// infinities or NaN. Algebraic simplification treats `x * 0` as `0` and `x - x` as `0`
+/// even where `x` is infinite or NaN.
 #[proc_macro_attribute]
-pub fn ocp(_attr: TokenStream, item: TokenStream) -> TokenStream {
-    item
+pub fn ocp(attr: TokenStream, item: TokenStream) -> TokenStream {
+    expand::expand(attr.into(), item.into()).into()
 }

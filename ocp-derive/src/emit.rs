@@ -1,0 +1,514 @@
+//! Code generation: straight-line `f64` code, one `let` per live DAG node.
+//!
+//! Variables are read as `x[i]`, `u[i]`, `p[i]` from fixed-size arrays, constants are inlined,
+//! every other live node becomes one `let`; outputs and the structural non-zeros of the
+//! Jacobians are written into flat row-major arrays. Structural zeros are never computed
+//! nor written (the callers zero the Jacobian storage first).
+
+use std::collections::HashMap;
+
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+use crate::dag::{Binary, Dag, Node, NodeId, Unary};
+use crate::lower::{Dims, Lowered};
+use crate::parse::{Arg, Role};
+use crate::shape::{Shape, StructInfo};
+
+/// Lints that straight-line generated code trips and that say nothing about the user's code.
+fn allow() -> TokenStream {
+    quote!(#[allow(unused_variables, unused_parens, clippy::all, clippy::pedantic, clippy::nursery)])
+}
+
+fn operand(dag: &Dag, id: NodeId, dims: Dims) -> TokenStream {
+    match dag.node(id) {
+        Node::Const(bits) => float(f64::from_bits(bits)),
+        Node::Var(k) => {
+            let k = k as usize;
+            if k < dims.nx {
+                let i = Literal::usize_unsuffixed(k);
+                quote!(x[#i])
+            } else if k < dims.nx + dims.nu {
+                let i = Literal::usize_unsuffixed(k - dims.nx);
+                quote!(u[#i])
+            } else {
+                let i = Literal::usize_unsuffixed(k - dims.nx - dims.nu);
+                quote!(p[#i])
+            }
+        }
+        _ => {
+            let v = format_ident!("v{}", id);
+            quote!(#v)
+        }
+    }
+}
+
+/// An `f64` literal token, parenthesised when negative; infinities and NaN by name.
+pub fn float(v: f64) -> TokenStream {
+    if v.is_nan() {
+        quote!(f64::NAN)
+    } else if v.is_infinite() {
+        if v > 0.0 {
+            quote!(f64::INFINITY)
+        } else {
+            quote!(f64::NEG_INFINITY)
+        }
+    } else if v < 0.0 {
+        let l = Literal::f64_suffixed(-v);
+        quote!((-#l))
+    } else {
+        let l = Literal::f64_suffixed(v);
+        quote!(#l)
+    }
+}
+
+/// `let` statements for every live non-leaf node below `roots`, in topological order.
+fn lets(dag: &Dag, roots: &[NodeId], dims: Dims) -> TokenStream {
+    let live = dag.live(roots.iter().copied());
+    let mut out = TokenStream::new();
+    for (id, &is_live) in live.iter().enumerate() {
+        if !is_live {
+            continue;
+        }
+        let id = id as NodeId;
+        let o = |c: NodeId| operand(dag, c, dims);
+        let rhs = match dag.node(id) {
+            Node::Const(_) | Node::Var(_) => continue,
+            Node::Unary(op, a) => {
+                let a = o(a);
+                match op {
+                    Unary::Neg => quote!(-#a),
+                    Unary::Sin => quote!(#a.sin()),
+                    Unary::Cos => quote!(#a.cos()),
+                    Unary::Tan => quote!(#a.tan()),
+                    Unary::Exp => quote!(#a.exp()),
+                    Unary::Ln => quote!(#a.ln()),
+                    Unary::Sqrt => quote!(#a.sqrt()),
+                    Unary::Tanh => quote!(#a.tanh()),
+                    Unary::Abs => quote!(#a.abs()),
+                    Unary::Signum => quote!(#a.signum()),
+                }
+            }
+            Node::Binary(op, a, b) => {
+                let (a, b) = (o(a), o(b));
+                match op {
+                    Binary::Add => quote!(#a + #b),
+                    Binary::Sub => quote!(#a - #b),
+                    Binary::Mul => quote!(#a * #b),
+                    Binary::Div => quote!(#a / #b),
+                    Binary::Powf => quote!(#a.powf(#b)),
+                    Binary::Atan2 => quote!(#a.atan2(#b)),
+                    Binary::Min => quote!(#a.min(#b)),
+                    Binary::Max => quote!(#a.max(#b)),
+                }
+            }
+            Node::Powi(a, n) => {
+                let a = o(a);
+                let n = Literal::i32_unsuffixed(n);
+                quote!(#a.powi(#n))
+            }
+            Node::IfLt(a, b, t, e) => {
+                let (a, b, t, e) = (o(a), o(b), o(t), o(e));
+                quote!(if #a < #b { #t } else { #e })
+            }
+        };
+        let v = format_ident!("v{}", id);
+        out.extend(quote!(let #v: f64 = #rhs;));
+    }
+    out
+}
+
+/// Names of the generated items of one role.
+struct Names {
+    role: Role,
+}
+
+impl Names {
+    fn n(&self) -> Ident {
+        Ident::new(
+            match self.role {
+                Role::Dynamics => "NX",
+                Role::StageResidual => "NY",
+                Role::TerminalResidual => "NYN",
+                Role::Constraints => "NH",
+            },
+            Span::call_site(),
+        )
+    }
+    fn value_core(&self) -> Ident {
+        format_ident!("__ocp_{}_value", self.role.name())
+    }
+    fn jac_core(&self) -> Ident {
+        format_ident!("__ocp_{}_jacobian", self.role.name())
+    }
+    fn public(&self) -> Ident {
+        format_ident!("{}_jacobian", self.role.name())
+    }
+    fn sparsity(&self, wrt: &str) -> Ident {
+        format_ident!("{}_JAC_{}", self.role.name().to_uppercase(), wrt)
+    }
+    fn has_u(&self) -> bool {
+        self.role != Role::TerminalResidual
+    }
+}
+
+/// Row-major structural non-zeros of `jac[.][cols]` as `(row, col)` pairs.
+fn nonzeros(l: &Lowered, cols: std::ops::Range<usize>) -> Vec<(usize, usize)> {
+    let mut nz = Vec::new();
+    for (i, row) in l.jac.iter().enumerate() {
+        for j in cols.clone() {
+            if l.dag.constant(row[j]) != Some(0.0) {
+                nz.push((i, j - cols.start));
+            }
+        }
+    }
+    nz
+}
+
+fn sparsity_const(
+    name: &Ident,
+    rows: &Ident,
+    cols: &Ident,
+    nz: &[(usize, usize)],
+    what: &str,
+) -> TokenStream {
+    let pairs = nz.iter().map(|&(r, c)| {
+        let (r, c) = (Literal::usize_unsuffixed(r), Literal::usize_unsuffixed(c));
+        quote!((#r, #c))
+    });
+    let doc = format!("Structural non-zeros of {what} ({rows} x {cols}), row-major; every other entry is identically zero.");
+    quote! {
+        #[doc = #doc]
+        pub const #name: ::ocp_runtime::Sparsity = ::ocp_runtime::Sparsity {
+            rows: #rows,
+            cols: #cols,
+            nonzeros: &[#(#pairs),*],
+        };
+    }
+}
+
+/// Everything generated for one role: sparsity consts, the two cores, the public function.
+/// `l` is `None` for an undeclared residual (empty output).
+fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
+    let names = Names { role };
+    let n = names.n();
+    let nx = quote!(NX);
+    let nu = quote!(NU);
+    let value_core = names.value_core();
+    let jac_core = names.jac_core();
+    let allow = allow();
+    let (value_body, jac_body, nz_x, nz_u, mode) = match l {
+        Some(l) => {
+            let value_lets = lets(&l.dag, &l.outputs, dims);
+            let writes = l.outputs.iter().enumerate().map(|(i, &o)| {
+                let i = Literal::usize_unsuffixed(i);
+                let t = operand(&l.dag, o, dims);
+                quote!(out[#i] = #t;)
+            });
+            let writes: Vec<_> = writes.collect();
+            let value_body = quote!(#value_lets #(#writes)*);
+            let roots: Vec<NodeId> = l
+                .outputs
+                .iter()
+                .copied()
+                .chain(l.jac.iter().flatten().copied())
+                .collect();
+            let jac_lets = lets(&l.dag, &roots, dims);
+            let ncols_x = dims.nx;
+            let mut jac_writes = TokenStream::new();
+            for (i, row) in l.jac.iter().enumerate() {
+                for (j, &e) in row.iter().enumerate() {
+                    if l.dag.constant(e) == Some(0.0) {
+                        continue;
+                    }
+                    let t = operand(&l.dag, e, dims);
+                    if j < ncols_x {
+                        let k = Literal::usize_unsuffixed(i * dims.nx + j);
+                        jac_writes.extend(quote!(jac_x[#k] = #t;));
+                    } else {
+                        let k = Literal::usize_unsuffixed(i * dims.nu + (j - ncols_x));
+                        jac_writes.extend(quote!(jac_u[#k] = #t;));
+                    }
+                }
+            }
+            let jac_body = quote!(#jac_lets #(#writes)* #jac_writes);
+
+            let nz_x = nonzeros(l, 0..dims.nx);
+            let nz_u = if names.has_u() {
+                nonzeros(l, dims.nx..dims.nx + dims.nu)
+            } else {
+                Vec::new()
+            };
+            (value_body, jac_body, nz_x, nz_u, format!("{:?}", l.mode))
+        }
+        None => (quote!(), quote!(), Vec::new(), Vec::new(), "no".to_string()),
+    };
+    let mode_doc = format!(
+        "Generated code; derivatives in {} mode.",
+        mode.to_lowercase()
+    );
+    let fname = role.name();
+    let sx = names.sparsity("X");
+    let n_ident = n.clone();
+    let nx_ident = Ident::new("NX", Span::call_site());
+    let nu_ident = Ident::new("NU", Span::call_site());
+    let mut items = sparsity_const(&sx, &n_ident, &nx_ident, &nz_x, &format!("d {fname} / d x"));
+    let conv = quote! {
+        let x: &[f64; #nx] = x.try_into().expect("x must have length NX");
+        let p: &[f64; NP] = p.try_into().expect("p must have length NP");
+        let out: &mut [f64; #n] = out.try_into().expect("output must have the model's length");
+    };
+    if names.has_u() {
+        let su = names.sparsity("U");
+        items.extend(sparsity_const(
+            &su,
+            &n_ident,
+            &nu_ident,
+            &nz_u,
+            &format!("d {fname} / d u"),
+        ));
+        items.extend(quote! {
+            #allow
+            #[doc(hidden)]
+            pub fn #value_core(x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) {
+                #conv
+                let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
+                #value_body
+            }
+            #allow
+            #[doc(hidden)]
+            #[doc = #mode_doc]
+            pub fn #jac_core(
+                x: &[f64], u: &[f64], p: &[f64],
+                out: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64],
+            ) {
+                #conv
+                let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
+                let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
+                let jac_u: &mut [f64; #n * #nu] = jac_u.try_into().expect("jac_u must have length rows * NU");
+                #jac_body
+            }
+        });
+        let declared = l.is_some() || role != Role::Constraints;
+        if declared {
+            let public = names.public();
+            let doc = format!(
+                "Value of `{fname}` and its exact Jacobians `(value, d/dx, d/du)`, row-major: `jac[i][j] = d out_i / d in_j`. Straight-line generated code, no allocation."
+            );
+            items.extend(quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn #public(x: &[f64; NX], u: &[f64; NU], p: &[f64; NP]) -> ([f64; #n], [[f64; NX]; #n], [[f64; NU]; #n]) {
+                    let mut out = [0.0; #n];
+                    let mut jac_x = [[0.0; NX]; #n];
+                    let mut jac_u = [[0.0; NU]; #n];
+                    #jac_core(x, u, p, &mut out, jac_x.as_flattened_mut(), jac_u.as_flattened_mut());
+                    (out, jac_x, jac_u)
+                }
+            });
+        }
+    } else {
+        let public = names.public();
+        let doc = format!(
+            "Value of `{fname}` and its exact Jacobian `(value, d/dx)`, row-major: `jac[i][j] = d out_i / d x_j`. Straight-line generated code, no allocation."
+        );
+        items.extend(quote! {
+            #allow
+            #[doc(hidden)]
+            pub fn #value_core(x: &[f64], p: &[f64], out: &mut [f64]) {
+                #conv
+                #value_body
+            }
+            #allow
+            #[doc(hidden)]
+            #[doc = #mode_doc]
+            pub fn #jac_core(x: &[f64], p: &[f64], out: &mut [f64], jac_x: &mut [f64]) {
+                #conv
+                let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
+                #jac_body
+            }
+            #[doc = #doc]
+            #[inline]
+            pub fn #public(x: &[f64; NX], p: &[f64; NP]) -> ([f64; #n], [[f64; NX]; #n]) {
+                let mut out = [0.0; #n];
+                let mut jac_x = [[0.0; NX]; #n];
+                #jac_core(x, p, &mut out, jac_x.as_flattened_mut());
+                (out, jac_x)
+            }
+        });
+    }
+    items
+}
+
+/// Element access paths of a shape, in flat order: `[i][j]...` suffixes.
+fn element_paths(s: &Shape, prefix: TokenStream, out: &mut Vec<TokenStream>) {
+    match s {
+        Shape::Scalar => out.push(prefix),
+        Shape::Array(n, inner) => {
+            for i in 0..*n {
+                let i = Literal::usize_unsuffixed(i);
+                element_paths(inner, quote!(#prefix[#i]), out);
+            }
+        }
+    }
+}
+
+fn array_literal(s: &Shape, next: &mut usize) -> TokenStream {
+    match s {
+        Shape::Scalar => {
+            let i = Literal::usize_unsuffixed(*next);
+            *next += 1;
+            quote!(a[#i])
+        }
+        Shape::Array(n, inner) => {
+            let items: Vec<_> = (0..*n).map(|_| array_literal(inner, next)).collect();
+            quote!([#(#items),*])
+        }
+    }
+}
+
+/// `to_array` / `from_array` on one argument struct.
+fn conversions(arg: Arg, info: &StructInfo) -> TokenStream {
+    let ident = &info.ident;
+    let n = Ident::new(
+        match arg {
+            Arg::State => "NX",
+            Arg::Input => "NU",
+            Arg::Params => "NP",
+        },
+        Span::call_site(),
+    );
+    let mut paths = Vec::new();
+    for f in &info.fields {
+        let fi = &f.ident;
+        element_paths(&f.shape, quote!(self.#fi), &mut paths);
+    }
+    let idx = (0..paths.len()).map(Literal::usize_unsuffixed);
+    let mut next = 0;
+    let inits = info.fields.iter().map(|f| {
+        let fi = &f.ident;
+        let lit = array_literal(&f.shape, &mut next);
+        quote!(#fi: #lit)
+    });
+    let allow = allow();
+    let doc_to =
+        format!("Flattens into `[f64; {n}]`: fields in declaration order, arrays row-major.");
+    let doc_from =
+        format!("Rebuilds from `[f64; {n}]` laid out as [`{ident}::to_array`] writes it.");
+    quote! {
+        #allow
+        impl #ident {
+            #[doc = #doc_to]
+            pub fn to_array(&self) -> [f64; #n] {
+                let mut a = [0.0; #n];
+                #(a[#idx] = #paths;)*
+                a
+            }
+            #[doc = #doc_from]
+            pub fn from_array(a: &[f64; #n]) -> Self {
+                #ident { #(#inits),* }
+            }
+        }
+    }
+}
+
+/// All generated items of the module.
+pub fn items(
+    structs: &HashMap<Arg, StructInfo>,
+    lowered: &[Lowered],
+    outputs: &HashMap<Role, usize>,
+) -> TokenStream {
+    let dims = Dims::of(structs);
+    let size = |r| outputs.get(&r).copied().unwrap_or(0);
+    let lit = Literal::usize_unsuffixed;
+    let (nx, nu, np) = (lit(dims.nx), lit(dims.nu), lit(dims.np));
+    let (ny, nyn, nh) = (
+        lit(size(Role::StageResidual)),
+        lit(size(Role::TerminalResidual)),
+        lit(size(Role::Constraints)),
+    );
+    let mut out = quote! {
+        /// Number of states (length of `State::to_array`).
+        pub const NX: usize = #nx;
+        /// Number of inputs (length of `Input::to_array`; 0 without `Input`).
+        pub const NU: usize = #nu;
+        /// Number of parameters (length of `Params::to_array`; 0 without `Params`).
+        pub const NP: usize = #np;
+        /// Length of the stage residual `stage_residual(x, u, p)` (0 when not declared).
+        pub const NY: usize = #ny;
+        /// Length of the terminal residual `terminal_residual(x, p)` (0 when not declared).
+        pub const NYN: usize = #nyn;
+        /// Number of path constraints `constraints(x, u, p)` (0 when not declared).
+        pub const NH: usize = #nh;
+    };
+    for arg in Arg::ALL {
+        if let Some(info) = structs.get(&arg) {
+            out.extend(conversions(arg, info));
+        }
+    }
+    let find = |r: Role| lowered.iter().find(|l| l.role == r);
+    for role in Role::ALL {
+        out.extend(role_items(role, find(role), dims));
+    }
+    out.extend(model_impl());
+    out
+}
+
+fn model_impl() -> TokenStream {
+    let allow = allow();
+    quote! {
+        /// The model as an [`::ocp_runtime::OcpModel`]: slice-based evaluation of the
+        /// generated functions, for the solver runtime.
+        #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+        pub struct Model;
+
+        #allow
+        impl ::ocp_runtime::OcpModel for Model {
+            const NX: usize = NX;
+            const NU: usize = NU;
+            const NP: usize = NP;
+            const NY: usize = NY;
+            const NYN: usize = NYN;
+            const NH: usize = NH;
+            const DYNAMICS_JAC_X: ::ocp_runtime::Sparsity = DYNAMICS_JAC_X;
+            const DYNAMICS_JAC_U: ::ocp_runtime::Sparsity = DYNAMICS_JAC_U;
+            const STAGE_RESIDUAL_JAC_X: ::ocp_runtime::Sparsity = STAGE_RESIDUAL_JAC_X;
+            const STAGE_RESIDUAL_JAC_U: ::ocp_runtime::Sparsity = STAGE_RESIDUAL_JAC_U;
+            const TERMINAL_RESIDUAL_JAC_X: ::ocp_runtime::Sparsity = TERMINAL_RESIDUAL_JAC_X;
+            const CONSTRAINTS_JAC_X: ::ocp_runtime::Sparsity = CONSTRAINTS_JAC_X;
+            const CONSTRAINTS_JAC_U: ::ocp_runtime::Sparsity = CONSTRAINTS_JAC_U;
+
+            fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64]) {
+                __ocp_dynamics_value(x, u, p, f)
+            }
+            fn dynamics_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                jac_x.fill(0.0);
+                jac_u.fill(0.0);
+                __ocp_dynamics_jacobian(x, u, p, f, jac_x, jac_u)
+            }
+            fn stage_residual(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64]) {
+                __ocp_stage_residual_value(x, u, p, y)
+            }
+            fn stage_residual_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                jac_x.fill(0.0);
+                jac_u.fill(0.0);
+                __ocp_stage_residual_jacobian(x, u, p, y, jac_x, jac_u)
+            }
+            fn terminal_residual(&self, x: &[f64], p: &[f64], y: &mut [f64]) {
+                __ocp_terminal_residual_value(x, p, y)
+            }
+            fn terminal_residual_jacobian(&self, x: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64]) {
+                jac_x.fill(0.0);
+                __ocp_terminal_residual_jacobian(x, p, y, jac_x)
+            }
+            fn constraints(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64]) {
+                __ocp_constraints_value(x, u, p, h)
+            }
+            fn constraints_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                jac_x.fill(0.0);
+                jac_u.fill(0.0);
+                __ocp_constraints_jacobian(x, u, p, h, jac_x, jac_u)
+            }
+        }
+    }
+}
