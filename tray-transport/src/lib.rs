@@ -2,6 +2,8 @@
 //! tray along a trajectory without letting it slide (Selvaggio, Ruggiero, Siciliano).
 #![deny(missing_docs)]
 
+pub mod controller;
+pub mod ik;
 pub mod object;
 pub mod report;
 pub mod robot;

@@ -1,0 +1,227 @@
+//! The tray MPC: SQP-RTI on the `#[ocp]` model with the paper's parameters, references,
+//! bounds and the soft non-sliding constraint.
+
+use ocp_runtime::qp::{OcpQp, QpSolver};
+use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
+use ocp_runtime::{Erk, SqpRti, SqpSettings, SqpStatus};
+
+use super::ocp::{tray, LAMBDA, NP, NU, NX, NY, N_LAMBDA, Q, QD, TAU};
+use super::params::ParameterBuilder;
+use super::reference::StateReference;
+use super::settings::{ControllerSettings, ParameterMode, SettingsError};
+use super::system::{JointVector, SystemError, TraySystem, NQ};
+use crate::robot::Workspace;
+
+/// The generated model of the tray OCP.
+pub type TrayModel = tray::Model;
+
+/// Why the MPC could not be built or could not run a step.
+#[derive(Debug, thiserror::Error)]
+pub enum MpcError {
+    /// A controller setting is out of range.
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
+    /// The robot/object model failed.
+    #[error(transparent)]
+    System(#[from] SystemError),
+    /// The SQP solver rejected its data or setup.
+    #[error("SQP-RTI: {0}")]
+    Solver(#[from] ocp_runtime::Error),
+}
+
+/// What one MPC step gives the plant and the log.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MpcStep {
+    /// u_0 = tau-dot to apply over the next interval (N m/s).
+    pub tau_dot: JointVector,
+    /// How the SQP-RTI call ended.
+    pub status: SqpStatus,
+    /// Wall time of prepare + feedback (s).
+    pub solve_time: f64,
+    /// QP iterations.
+    pub qp_iterations: usize,
+    /// Largest slack of the soft Lambda >= 0 rows in this solve (N).
+    pub slack: f64,
+}
+
+/// The model-predictive non-sliding manipulation controller of section II.B.
+///
+/// Construction allocates the solver (plan, QP, workspaces) and nothing else; [`Self::step`]
+/// allocates nothing itself (the QP backend aside: the Riccati IPM does not allocate,
+/// Clarabel does).
+pub struct TrayMpc<QS: QpSolver> {
+    sqp: SqpRti<TrayModel, Erk<TrayModel>, QS>,
+    settings: ControllerSettings,
+    system: TraySystem,
+    params: ParameterBuilder,
+    reference: StateReference,
+    ws: Workspace<NQ>,
+    p: [f64; NP],
+    y_ref: [f64; NY],
+}
+
+impl<QS: QpSolver> TrayMpc<QS> {
+    /// The MPC for `system` (the controller's model of robot and object) tracking
+    /// `reference`, with `make_qp` building the QP backend for the solver's QP.
+    ///
+    /// Sets the weights, the bounds (q, q-dot, tau from the URDF, tau-dot from
+    /// `settings.torque_rate_time`, Lambda >= 0 soft when `settings.non_sliding`).
+    pub fn new<E: std::fmt::Display>(
+        system: TraySystem,
+        params: ParameterBuilder,
+        reference: StateReference,
+        settings: ControllerSettings,
+        make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+    ) -> Result<Self, MpcError> {
+        settings.validate()?;
+        let soft: Vec<SoftConstraint> = if settings.non_sliding {
+            (0..N_LAMBDA)
+                .map(|i| {
+                    SoftConstraint::new(
+                        ConstraintRow::State(LAMBDA + i),
+                        settings.lambda_slack_l1,
+                        settings.lambda_slack_l2,
+                    )
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let erk = Erk::rk4(settings.dt, settings.integrator_steps)?;
+        let mut sqp = SqpRti::new(
+            tray::Model,
+            erk,
+            settings.horizon,
+            &soft,
+            SqpSettings::default(),
+            make_qp,
+        )?;
+        let w = &settings.weights;
+        let mut wd = [0.0; NY];
+        for i in 0..NQ {
+            wd[TAU + i] = w.tau;
+            wd[Q + i] = w.q;
+            wd[QD + i] = w.qd;
+            wd[NX + i] = w.tau_dot;
+        }
+        for i in 0..N_LAMBDA {
+            wd[LAMBDA + i] = w.lambda;
+        }
+        sqp.set_weight_diag_all(&wd)?;
+        let wn: Vec<f64> = wd[..NX].iter().map(|v| v * w.terminal_factor).collect();
+        sqp.set_terminal_weight_diag(&wn)?;
+        let chain = system.chain();
+        let (mut lb, mut ub) = ([0.0; NX], [0.0; NX]);
+        let (lo, hi) = (chain.position_lower_limits(), chain.position_upper_limits());
+        let (vel, eff) = (chain.velocity_limits(), chain.effort_limits());
+        for i in 0..NQ {
+            lb[TAU + i] = -eff[i];
+            ub[TAU + i] = eff[i];
+            lb[Q + i] = lo[i];
+            ub[Q + i] = hi[i];
+            lb[QD + i] = -vel[i] * settings.velocity_limit_fraction;
+            ub[QD + i] = vel[i] * settings.velocity_limit_fraction;
+        }
+        for i in 0..N_LAMBDA {
+            lb[LAMBDA + i] = if settings.non_sliding {
+                0.0
+            } else {
+                f64::NEG_INFINITY
+            };
+            ub[LAMBDA + i] = f64::INFINITY;
+        }
+        sqp.set_state_bounds_all(&lb, &ub)?;
+        let rate: [f64; NU] = std::array::from_fn(|i| eff[i] / settings.torque_rate_time);
+        let neg: [f64; NU] = rate.map(|r| -r);
+        sqp.set_input_bounds_all(&neg, &rate)?;
+        let ws = system.workspace();
+        Ok(Self {
+            sqp,
+            settings,
+            system,
+            params,
+            reference,
+            ws,
+            p: [0.0; NP],
+            y_ref: [0.0; NY],
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &ControllerSettings {
+        &self.settings
+    }
+
+    /// The controller's contact model and parameter builder.
+    pub fn parameters(&self) -> &ParameterBuilder {
+        &self.params
+    }
+
+    /// The reference x* table.
+    pub fn reference(&self) -> &StateReference {
+        &self.reference
+    }
+
+    /// The underlying SQP-RTI solver (plan, stats).
+    pub fn solver(&self) -> &SqpRti<TrayModel, Erk<TrayModel>, QS> {
+        &self.sqp
+    }
+
+    /// Predicted state at stage `k` (`0..=N`) of the latest plan.
+    pub fn predicted_state(&self, k: usize) -> &[f64] {
+        self.sqp.state_plan(k.min(self.settings.horizon))
+    }
+
+    /// Initialises the plan: x_k = x*_{i0 + k} of the reference, u = 0.
+    pub fn initialize(&mut self, x0: &[f64; NX], i0: usize) -> Result<(), MpcError> {
+        self.sqp.initialize(x0, &[0.0; NU])?;
+        for k in 1..=self.settings.horizon {
+            let xr = *self.reference.at(i0 + k);
+            self.sqp.set_state_guess(k, &xr)?;
+        }
+        Ok(())
+    }
+
+    /// One control step at grid index `i` with the measured extended state `x0`
+    /// (tau, q, q-dot, Lambda): parameters, references, SQP-RTI prepare + feedback.
+    ///
+    /// Allocation-free itself.
+    pub fn step(&mut self, i: usize, x0: &[f64; NX]) -> Result<MpcStep, MpcError> {
+        let n = self.settings.horizon;
+        let q = JointVector::from_column_slice(&x0[Q..Q + NQ]);
+        let qd = JointVector::from_column_slice(&x0[QD..QD + NQ]);
+        let st = self.system.evaluate(&mut self.ws, &q, &qd)?;
+        self.params.fill(&st, &qd, &mut self.p);
+        match self.settings.parameter_mode {
+            ParameterMode::HeldOverHorizon => self.sqp.set_params_all(&self.p)?,
+            ParameterMode::StageVarying => {
+                self.sqp.set_params(0, &self.p)?;
+                // The plan before the shift: its stage k + 1 becomes stage k.
+                for k in 1..=n {
+                    let xk = self.sqp.state_plan((k + 1).min(n));
+                    let qk = JointVector::from_column_slice(&xk[Q..Q + NQ]);
+                    let qdk = JointVector::from_column_slice(&xk[QD..QD + NQ]);
+                    let stk = self.system.evaluate(&mut self.ws, &qk, &qdk)?;
+                    self.params.fill(&stk, &qdk, &mut self.p);
+                    self.sqp.set_params(k, &self.p)?;
+                }
+            }
+        }
+        for k in 0..n {
+            self.y_ref[..NX].copy_from_slice(self.reference.at(i + k));
+            self.sqp.set_reference(k, &self.y_ref)?;
+        }
+        self.sqp.set_terminal_reference(self.reference.at(i + n))?;
+        let out = self.sqp.step(x0)?;
+        let tau_dot = JointVector::from_column_slice(out.u0);
+        let status = out.status;
+        let stats = self.sqp.stats();
+        Ok(MpcStep {
+            tau_dot,
+            status,
+            solve_time: stats.time_prepare + stats.time_feedback,
+            qp_iterations: stats.qp_iterations,
+            slack: stats.max_slack,
+        })
+    }
+}

@@ -1,0 +1,129 @@
+//! The OCP parameters p = (Minv_tilde, C_tilde, n_tilde, W_u, W_tau, w_0) from a state.
+//!
+//! The paper's choice (section II.B): all matrices of (2) and (8) are computed from the
+//! measured `(q, q-dot)` at every control step and held constant over the horizon. The
+//! stage-varying option evaluates the same function at each stage's predicted `(q, q-dot)`.
+//! W_u = (G F-hat)^+ A, W_tau = (G F-hat)^+ B, w_0 = (G F-hat)^+ C, with the pseudo-inverse
+//! of the controller's contact model (its friction pyramids use mu_ctrl = factor * mu).
+
+use super::ocp::{param_offsets as off, NP, N_LAMBDA};
+use super::settings::{ContactRates, ControllerSettings};
+use super::system::{JointVector, SystemError, SystemState, TraySystem, NQ};
+use crate::object::{ContactModel, PaperContactModel};
+
+/// Computes the flat parameter vector of the tray OCP; holds the controller's contact model.
+///
+/// No heap: the contact model is a fixed-size value.
+#[derive(Debug, Clone)]
+pub struct ParameterBuilder {
+    contacts: PaperContactModel,
+    rates: ContactRates,
+    damping: JointVector,
+}
+
+impl ParameterBuilder {
+    /// The builder for `system` with the controller's friction factor, contact-rate choice
+    /// and damping compensation from `settings`.
+    pub fn new(system: &TraySystem, settings: &ControllerSettings) -> Result<Self, SystemError> {
+        let cuboid = system.cuboid();
+        let mu_ctrl = cuboid.friction_coefficient() * settings.friction_factor;
+        let contacts = ContactModel::from_points(cuboid.contact_points(), mu_ctrl)?;
+        let damping = if settings.compensate_damping {
+            system.chain().damping()
+        } else {
+            JointVector::zeros()
+        };
+        Ok(Self {
+            contacts,
+            rates: settings.contact_rates,
+            damping,
+        })
+    }
+
+    /// The controller's contact model (mu_ctrl, F-hat, G, (G F-hat)^+).
+    pub fn contacts(&self) -> &PaperContactModel {
+        &self.contacts
+    }
+
+    /// The joint viscous damping the prediction includes (zero when not compensated).
+    pub fn damping(&self) -> &JointVector {
+        &self.damping
+    }
+
+    /// Writes p(q, q-dot) into `out` (row-major blocks at [`off`]). Allocation-free.
+    pub fn fill(&self, state: &SystemState, qd: &JointVector, out: &mut [f64; NP]) {
+        let cd = &state.combined;
+        let rates = match self.rates {
+            ContactRates::Derived => cd.contact_rate_matrices_derived(qd),
+            ContactRates::Printed => cd.contact_rate_matrices_printed(),
+        };
+        let pinv = self.contacts.grasp_edges_pinv();
+        let w_u = pinv * rates.a;
+        let w_tau = pinv * rates.b;
+        let w_0 = pinv * rates.c;
+        for i in 0..NQ {
+            for j in 0..NQ {
+                out[off::MINV + i * NQ + j] = cd.mass_matrix_inverse[(i, j)];
+                let d = if i == j { self.damping[i] } else { 0.0 };
+                out[off::C + i * NQ + j] = cd.coriolis_matrix[(i, j)] + d;
+            }
+            out[off::N + i] = cd.gravity_vector[i];
+        }
+        for i in 0..N_LAMBDA {
+            for j in 0..NQ {
+                out[off::W_U + i * NQ + j] = w_u[(i, j)];
+                out[off::W_TAU + i * NQ + j] = w_tau[(i, j)];
+            }
+            out[off::W_0 + i] = w_0[i];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::ocp::{tray, LAMBDA, NU, NX, QD, TAU};
+    use super::*;
+    use crate::object::Cuboid;
+
+    /// The OCP's q-ddot and Lambda-dot with these parameters equal the combined dynamics'
+    /// forward dynamics (with damping) and (G F-hat)^+ (A tau-dot + B tau + C).
+    #[test]
+    fn parameters_reproduce_the_combined_dynamics() {
+        let sys = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+        let settings = ControllerSettings::default();
+        let b = ParameterBuilder::new(&sys, &settings).unwrap();
+        let mut ws = sys.workspace();
+        let q = JointVector::from_column_slice(&crate::ik::START_CONFIGURATION);
+        let qd = JointVector::from_fn(|i, _| 0.1 * (i as f64 + 1.0).sin());
+        let st = sys.evaluate(&mut ws, &q, &qd).unwrap();
+        let mut p = [0.0; NP];
+        b.fill(&st, &qd, &mut p);
+        let tau = st.combined.gravity_vector + JointVector::repeat(1.5);
+        let tau_dot = JointVector::from_fn(|i, _| 10.0 * (i as f64).cos());
+        let mut x = [0.0; NX];
+        for i in 0..NQ {
+            x[TAU + i] = tau[i];
+            x[super::super::ocp::Q + i] = q[i];
+            x[QD + i] = qd[i];
+        }
+        let u: [f64; NU] = tau_dot.into();
+        let f = tray::dynamics(
+            &tray::State::from_array(&x),
+            &tray::Input::from_array(&u),
+            &tray::Params::from_array(&p),
+        )
+        .to_array();
+        let damping = sys.chain().damping();
+        let qdd = st
+            .combined
+            .joint_acceleration(&(tau - damping.component_mul(&qd)), &qd);
+        for i in 0..NQ {
+            assert!((f[QD + i] - qdd[i]).abs() < 1e-9 * (1.0 + qdd[i].abs()));
+        }
+        let rates = st.combined.contact_rate_matrices_derived(&qd);
+        let ld = rates.lambda_rate(b.contacts(), &tau_dot, &tau);
+        for i in 0..N_LAMBDA {
+            assert!((f[LAMBDA + i] - ld[i]).abs() < 1e-9 * (1.0 + ld[i].abs()));
+        }
+    }
+}
