@@ -7,4 +7,5 @@ pub mod ik;
 pub mod object;
 pub mod report;
 pub mod robot;
+pub mod sim;
 pub mod trajectory;

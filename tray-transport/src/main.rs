@@ -1,0 +1,230 @@
+//! `tray-transport`: run the non-sliding tray MPC in closed loop and write its log, summary
+//! and plots.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, IpmSettings, QpSolver, RiccatiIpm};
+
+use tray_transport::controller::{ContactRates, ControllerSettings, ParameterMode, TraySystem};
+use tray_transport::ik::level_start_configuration;
+use tray_transport::object::Cuboid;
+use tray_transport::report::{plot_path, plot_tracking, LogWriter, PlotConfig};
+use tray_transport::sim::{
+    desired_trajectory, run, ActuationMode, RunResult, SimulationSettings, TrajectoryKind,
+    WrenchNoise,
+};
+use tray_transport::trajectory::Trajectory;
+
+#[derive(Parser)]
+#[command(
+    name = "tray-transport",
+    version,
+    about = "Non-sliding tray transport by MPC (Selvaggio et al.)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Simulate the closed loop along a trajectory and write log.csv, summary.json and plots.
+    Simulate(SimulateArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Mode {
+    Torque,
+    Position,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Backend {
+    Riccati,
+    Clarabel,
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// `rectangle`, `lemniscate` or a CSV file of timed waypoints (t, x, y, z[, qw, qx, qy, qz]).
+    #[arg(long, default_value = "rectangle")]
+    trajectory: String,
+    /// Speed factor (2 plays the path twice as fast).
+    #[arg(long, default_value_t = 1.0)]
+    speed: f64,
+    /// Actuation of the simulated robot.
+    #[arg(long, value_enum, default_value = "torque")]
+    mode: Mode,
+    /// The baseline: the same MPC without the non-sliding constraint Lambda >= 0.
+    #[arg(long)]
+    no_nonsliding: bool,
+    /// Output directory (default out/<trajectory>).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// QP backend of the SQP-RTI.
+    #[arg(long, value_enum, default_value = "riccati")]
+    qp: Backend,
+    /// Re-evaluate the matrices of (2)/(8) at every stage along the prediction.
+    #[arg(long)]
+    stage_varying: bool,
+    /// Use eq. (8) as printed instead of the derived contact-rate matrices.
+    #[arg(long)]
+    printed_rates: bool,
+    /// Friction safety factor: plan with mu_ctrl = factor * mu.
+    #[arg(long, default_value_t = 1.0)]
+    friction_factor: f64,
+    /// The plant's true mu as a factor of the controller's believed mu.
+    #[arg(long, default_value_t = 1.0)]
+    plant_mu_factor: f64,
+    /// The plant's object mass as a factor of the controller's.
+    #[arg(long, default_value_t = 1.0)]
+    plant_mass_factor: f64,
+    /// Standard deviation of the F/T force noise (N); the moment noise is 1/20 of it in N m.
+    #[arg(long, default_value_t = 0.0)]
+    wrench_noise: f64,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Simulate(args) => match simulate(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        },
+    }
+}
+
+fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let kind = match args.trajectory.as_str() {
+        "rectangle" => TrajectoryKind::Rectangle,
+        "lemniscate" => TrajectoryKind::Lemniscate,
+        path => TrajectoryKind::Csv(PathBuf::from(path)),
+    };
+    let system = TraySystem::iiwa14(Cuboid::paper())?;
+    let q0 = level_start_configuration(&system)?;
+    let mut ws = system.workspace();
+    let start = system.object_pose(&mut ws, &q0);
+    let trajectory = desired_trajectory(&kind, &start, args.speed)?;
+    let controller = ControllerSettings {
+        non_sliding: !args.no_nonsliding,
+        parameter_mode: if args.stage_varying {
+            ParameterMode::StageVarying
+        } else {
+            ParameterMode::HeldOverHorizon
+        },
+        contact_rates: if args.printed_rates {
+            ContactRates::Printed
+        } else {
+            ContactRates::Derived
+        },
+        friction_factor: args.friction_factor,
+        ..ControllerSettings::default()
+    };
+    let sim = SimulationSettings {
+        mode: match args.mode {
+            Mode::Torque => ActuationMode::Torque,
+            Mode::Position => ActuationMode::Position,
+        },
+        plant_mu_factor: args.plant_mu_factor,
+        plant_mass_factor: args.plant_mass_factor,
+        wrench_noise: WrenchNoise {
+            force_std: args.wrench_noise,
+            torque_std: args.wrench_noise / 20.0,
+        },
+        ..SimulationSettings::default()
+    };
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = ProgressBar::new(0);
+        b.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} (eta {eta})")
+                .expect("static template"),
+        );
+        b
+    });
+    let progress = |i: usize, n: usize| {
+        if let Some(b) = &bar {
+            b.set_length(n as u64);
+            b.set_position(i as u64);
+        }
+    };
+    let result = match args.qp {
+        Backend::Riccati => run_with(
+            &system,
+            &trajectory,
+            &q0,
+            &controller,
+            &sim,
+            progress,
+            |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()),
+        )?,
+        Backend::Clarabel => run_with(
+            &system,
+            &trajectory,
+            &q0,
+            &controller,
+            &sim,
+            progress,
+            |qp| ClarabelQp::new(&qp.dims, ClarabelSettings::default()),
+        )?,
+    };
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(kind.name()));
+    std::fs::create_dir_all(&out)?;
+    let mut log = LogWriter::create(out.join("log.csv"), result.rows[0].lambda.len())?;
+    for row in &result.rows {
+        log.write_row(row)?;
+    }
+    log.flush()?;
+    result.summary.write_json(out.join("summary.json"))?;
+    let title = format!(
+        "{}, {:.2} s, speed x{}, {} mode{}",
+        kind.name(),
+        trajectory.duration(),
+        args.speed,
+        match args.mode {
+            Mode::Torque => "torque",
+            Mode::Position => "position",
+        },
+        if args.no_nonsliding {
+            ", baseline (no Lambda >= 0)"
+        } else {
+            ""
+        }
+    );
+    let q_dot_max: [f64; 7] = system.chain().velocity_limits().into();
+    let config = PlotConfig::new(title, q_dot_max, 4);
+    plot_tracking(&result.rows, &config, out.join("tracking"))?;
+    plot_path(&result.rows, &config, out.join("path"))?;
+    println!("{}", serde_json::to_string_pretty(&result.summary)?);
+    println!(
+        "solver failures: {}, measured Lambda min: {:.4} N, output in {}",
+        result.solver_failures,
+        result.lambda_min_measured,
+        out.display()
+    );
+    Ok(())
+}
+
+fn run_with<QS: QpSolver, E: std::fmt::Display>(
+    system: &TraySystem,
+    trajectory: &impl Trajectory,
+    q0: &tray_transport::controller::JointVector,
+    controller: &ControllerSettings,
+    sim: &SimulationSettings,
+    progress: impl FnMut(usize, usize),
+    make_qp: impl FnOnce(&ocp_runtime::qp::OcpQp) -> Result<QS, E>,
+) -> Result<RunResult, tray_transport::sim::SimError> {
+    run(system, trajectory, q0, controller, sim, make_qp, progress)
+}

@@ -1,0 +1,346 @@
+//! The closed loop: the tray MPC every control cycle on the plant's measured state.
+//!
+//! Per control step i (t_i = i dt):
+//! 1. measure x0 = (tau, q, q-dot, Lambda): tau the torque applied now (torque mode: the
+//!    integrated jerk of eq. (9); position mode: the PD loop's output), q and q-dot from the
+//!    plant, Lambda = (G F-hat)^+ F_o from the simulated F/T reading (tray dynamics removed);
+//! 2. run the MPC (parameters of (2)/(8) from x0, x* from the precomputed IK, SQP-RTI);
+//! 3. advance the plant over dt in plant steps (RK4, 1 ms by default), applying the torque of
+//!    the actuation mode; at every plant step check slip with the plant's true mu and
+//!    integrate the object's sliding;
+//! 4. log a [`LogRow`].
+//!
+//! The run covers the trajectory plus a settling time at the end pose.
+
+use nalgebra::{Isometry3, Translation3, Vector3};
+use ocp_runtime::qp::{OcpQp, QpSolver};
+
+use super::ft::{FtSensor, SensorError, WrenchNoise};
+use super::plant::{PdGains, Plant};
+use super::sliding::SlidingObject;
+use crate::controller::ocp::{LAMBDA, NX, N_LAMBDA, Q, QD, TAU};
+use crate::controller::system::{JointVector, SystemError, TraySystem, NQ};
+use crate::controller::{ControllerSettings, MpcError, ParameterBuilder, StateReference, TrayMpc};
+use crate::ik::{joint_reference, IkError, IkSettings};
+use crate::object::{Cuboid, ObjectError, ObjectMotion, SlipCheck};
+use crate::report::{LogRow, ReportError, Summary, SummaryConfig};
+use crate::trajectory::Trajectory;
+
+/// How the arm is actuated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ActuationMode {
+    /// Joint torques from the integrated jerk, eq. (9).
+    #[default]
+    Torque,
+    /// Joint PD loop with gravity compensation tracking the MPC's predicted q, q-dot.
+    Position,
+}
+
+/// Settings of the simulation (the plant side), each with its default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimulationSettings {
+    /// Plant integration step (s). Default 0.001; must divide the control cycle.
+    pub plant_dt: f64,
+    /// Actuation mode. Default torque.
+    pub mode: ActuationMode,
+    /// Bandwidth of the position mode's PD loop (rad/s). Default 60.
+    pub pd_bandwidth: f64,
+    /// Damping ratio of the PD loop. Default 1.
+    pub pd_damping_ratio: f64,
+    /// Noise of the F/T reading. Default none.
+    pub wrench_noise: WrenchNoise,
+    /// Seed of the noise. Default 7.
+    pub seed: u64,
+    /// True object mass = factor * the controller's. Default 1.
+    pub plant_mass_factor: f64,
+    /// True mu = factor * the controller's believed mu. Default 1.
+    pub plant_mu_factor: f64,
+    /// Time simulated at the end pose after the trajectory (s). Default 0.3.
+    pub settle_time: f64,
+    /// Stop after this much simulated time (s) if given (shortened runs). Default none.
+    pub max_time: Option<f64>,
+}
+
+impl Default for SimulationSettings {
+    fn default() -> Self {
+        Self {
+            plant_dt: 0.001,
+            mode: ActuationMode::Torque,
+            pd_bandwidth: 60.0,
+            pd_damping_ratio: 1.0,
+            wrench_noise: WrenchNoise::default(),
+            seed: 7,
+            plant_mass_factor: 1.0,
+            plant_mu_factor: 1.0,
+            settle_time: 0.3,
+            max_time: None,
+        }
+    }
+}
+
+/// Why a run could not be done.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The IK of the desired trajectory failed.
+    #[error(transparent)]
+    Ik(#[from] IkError),
+    /// The controller could not be built or stepped.
+    #[error(transparent)]
+    Mpc(#[from] MpcError),
+    /// The robot/object model failed.
+    #[error(transparent)]
+    System(#[from] SystemError),
+    /// The object model rejected the plant's object.
+    #[error("plant object: {0}")]
+    Object(#[from] ObjectError),
+    /// The F/T sensor model could not be built.
+    #[error(transparent)]
+    Sensor(#[from] SensorError),
+    /// The summary could not be computed.
+    #[error(transparent)]
+    Report(#[from] ReportError),
+    /// A simulation setting is out of range.
+    #[error("invalid simulation setting `{name}`: {reason}")]
+    InvalidSetting {
+        /// Setting name.
+        name: &'static str,
+        /// What is wrong.
+        reason: &'static str,
+    },
+}
+
+/// The outcome of a run: its log and summary.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// One row per control step.
+    pub rows: Vec<LogRow>,
+    /// Metrics of the run.
+    pub summary: Summary,
+    /// Control steps whose SQP-RTI call did not end successfully (the fallback input was
+    /// applied).
+    pub solver_failures: usize,
+    /// Smallest Lambda the measured wrench gave over the run (N).
+    pub lambda_min_measured: f64,
+}
+
+/// The plant's object: the controller's with the mass and mu factors applied.
+fn plant_cuboid(c: &Cuboid, s: &SimulationSettings) -> Result<Cuboid, ObjectError> {
+    let pose = c.pose_on_tray();
+    let (_, _, yaw) = pose.rotation.euler_angles();
+    Cuboid::new(
+        c.size(),
+        c.mass() * s.plant_mass_factor,
+        c.inertia() * s.plant_mass_factor,
+        c.friction_coefficient() * s.plant_mu_factor,
+    )?
+    .placed_at(pose.translation.x, pose.translation.y, yaw)
+}
+
+/// Runs the closed loop of `system` (the controller's model) along `trajectory` from the
+/// configuration `q_start` (the object must start at the trajectory's start pose).
+///
+/// `progress(step, steps)` is called after every control step (the CLI draws a bar).
+/// Allocates the IK and reference tables, the solver and the log before the loop; the loop
+/// itself only pushes log rows.
+pub fn run<QS: QpSolver, E: std::fmt::Display>(
+    system: &TraySystem,
+    trajectory: &impl Trajectory,
+    q_start: &JointVector,
+    controller: &ControllerSettings,
+    sim: &SimulationSettings,
+    make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<RunResult, SimError> {
+    controller.validate().map_err(MpcError::from)?;
+    let dt = controller.dt;
+    let substeps = (dt / sim.plant_dt).round() as usize;
+    if !(sim.plant_dt > 0.0 && substeps >= 1 && (substeps as f64 * sim.plant_dt - dt).abs() < 1e-12)
+    {
+        return Err(SimError::InvalidSetting {
+            name: "plant_dt",
+            reason: "must be positive and divide the control cycle dt",
+        });
+    }
+    if !(sim.plant_mass_factor > 0.0 && sim.plant_mu_factor > 0.0 && sim.settle_time >= 0.0) {
+        return Err(SimError::InvalidSetting {
+            name: "plant_mass_factor / plant_mu_factor / settle_time",
+            reason: "factors must be positive, the settling time >= 0",
+        });
+    }
+    let total = trajectory.duration() + sim.settle_time;
+    let total = sim.max_time.map_or(total, |m| m.min(total));
+    let steps = (total / dt).round() as usize;
+    let n = controller.horizon;
+
+    // Before the loop: IK, x*, the controller.
+    let joints = joint_reference(
+        system,
+        trajectory,
+        q_start,
+        dt,
+        n + steps,
+        &IkSettings::default(),
+    )?;
+    let params = ParameterBuilder::new(system, controller)?;
+    let reference = StateReference::new(system, &joints, &params)?;
+    let mut mpc = TrayMpc::new(system.clone(), params, reference, *controller, make_qp)?;
+    let q_dot_max: [f64; NQ] = system.chain().velocity_limits().into();
+
+    // The plant with its true object, the sensor, the slip check and the sliding model.
+    let true_cuboid = plant_cuboid(system.cuboid(), sim)?;
+    let plant_system = system.with_cuboid(true_cuboid);
+    let mut plant = Plant::new(plant_system.clone(), *q_start);
+    let mut sensor = FtSensor::new(&plant_system, sim.wrench_noise, sim.seed)?;
+    let gravity = plant_system.gravity();
+    let mut slip = SlipCheck::new(&true_cuboid, &gravity)?;
+    let mut sliding = SlidingObject::new(true_cuboid.mass(), true_cuboid.friction_coefficient());
+    let gains = PdGains::from_bandwidth(
+        &plant_system,
+        q_start,
+        sim.pd_bandwidth,
+        sim.pd_damping_ratio,
+    )?;
+    let mut ctrl_ws = system.workspace();
+
+    // Initial torque: the reference's (gravity compensation at rest).
+    let mut tau_cmd = JointVector::from_column_slice(&mpc.reference().at(0)[TAU..TAU + NQ]);
+    let mut tau_applied = tau_cmd;
+    let (mut qdd, mut st) = plant.acceleration(&tau_applied)?;
+    let mut rows = Vec::with_capacity(steps);
+    let mut x0 = [0.0; NX];
+    let mut solver_failures = 0;
+    let mut lambda_min_measured = f64::INFINITY;
+    let mut setpoints = [[0.0; NX]; 3];
+
+    for i in 0..steps {
+        let t = i as f64 * dt;
+        // 1. Measurement.
+        let (q, qd) = (*plant.q(), *plant.qd());
+        let motion = ObjectMotion::from_joint_motion(&st.object_frame, &qd, &qdd);
+        let mut wrench = slip.required_wrench(&motion);
+        let f_needed = Vector3::new(wrench[0], wrench[1], wrench[2]);
+        let f_t = sliding.transmitted_tangential(&f_needed);
+        wrench[0] = f_t.x;
+        wrench[1] = f_t.y;
+        let tray_motion = sensor.motion(&plant_system, plant.workspace(), &q, &qd, &qdd);
+        let reading = sensor.read(&tray_motion, &wrench, &gravity);
+        let lambda = mpc.parameters().contacts().lambda_from_measurement(
+            &reading,
+            sensor.tray(),
+            &tray_motion,
+            sensor.object_in_sensor(),
+            &gravity,
+        );
+        for j in 0..NQ {
+            x0[TAU + j] = tau_applied[j];
+            x0[Q + j] = q[j];
+            x0[QD + j] = qd[j];
+        }
+        for j in 0..N_LAMBDA {
+            x0[LAMBDA + j] = lambda[j];
+        }
+        lambda_min_measured = lambda_min_measured.min(lambda.min());
+        if i == 0 {
+            mpc.initialize(&x0, 0)?;
+        }
+
+        // 2. Control.
+        let out = mpc.step(i, &x0)?;
+        if !out.status.is_success() {
+            solver_failures += 1;
+        }
+        let u = out.tau_dot;
+        for (k, sp) in setpoints.iter_mut().enumerate() {
+            sp.copy_from_slice(mpc.predicted_state(k));
+        }
+
+        // 3. Plant over one control interval.
+        let mut margin_min = f64::INFINITY;
+        let h = sim.plant_dt;
+        for s in 0..substeps {
+            let s0 = s as f64 * h;
+            let mode = sim.mode;
+            let tau_k = tau_cmd;
+            let sp = &setpoints;
+            let torque = |ds: f64,
+                          q: &JointVector,
+                          qd: &JointVector,
+                          st: &crate::controller::SystemState| match mode {
+                ActuationMode::Torque => tau_k + u * (s0 + ds),
+                ActuationMode::Position => {
+                    // One interval of look-ahead along the plan compensates the PD lag.
+                    let a = ((s0 + ds) / dt).clamp(0.0, 1.0);
+                    let qs =
+                        JointVector::from_fn(|j, _| (1.0 - a) * sp[1][Q + j] + a * sp[2][Q + j]);
+                    let vs =
+                        JointVector::from_fn(|j, _| (1.0 - a) * sp[1][QD + j] + a * sp[2][QD + j]);
+                    gains.kp.component_mul(&(qs - q))
+                        + gains.kd.component_mul(&(vs - qd))
+                        + st.combined.gravity_vector
+                }
+            };
+            plant.step(h, torque)?;
+            // Torque at the end of the plant step, its acceleration, the slip check.
+            let s1 = s0 + h;
+            tau_applied = match sim.mode {
+                ActuationMode::Torque => tau_cmd + u * s1,
+                ActuationMode::Position => {
+                    let (q1, qd1) = (*plant.q(), *plant.qd());
+                    let a = (s1 / dt).clamp(0.0, 1.0);
+                    let qs = JointVector::from_fn(|j, _| {
+                        (1.0 - a) * setpoints[1][Q + j] + a * setpoints[2][Q + j]
+                    });
+                    let vs = JointVector::from_fn(|j, _| {
+                        (1.0 - a) * setpoints[1][QD + j] + a * setpoints[2][QD + j]
+                    });
+                    let g = plant_system.evaluate(&mut ctrl_ws, &q1, &JointVector::zeros())?;
+                    gains.kp.component_mul(&(qs - q1))
+                        + gains.kd.component_mul(&(vs - qd1))
+                        + g.combined.gravity_vector
+                }
+            };
+            (qdd, st) = plant.acceleration(&tau_applied)?;
+            let qd1 = *plant.qd();
+            let motion = ObjectMotion::from_joint_motion(&st.object_frame, &qd1, &qdd);
+            let report = slip.check(&motion);
+            margin_min = margin_min.min(report.margin);
+            let w = report.wrench;
+            sliding.step(&Vector3::new(w[0], w[1], w[2]), !report.slips(), h);
+        }
+        if sim.mode == ActuationMode::Torque {
+            tau_cmd += u * dt;
+        }
+
+        // 4. Log (the state at t_i, the input and the outcome of the interval).
+        let mut row = LogRow::zeros(N_LAMBDA);
+        row.time = t;
+        let desired = trajectory.sample(t).pose();
+        let pose_o = plant_system.object_pose(&mut ctrl_ws, &q);
+        let offset = sliding.offset();
+        let actual = pose_o
+            * Isometry3::from_parts(
+                Translation3::new(offset.x, offset.y, 0.0),
+                Default::default(),
+            );
+        row.set_poses(&desired, &actual);
+        row.q = q.into();
+        row.q_dot = qd.into();
+        row.tau = JointVector::from_column_slice(&x0[TAU..TAU + NQ]).into();
+        row.tau_dot = u.into();
+        row.solve_time_us = out.solve_time * 1e6;
+        row.qp_iterations = out.qp_iterations as u32;
+        row.slip_margin = margin_min;
+        row.slack = out.slack;
+        row.object_displacement = sliding.displacement();
+        row.lambda.copy_from_slice(lambda.as_slice());
+        rows.push(row);
+        progress(i + 1, steps);
+    }
+    let summary = Summary::from_rows(&rows, &SummaryConfig::new(q_dot_max))?;
+    Ok(RunResult {
+        rows,
+        summary,
+        solver_failures,
+        lambda_min_measured,
+    })
+}
