@@ -86,6 +86,39 @@ struct SimulateArgs {
     /// Standard deviation of the F/T force noise (N); the moment noise is 1/20 of it in N m.
     #[arg(long, default_value_t = 0.0)]
     wrench_noise: f64,
+    /// Override the weight on q - q* (see `Weights`).
+    #[arg(long)]
+    w_q: Option<f64>,
+    /// Override the weight on q-dot - q-dot*.
+    #[arg(long)]
+    w_qd: Option<f64>,
+    /// Override the weight on tau - tau*.
+    #[arg(long)]
+    w_tau: Option<f64>,
+    /// Override the weight on Lambda - Lambda*.
+    #[arg(long)]
+    w_lambda: Option<f64>,
+    /// Override the weight on tau-dot.
+    #[arg(long)]
+    w_u: Option<f64>,
+    /// Override the terminal weight factor.
+    #[arg(long)]
+    w_terminal: Option<f64>,
+    /// Horizon N.
+    #[arg(long, default_value_t = 10)]
+    horizon: usize,
+    /// Bandwidth of the position mode's joint PD loop (rad/s).
+    #[arg(long, default_value_t = 60.0)]
+    pd_bandwidth: f64,
+    /// Look-ahead of the position mode's set points along the plan (control intervals).
+    #[arg(long, default_value_t = 0)]
+    pd_lookahead: usize,
+    /// Position mode: bare PD + gravity compensation, without the MPC's torque fed forward.
+    #[arg(long)]
+    no_pd_feedforward: bool,
+    /// Stop after this much simulated time (s).
+    #[arg(long)]
+    max_time: Option<f64>,
 }
 
 fn main() -> ExitCode {
@@ -112,7 +145,22 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     let mut ws = system.workspace();
     let start = system.object_pose(&mut ws, &q0);
     let trajectory = desired_trajectory(&kind, &start, args.speed)?;
+    let mut weights = tray_transport::controller::Weights::default();
+    for (slot, value) in [
+        (&mut weights.q, args.w_q),
+        (&mut weights.qd, args.w_qd),
+        (&mut weights.tau, args.w_tau),
+        (&mut weights.lambda, args.w_lambda),
+        (&mut weights.tau_dot, args.w_u),
+        (&mut weights.terminal_factor, args.w_terminal),
+    ] {
+        if let Some(v) = value {
+            *slot = v;
+        }
+    }
     let controller = ControllerSettings {
+        weights,
+        horizon: args.horizon,
         non_sliding: !args.no_nonsliding,
         parameter_mode: if args.stage_varying {
             ParameterMode::StageVarying
@@ -133,6 +181,10 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             Mode::Position => ActuationMode::Position,
         },
         plant_mu_factor: args.plant_mu_factor,
+        pd_bandwidth: args.pd_bandwidth,
+        pd_lookahead: args.pd_lookahead,
+        pd_feedforward: !args.no_pd_feedforward,
+        max_time: args.max_time,
         plant_mass_factor: args.plant_mass_factor,
         wrench_noise: WrenchNoise {
             force_std: args.wrench_noise,
@@ -209,8 +261,9 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     plot_path(&result.rows, &config, out.join("path"))?;
     println!("{}", serde_json::to_string_pretty(&result.summary)?);
     println!(
-        "solver failures: {}, measured Lambda min: {:.4} N, output in {}",
+        "solver failures: {}, object fell off: {}, measured Lambda min: {:.4} N, output in {}",
         result.solver_failures,
+        result.object_fell_off,
         result.lambda_min_measured,
         out.display()
     );

@@ -1,9 +1,12 @@
 //! The closed loop: the tray MPC every control cycle on the plant's measured state.
 //!
 //! Per control step i (t_i = i dt):
-//! 1. measure x0 = (tau, q, q-dot, Lambda): tau the torque applied now (torque mode: the
-//!    integrated jerk of eq. (9); position mode: the PD loop's output), q and q-dot from the
-//!    plant, Lambda = (G F-hat)^+ F_o from the simulated F/T reading (tray dynamics removed);
+//! 1. measure x0 = (tau, q, q-dot, Lambda): tau the integrated jerk of eq. (9) (in torque
+//!    mode the torque applied now; in position mode the controller's own torque state, since
+//!    feeding the PD loop's output back would close an algebraic loop through the set
+//!    points: a leading set point raises the PD torque, which the MPC then extrapolates into
+//!    a further leading plan), q and q-dot from the plant, Lambda = (G F-hat)^+ F_o from the
+//!    simulated F/T reading (tray dynamics removed);
 //! 2. run the MPC (parameters of (2)/(8) from x0, x* from the precomputed IK, SQP-RTI);
 //! 3. advance the plant over dt in plant steps (RK4, 1 ms by default), applying the torque of
 //!    the actuation mode; at every plant step check slip with the plant's true mu and
@@ -47,6 +50,16 @@ pub struct SimulationSettings {
     pub pd_bandwidth: f64,
     /// Damping ratio of the PD loop. Default 1.
     pub pd_damping_ratio: f64,
+    /// Feed the MPC's torque (the integrated jerk of eq. (9)) forward in the position mode:
+    /// tau = tau_mpc + K_p (q_sp - q) + K_d (q-dot_sp - q-dot), the planned torque carrying
+    /// the gravity compensation. Without it the loop is the bare PD + gravity compensation,
+    /// tau = n-tilde(q) + K_p (q_sp - q) + K_d (q-dot_sp - q-dot). Default `true`.
+    pub pd_feedforward: bool,
+    /// Look-ahead L of the position mode's set points along the MPC's plan, in control
+    /// intervals: the set point at t_i + s is the plan interpolated between stages L and
+    /// L + 1 (clamped to N). Default 0 (the plan itself, in time). A bare PD loop lags a ramp
+    /// by 2 zeta / omega, which a look-ahead can offset.
+    pub pd_lookahead: usize,
     /// Noise of the F/T reading. Default none.
     pub wrench_noise: WrenchNoise,
     /// Seed of the noise. Default 7.
@@ -68,6 +81,8 @@ impl Default for SimulationSettings {
             mode: ActuationMode::Torque,
             pd_bandwidth: 60.0,
             pd_damping_ratio: 1.0,
+            pd_lookahead: 0,
+            pd_feedforward: true,
             wrench_noise: WrenchNoise::default(),
             seed: 7,
             plant_mass_factor: 1.0,
@@ -121,6 +136,8 @@ pub struct RunResult {
     pub solver_failures: usize,
     /// Smallest Lambda the measured wrench gave over the run (N).
     pub lambda_min_measured: f64,
+    /// Whether the object slid off the tray.
+    pub object_fell_off: bool,
 }
 
 /// The plant's object: the controller's with the mass and mu factors applied.
@@ -210,7 +227,9 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
     let mut x0 = [0.0; NX];
     let mut solver_failures = 0;
     let mut lambda_min_measured = f64::INFINITY;
-    let mut setpoints = [[0.0; NX]; 3];
+    let la = sim.pd_lookahead.min(n);
+    let lb = (sim.pd_lookahead + 1).min(n);
+    let mut setpoints = [[0.0; NX]; 2];
 
     for i in 0..steps {
         let t = i as f64 * dt;
@@ -232,7 +251,7 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
             &gravity,
         );
         for j in 0..NQ {
-            x0[TAU + j] = tau_applied[j];
+            x0[TAU + j] = tau_cmd[j];
             x0[Q + j] = q[j];
             x0[QD + j] = qd[j];
         }
@@ -244,15 +263,15 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
             mpc.initialize(&x0, 0)?;
         }
 
+        let tau_logged = tau_applied;
         // 2. Control.
         let out = mpc.step(i, &x0)?;
         if !out.status.is_success() {
             solver_failures += 1;
         }
         let u = out.tau_dot;
-        for (k, sp) in setpoints.iter_mut().enumerate() {
-            sp.copy_from_slice(mpc.predicted_state(k));
-        }
+        setpoints[0].copy_from_slice(mpc.predicted_state(la));
+        setpoints[1].copy_from_slice(mpc.predicted_state(lb));
 
         // 3. Plant over one control interval.
         let mut margin_min = f64::INFINITY;
@@ -260,6 +279,7 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         for s in 0..substeps {
             let s0 = s as f64 * h;
             let mode = sim.mode;
+            let ff = sim.pd_feedforward;
             let tau_k = tau_cmd;
             let sp = &setpoints;
             let torque = |ds: f64,
@@ -268,15 +288,17 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
                           st: &crate::controller::SystemState| match mode {
                 ActuationMode::Torque => tau_k + u * (s0 + ds),
                 ActuationMode::Position => {
-                    // One interval of look-ahead along the plan compensates the PD lag.
                     let a = ((s0 + ds) / dt).clamp(0.0, 1.0);
                     let qs =
-                        JointVector::from_fn(|j, _| (1.0 - a) * sp[1][Q + j] + a * sp[2][Q + j]);
+                        JointVector::from_fn(|j, _| (1.0 - a) * sp[0][Q + j] + a * sp[1][Q + j]);
                     let vs =
-                        JointVector::from_fn(|j, _| (1.0 - a) * sp[1][QD + j] + a * sp[2][QD + j]);
-                    gains.kp.component_mul(&(qs - q))
-                        + gains.kd.component_mul(&(vs - qd))
-                        + st.combined.gravity_vector
+                        JointVector::from_fn(|j, _| (1.0 - a) * sp[0][QD + j] + a * sp[1][QD + j]);
+                    let base = if ff {
+                        tau_k + u * (s0 + ds)
+                    } else {
+                        st.combined.gravity_vector
+                    };
+                    gains.kp.component_mul(&(qs - q)) + gains.kd.component_mul(&(vs - qd)) + base
                 }
             };
             plant.step(h, torque)?;
@@ -288,15 +310,20 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
                     let (q1, qd1) = (*plant.q(), *plant.qd());
                     let a = (s1 / dt).clamp(0.0, 1.0);
                     let qs = JointVector::from_fn(|j, _| {
-                        (1.0 - a) * setpoints[1][Q + j] + a * setpoints[2][Q + j]
+                        (1.0 - a) * setpoints[0][Q + j] + a * setpoints[1][Q + j]
                     });
                     let vs = JointVector::from_fn(|j, _| {
-                        (1.0 - a) * setpoints[1][QD + j] + a * setpoints[2][QD + j]
+                        (1.0 - a) * setpoints[0][QD + j] + a * setpoints[1][QD + j]
                     });
-                    let g = plant_system.evaluate(&mut ctrl_ws, &q1, &JointVector::zeros())?;
-                    gains.kp.component_mul(&(qs - q1))
-                        + gains.kd.component_mul(&(vs - qd1))
-                        + g.combined.gravity_vector
+                    let base = if sim.pd_feedforward {
+                        tau_cmd + u * s1
+                    } else {
+                        plant_system
+                            .evaluate(&mut ctrl_ws, &q1, &JointVector::zeros())?
+                            .combined
+                            .gravity_vector
+                    };
+                    gains.kp.component_mul(&(qs - q1)) + gains.kd.component_mul(&(vs - qd1)) + base
                 }
             };
             (qdd, st) = plant.acceleration(&tau_applied)?;
@@ -307,9 +334,7 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
             let w = report.wrench;
             sliding.step(&Vector3::new(w[0], w[1], w[2]), !report.slips(), h);
         }
-        if sim.mode == ActuationMode::Torque {
-            tau_cmd += u * dt;
-        }
+        tau_cmd += u * dt;
 
         // 4. Log (the state at t_i, the input and the outcome of the interval).
         let mut row = LogRow::zeros(N_LAMBDA);
@@ -325,7 +350,7 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         row.set_poses(&desired, &actual);
         row.q = q.into();
         row.q_dot = qd.into();
-        row.tau = JointVector::from_column_slice(&x0[TAU..TAU + NQ]).into();
+        row.tau = tau_logged.into();
         row.tau_dot = u.into();
         row.solve_time_us = out.solve_time * 1e6;
         row.qp_iterations = out.qp_iterations as u32;
@@ -342,5 +367,6 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         summary,
         solver_failures,
         lambda_min_measured,
+        object_fell_off: sliding.fell_off(),
     })
 }

@@ -6,9 +6,10 @@
 //!
 //! - torque mode: tau(t) = tau_k + u_k (t - t_k), the integrated jerk of eq. (9) with the MPC's
 //!   input held over the control interval;
-//! - position mode: a joint PD loop with gravity compensation, as on the paper's robot,
-//!   tau = K_p (q_sp - q) + K_d (q-dot_sp - q-dot) + n-tilde(q), its set points interpolated
-//!   along the MPC's predicted q and q-dot.
+//! - position mode: a joint PD loop tracking the MPC's predicted q and q-dot as set points,
+//!   as on the paper's robot, with the MPC's torque fed forward (it carries the gravity
+//!   compensation) or, optionally, bare gravity compensation (see
+//!   [`super::SimulationSettings::pd_feedforward`]).
 //!
 //! After every step the plant evaluates the object's motion for the slip check, the sliding
 //! model and the F/T sensor.
@@ -27,7 +28,10 @@ pub struct PdGains {
 
 impl PdGains {
     /// Gains for natural frequency `omega` (rad/s) and damping ratio `zeta` per joint,
-    /// scaled by the diagonal of M-tilde at `q` (K_p = M_ii omega^2, K_d = 2 zeta M_ii omega).
+    /// scaled by the effective inertia m_i = 1 / (M-tilde^-1)_ii at `q` (what joint i feels
+    /// with the others free): K_p = m_i omega^2, K_d = 2 zeta m_i omega. With M_ii instead
+    /// the wrist joints, whose effective inertia is far below M_ii, would get a much higher
+    /// bandwidth than asked for (and the 1 ms RK4 would go unstable).
     pub fn from_bandwidth(
         system: &TraySystem,
         q: &JointVector,
@@ -36,7 +40,7 @@ impl PdGains {
     ) -> Result<Self, SystemError> {
         let mut ws = system.workspace();
         let st = system.evaluate(&mut ws, q, &JointVector::zeros())?;
-        let m = st.combined.mass_matrix.diagonal();
+        let m = st.combined.mass_matrix_inverse.diagonal().map(|v| 1.0 / v);
         Ok(Self {
             kp: m * (omega * omega),
             kd: m * (2.0 * zeta * omega),

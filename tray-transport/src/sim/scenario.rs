@@ -6,8 +6,8 @@
 //! - rectangle (Fig. 4): the trajectory module's default 0.3 m x 0.2 m, 4.5 s, 0.2 s
 //!   acceleration time, blended via points; first side along +y (yaw = pi/2), then towards
 //!   the base (-x), so the whole path stays inside the arm's reach;
-//! - lemniscate (Fig. 5): the default 0.6 m x 0.3 m figure-eight, 5.5 s, in the vertical
-//!   y-z plane facing the robot (plane normal x), centred at the start pose;
+//! - lemniscate (Fig. 5): a 0.66 m x 0.33 m figure-eight ([`LEMNISCATE_WIDTH`]), 5.5 s, in
+//!   the vertical y-z plane facing the robot (plane normal x), centred at the start pose;
 //! - a CSV of timed waypoints (absolute world positions, see
 //!   [`crate::trajectory::WaypointTrajectory`]).
 //!
@@ -21,6 +21,13 @@ use crate::trajectory::{
     DesiredTrajectory, Lemniscate, LemniscateParams, Rectangle, RectangleParams, TimeScaled,
     TrajectoryError, WaypointTrajectory,
 };
+
+/// Width of the lemniscate (m): the trajectory module's 0.6 m scaled by 1.1 so that joint 4's
+/// velocity limit binds for part of the 5.5 s path (at 0.6 m it peaks at 97 % of the limit).
+pub const LEMNISCATE_WIDTH: f64 = 0.66;
+
+/// Height of the lemniscate (m), 0.3 m scaled by 1.1 as the width.
+pub const LEMNISCATE_HEIGHT: f64 = 0.33;
 
 /// Which desired trajectory.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,6 +73,8 @@ pub fn desired_trajectory(
                 centre: Point3::from(start.translation.vector),
                 orientation: start.rotation,
                 normal: Vector3::x(),
+                width: LEMNISCATE_WIDTH,
+                height: LEMNISCATE_HEIGHT,
                 ..LemniscateParams::default()
             })?)
         }

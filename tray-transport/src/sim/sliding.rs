@@ -27,7 +27,12 @@ pub struct SlidingObject {
     offset: Vector2<f64>,
     velocity: Vector2<f64>,
     max_displacement: f64,
+    fell_off: bool,
 }
+
+/// Half the edge of the shipped model's square tray (m): an object whose offset exceeds it
+/// has left the tray (the sliding integration stops there).
+pub const TRAY_HALF_WIDTH: f64 = 0.1;
 
 impl SlidingObject {
     /// An object of `mass` (kg) with Coulomb coefficient `mu`, at rest where it was placed.
@@ -38,6 +43,7 @@ impl SlidingObject {
             offset: Vector2::zeros(),
             velocity: Vector2::zeros(),
             max_displacement: 0.0,
+            fell_off: false,
         }
     }
 
@@ -59,6 +65,11 @@ impl SlidingObject {
     /// Distance from the initial place (m).
     pub fn displacement(&self) -> f64 {
         self.offset.norm()
+    }
+
+    /// Whether the object has slid off the tray (offset beyond [`TRAY_HALF_WIDTH`] along x or y).
+    pub fn fell_off(&self) -> bool {
+        self.fell_off
     }
 
     /// Largest distance from the initial place so far (m).
@@ -84,6 +95,9 @@ impl SlidingObject {
     /// normal) the object needs to move rigidly with the tray, and whether the slip check
     /// found that force inside the friction cones.
     pub fn step(&mut self, force: &Vector3<f64>, sticks: bool, dt: f64) {
+        if self.fell_off {
+            return;
+        }
         let f_t = Vector2::new(force.x, force.y);
         let limit = self.mu * force.z.max(0.0);
         if !self.is_sliding() {
@@ -106,6 +120,10 @@ impl SlidingObject {
         }
         self.offset += self.velocity * dt;
         self.max_displacement = self.max_displacement.max(self.offset.norm());
+        if self.offset.amax() > TRAY_HALF_WIDTH {
+            self.fell_off = true;
+            self.velocity = Vector2::zeros();
+        }
     }
 }
 
