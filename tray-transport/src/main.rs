@@ -101,14 +101,23 @@ struct SimulateArgs {
     /// Override the weight on tau-dot.
     #[arg(long)]
     w_u: Option<f64>,
+    /// Override the weight on the tray's tilt error.
+    #[arg(long)]
+    w_tilt: Option<f64>,
     /// Override the terminal weight factor.
     #[arg(long)]
     w_terminal: Option<f64>,
+    /// L1 penalty of the soft Lambda >= 0.
+    #[arg(long)]
+    slack_l1: Option<f64>,
+    /// L2 penalty of the soft Lambda >= 0.
+    #[arg(long)]
+    slack_l2: Option<f64>,
     /// Horizon N.
     #[arg(long, default_value_t = 10)]
     horizon: usize,
     /// Bandwidth of the position mode's joint PD loop (rad/s).
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, default_value_t = 15.0)]
     pd_bandwidth: f64,
     /// Look-ahead of the position mode's set points along the plan (control intervals).
     #[arg(long, default_value_t = 0)]
@@ -153,13 +162,17 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         (&mut weights.lambda, args.w_lambda),
         (&mut weights.tau_dot, args.w_u),
         (&mut weights.terminal_factor, args.w_terminal),
+        (&mut weights.tilt, args.w_tilt),
     ] {
         if let Some(v) = value {
             *slot = v;
         }
     }
+    let defaults = ControllerSettings::default();
     let controller = ControllerSettings {
         weights,
+        lambda_slack_l1: args.slack_l1.unwrap_or(defaults.lambda_slack_l1),
+        lambda_slack_l2: args.slack_l2.unwrap_or(defaults.lambda_slack_l2),
         horizon: args.horizon,
         non_sliding: !args.no_nonsliding,
         parameter_mode: if args.stage_varying {

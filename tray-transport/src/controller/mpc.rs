@@ -5,7 +5,9 @@ use ocp_runtime::qp::{OcpQp, QpSolver};
 use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
 use ocp_runtime::{Erk, SqpRti, SqpSettings, SqpStatus};
 
-use super::ocp::{tray, LAMBDA, NP, NU, NX, NY, N_LAMBDA, Q, QD, TAU};
+use super::ocp::{
+    param_offsets, tray, LAMBDA, NP, NU, NX, NY, NYN, N_LAMBDA, Q, QD, TAU, TILT, TILT_TERMINAL,
+};
 use super::params::ParameterBuilder;
 use super::reference::StateReference;
 use super::settings::{ControllerSettings, ParameterMode, SettingsError};
@@ -58,6 +60,7 @@ pub struct TrayMpc<QS: QpSolver> {
     ws: Workspace<NQ>,
     p: [f64; NP],
     y_ref: [f64; NY],
+    y_ref_n: [f64; NYN],
 }
 
 impl<QS: QpSolver> TrayMpc<QS> {
@@ -107,8 +110,15 @@ impl<QS: QpSolver> TrayMpc<QS> {
         for i in 0..N_LAMBDA {
             wd[LAMBDA + i] = w.lambda;
         }
+        wd[TILT] = w.tilt;
+        wd[TILT + 1] = w.tilt;
         sqp.set_weight_diag_all(&wd)?;
-        let wn: Vec<f64> = wd[..NX].iter().map(|v| v * w.terminal_factor).collect();
+        let mut wn = [0.0; NYN];
+        for (i, v) in wn[..NX].iter_mut().enumerate() {
+            *v = wd[i] * w.terminal_factor;
+        }
+        wn[TILT_TERMINAL] = w.tilt * w.terminal_factor;
+        wn[TILT_TERMINAL + 1] = w.tilt * w.terminal_factor;
         sqp.set_terminal_weight_diag(&wn)?;
         let chain = system.chain();
         let (mut lb, mut ub) = ([0.0; NX], [0.0; NX]);
@@ -144,6 +154,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
             ws,
             p: [0.0; NP],
             y_ref: [0.0; NY],
+            y_ref_n: [0.0; NYN],
         })
     }
 
@@ -182,6 +193,29 @@ impl<QS: QpSolver> TrayMpc<QS> {
         Ok(())
     }
 
+    /// Sets the parameters (the current `self.p`) and the reference of stage `k` for the
+    /// step at grid index `i`: y_ref = (x*_{i+k}, 0, J_tilt q*_{i+k}).
+    fn set_stage(&mut self, k: usize, i: usize) -> Result<(), MpcError> {
+        let n = self.settings.horizon;
+        self.sqp.set_params(k, &self.p)?;
+        let xr = self.reference.at(i + k);
+        let mut tilt = [0.0; 2];
+        for (r, t) in tilt.iter_mut().enumerate() {
+            let row = &self.p[param_offsets::J_TILT + r * NQ..param_offsets::J_TILT + (r + 1) * NQ];
+            *t = row.iter().zip(&xr[Q..Q + NQ]).map(|(a, b)| a * b).sum();
+        }
+        if k < n {
+            self.y_ref[..NX].copy_from_slice(xr);
+            self.y_ref[TILT..TILT + 2].copy_from_slice(&tilt);
+            self.sqp.set_reference(k, &self.y_ref)?;
+        } else {
+            self.y_ref_n[..NX].copy_from_slice(xr);
+            self.y_ref_n[TILT_TERMINAL..TILT_TERMINAL + 2].copy_from_slice(&tilt);
+            self.sqp.set_terminal_reference(&self.y_ref_n)?;
+        }
+        Ok(())
+    }
+
     /// One control step at grid index `i` with the measured extended state `x0`
     /// (tau, q, q-dot, Lambda): parameters, references, SQP-RTI prepare + feedback.
     ///
@@ -192,26 +226,19 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let qd = JointVector::from_column_slice(&x0[QD..QD + NQ]);
         let st = self.system.evaluate(&mut self.ws, &q, &qd)?;
         self.params.fill(&st, &qd, &mut self.p);
-        match self.settings.parameter_mode {
-            ParameterMode::HeldOverHorizon => self.sqp.set_params_all(&self.p)?,
-            ParameterMode::StageVarying => {
-                self.sqp.set_params(0, &self.p)?;
+        let held = self.settings.parameter_mode == ParameterMode::HeldOverHorizon;
+        self.set_stage(0, i)?;
+        for k in 1..=n {
+            if !held {
                 // The plan before the shift: its stage k + 1 becomes stage k.
-                for k in 1..=n {
-                    let xk = self.sqp.state_plan((k + 1).min(n));
-                    let qk = JointVector::from_column_slice(&xk[Q..Q + NQ]);
-                    let qdk = JointVector::from_column_slice(&xk[QD..QD + NQ]);
-                    let stk = self.system.evaluate(&mut self.ws, &qk, &qdk)?;
-                    self.params.fill(&stk, &qdk, &mut self.p);
-                    self.sqp.set_params(k, &self.p)?;
-                }
+                let xk = self.sqp.state_plan((k + 1).min(n));
+                let qk = JointVector::from_column_slice(&xk[Q..Q + NQ]);
+                let qdk = JointVector::from_column_slice(&xk[QD..QD + NQ]);
+                let stk = self.system.evaluate(&mut self.ws, &qk, &qdk)?;
+                self.params.fill(&stk, &qdk, &mut self.p);
             }
+            self.set_stage(k, i)?;
         }
-        for k in 0..n {
-            self.y_ref[..NX].copy_from_slice(self.reference.at(i + k));
-            self.sqp.set_reference(k, &self.y_ref)?;
-        }
-        self.sqp.set_terminal_reference(self.reference.at(i + n))?;
         let out = self.sqp.step(x0)?;
         let tau_dot = JointVector::from_column_slice(out.u0);
         let status = out.status;

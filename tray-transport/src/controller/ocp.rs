@@ -8,11 +8,22 @@
 //! tau'    = u
 //! q'      = q-dot
 //! q-dot'  = Minv_tilde (tau - C_tilde q-dot - n_tilde)
-//! Lambda' = W_u u + W_tau tau + w_0,   W_u = (G F-hat)^+ A,  W_tau = (G F-hat)^+ B,
-//!                                      w_0 = (G F-hat)^+ C
+//! Lambda' = W_u u + W_tau tau + W_qd q-dot + w_0,
+//!           W_u = (G F-hat)^+ A,  W_tau = (G F-hat)^+ B,  w_0 = (G F-hat)^+ C,
+//!           W_qd = (G F-hat)^+ N_qd
 //! ```
 //!
-//! Costs (6): stage residual (x, u), terminal residual x; the references x* and the diagonal
+//! W_qd is an addition to the paper's (7): freezing n_o over the horizon hides that turning
+//! the tray turns gravity in the object frame, n_o-dot = (-m [R^T g]x omega_o, 0) with
+//! omega_o = J_o,omega q-dot, so the frozen prediction believes tilting is free for Lambda.
+//! With W_qd the tilt rate enters Lambda's prediction (linear in the state q-dot, exact at
+//! the frozen rotation).
+//!
+//! Costs (6): stage residual (x, u), terminal residual x, each with two more rows J_tilt q
+//! (an addition: the tray's tilt to first order, weighted apart, because the joint-space
+//! costs of (6) price a tilt of the tray like any other joint error, while a tilt of
+//! atan(mu cos(pi/k)) = 8 degrees alone uses up the whole friction pyramid); the references
+//! x* and the diagonal
 //! weights Q, R, Q_e are set at run time by the controller (`0.5 ||y - y_ref||^2_W`, so the
 //! paper's `||.||^2_Q` is `W = 2 Q`). Bounds on q, q-dot, tau, tau-dot and Lambda >= 0 are
 //! state and input bounds of the solver, also set at run time.
@@ -64,6 +75,12 @@ pub mod tray {
         pub w_tau: [[f64; 7]; 16],
         /// w_0 = (G F-hat)^+ C (16).
         pub w_0: [f64; 16],
+        /// W_qd = (G F-hat)^+ N_qd (16 x 7): the rate of the object's gravity wrench as the
+        /// tray turns, n_o-dot = (-m [R^T g]x J_o,omega q-dot, 0), linear in q-dot.
+        pub w_qd: [[f64; 7]; 16],
+        /// J_tilt (2 x 7): the world x and y rows of the object frame's angular Jacobian,
+        /// so that J_tilt (q - q*) is the tray's tilt error to first order.
+        pub j_tilt: [[f64; 7]; 2],
     }
 
     /// Continuous-time dynamics (7).
@@ -88,7 +105,7 @@ pub mod tray {
         for i in 0..16 {
             let mut s = p.w_0[i];
             for j in 0..7 {
-                s += p.w_u[i][j] * u.tau_dot[j] + p.w_tau[i][j] * x.tau[j];
+                s += p.w_u[i][j] * u.tau_dot[j] + p.w_tau[i][j] * x.tau[j] + p.w_qd[i][j] * x.qd[j];
             }
             lambda_dot[i] = s;
         }
@@ -100,9 +117,17 @@ pub mod tray {
         }
     }
 
-    /// Stage residual y = (tau, q, q-dot, Lambda, tau-dot), tracked against (x*, 0).
-    pub fn stage_residual(x: &State, u: &Input, _p: &Params) -> [f64; 44] {
-        let mut y = [0.0; 44];
+    /// Stage residual y = (tau, q, q-dot, Lambda, tau-dot, J_tilt q), tracked against
+    /// (x*, 0, J_tilt q*).
+    pub fn stage_residual(x: &State, u: &Input, p: &Params) -> [f64; 46] {
+        let mut y = [0.0; 46];
+        for r in 0..2 {
+            let mut s = 0.0;
+            for j in 0..7 {
+                s += p.j_tilt[r][j] * x.q[j];
+            }
+            y[44 + r] = s;
+        }
         for i in 0..7 {
             y[i] = x.tau[i];
             y[7 + i] = x.q[i];
@@ -115,9 +140,16 @@ pub mod tray {
         y
     }
 
-    /// Terminal residual y_N = x, tracked against x*(T).
-    pub fn terminal_residual(x: &State, _p: &Params) -> [f64; 37] {
-        let mut y = [0.0; 37];
+    /// Terminal residual y_N = (x, J_tilt q), tracked against (x*(T), J_tilt q*(T)).
+    pub fn terminal_residual(x: &State, p: &Params) -> [f64; 39] {
+        let mut y = [0.0; 39];
+        for r in 0..2 {
+            let mut s = 0.0;
+            for j in 0..7 {
+                s += p.j_tilt[r][j] * x.q[j];
+            }
+            y[37 + r] = s;
+        }
         for i in 0..7 {
             y[i] = x.tau[i];
             y[7 + i] = x.q[i];
@@ -142,9 +174,9 @@ pub const LAMBDA: usize = 21;
 pub const NX: usize = tray::NX;
 /// Number of inputs NU = 7.
 pub const NU: usize = tray::NU;
-/// Number of parameters NP = 345.
+/// Number of parameters NP = 471.
 pub const NP: usize = tray::NP;
-/// Length of the stage residual NY = 44.
+/// Length of the stage residual NY = 46.
 pub const NY: usize = tray::NY;
 /// Number of contact force coefficients (16).
 pub const N_LAMBDA: usize = tray::NL;
@@ -163,7 +195,18 @@ pub mod param_offsets {
     pub const W_TAU: usize = 217;
     /// w_0.
     pub const W_0: usize = 329;
+    /// W_qd.
+    pub const W_QD: usize = 345;
+    /// J_tilt.
+    pub const J_TILT: usize = 457;
 }
+
+/// Offset of the tilt rows J_tilt q in the stage residual.
+pub const TILT: usize = 44;
+/// Offset of the tilt rows in the terminal residual.
+pub const TILT_TERMINAL: usize = 37;
+/// Length of the terminal residual NYN = 39.
+pub const NYN: usize = tray::NYN;
 
 #[cfg(test)]
 mod tests {
@@ -172,8 +215,10 @@ mod tests {
 
     #[test]
     fn dimensions_and_layout_match_the_paper() {
-        assert_eq!((NX, NU, NP, NY, tray::NYN), (37, 7, 345, 44, 37));
-        assert_eq!(param_offsets::W_0 + N_LAMBDA, NP);
+        assert_eq!((NX, NU, NP, NY, NYN), (37, 7, 471, 46, 39));
+        assert_eq!(param_offsets::W_0 + N_LAMBDA, param_offsets::W_QD);
+        assert_eq!(param_offsets::W_QD + N_LAMBDA * 7, param_offsets::J_TILT);
+        assert_eq!(param_offsets::J_TILT + 14, NP);
         assert_eq!(<tray::Model as OcpModel>::NH, 0);
     }
 

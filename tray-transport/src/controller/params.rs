@@ -1,10 +1,13 @@
-//! The OCP parameters p = (Minv_tilde, C_tilde, n_tilde, W_u, W_tau, w_0) from a state.
+//! The OCP parameters p = (Minv_tilde, C_tilde, n_tilde, W_u, W_tau, w_0, W_qd, J_tilt) from
+//! a state.
 //!
 //! The paper's choice (section II.B): all matrices of (2) and (8) are computed from the
 //! measured `(q, q-dot)` at every control step and held constant over the horizon. The
 //! stage-varying option evaluates the same function at each stage's predicted `(q, q-dot)`.
 //! W_u = (G F-hat)^+ A, W_tau = (G F-hat)^+ B, w_0 = (G F-hat)^+ C, with the pseudo-inverse
 //! of the controller's contact model (its friction pyramids use mu_ctrl = factor * mu).
+
+use nalgebra::{SMatrix, Vector3};
 
 use super::ocp::{param_offsets as off, NP, N_LAMBDA};
 use super::settings::{ContactRates, ControllerSettings};
@@ -50,6 +53,20 @@ impl ParameterBuilder {
         &self.damping
     }
 
+    /// N_qd (6 x 7): n_o-dot = N_qd q-dot, the rate of the object's gravity wrench in {O}
+    /// as the tray turns: n_o = (-m R^T g, 0), d/dt R^T g = -[omega_o]x R^T g, so
+    /// n_o-dot = (-m [R^T g]x J_o,omega q-dot, 0) with the body Jacobian's angular rows.
+    pub fn gravity_turn_rate(&self, state: &SystemState) -> SMatrix<f64, 6, NQ> {
+        let n_o = &state.combined.object.gravity_vector;
+        // -m R^T g = first three rows of n_o.
+        let m_rtg = -Vector3::new(n_o[0], n_o[1], n_o[2]);
+        let j_w = state.combined.body_jacobian.fixed_rows::<3>(3);
+        let mut out = SMatrix::<f64, 6, NQ>::zeros();
+        out.fixed_rows_mut::<3>(0)
+            .copy_from(&(-(m_rtg.cross_matrix() * j_w)));
+        out
+    }
+
     /// Writes p(q, q-dot) into `out` (row-major blocks at [`off`]). Allocation-free.
     pub fn fill(&self, state: &SystemState, qd: &JointVector, out: &mut [f64; NP]) {
         let cd = &state.combined;
@@ -61,6 +78,7 @@ impl ParameterBuilder {
         let w_u = pinv * rates.a;
         let w_tau = pinv * rates.b;
         let w_0 = pinv * rates.c;
+        let w_qd = pinv * self.gravity_turn_rate(state);
         for i in 0..NQ {
             for j in 0..NQ {
                 out[off::MINV + i * NQ + j] = cd.mass_matrix_inverse[(i, j)];
@@ -75,6 +93,14 @@ impl ParameterBuilder {
                 out[off::W_TAU + i * NQ + j] = w_tau[(i, j)];
             }
             out[off::W_0 + i] = w_0[i];
+            for j in 0..NQ {
+                out[off::W_QD + i * NQ + j] = w_qd[(i, j)];
+            }
+        }
+        for r in 0..2 {
+            for j in 0..NQ {
+                out[off::J_TILT + r * NQ + j] = state.frame.jacobian[(3 + r, j)];
+            }
         }
     }
 }
@@ -87,6 +113,29 @@ mod tests {
 
     /// The OCP's q-ddot and Lambda-dot with these parameters equal the combined dynamics'
     /// forward dynamics (with damping) and (G F-hat)^+ (A tau-dot + B tau + C).
+    /// N_qd q-dot is the time derivative of n_o along a motion (central differences).
+    #[test]
+    fn gravity_turn_rate_is_the_derivative_of_the_gravity_wrench() {
+        let sys = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+        let b = ParameterBuilder::new(&sys, &ControllerSettings::default()).unwrap();
+        let mut ws = sys.workspace();
+        let q = JointVector::from_column_slice(&crate::ik::START_CONFIGURATION);
+        let qd = JointVector::from_fn(|i, _| 0.4 * (i as f64 + 0.5).cos());
+        let st = sys.evaluate(&mut ws, &q, &qd).unwrap();
+        let h = 1e-6;
+        let n_at = |t: f64, ws: &mut crate::robot::Workspace<NQ>| {
+            sys.evaluate(ws, &(q + qd * t), &qd)
+                .unwrap()
+                .combined
+                .object
+                .gravity_vector
+        };
+        let fd = (n_at(h, &mut ws) - n_at(-h, &mut ws)) / (2.0 * h);
+        let rate = b.gravity_turn_rate(&st) * qd;
+        assert!((fd - rate).norm() < 1e-6, "{fd:?} vs {rate:?}");
+        assert!(rate.norm() > 1e-3, "the test motion must turn the tray");
+    }
+
     #[test]
     fn parameters_reproduce_the_combined_dynamics() {
         let sys = TraySystem::iiwa14(Cuboid::paper()).unwrap();
@@ -121,7 +170,8 @@ mod tests {
             assert!((f[QD + i] - qdd[i]).abs() < 1e-9 * (1.0 + qdd[i].abs()));
         }
         let rates = st.combined.contact_rate_matrices_derived(&qd);
-        let ld = rates.lambda_rate(b.contacts(), &tau_dot, &tau);
+        let ld = rates.lambda_rate(b.contacts(), &tau_dot, &tau)
+            + b.contacts().grasp_edges_pinv() * (b.gravity_turn_rate(&st) * qd);
         for i in 0..N_LAMBDA {
             assert!((f[LAMBDA + i] - ld[i]).abs() < 1e-9 * (1.0 + ld[i].abs()));
         }

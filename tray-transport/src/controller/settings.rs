@@ -35,6 +35,8 @@ pub struct Weights {
     pub lambda: f64,
     /// On tau-dot, the input effort R (1 / (N m/s)^2). Default 1e-7.
     pub tau_dot: f64,
+    /// On the tray's tilt error J_tilt (q - q*) (1 / rad^2). Default 2e5.
+    pub tilt: f64,
     /// Q_e = factor * Q on the terminal state. Default 10.
     pub terminal_factor: f64,
 }
@@ -47,6 +49,7 @@ impl Default for Weights {
             qd: 50.0,
             lambda: 1e-2,
             tau_dot: 1e-7,
+            tilt: 2e5,
             terminal_factor: 10.0,
         }
     }
@@ -153,6 +156,7 @@ impl ControllerSettings {
             ("weights.qd", w.qd),
             ("weights.lambda", w.lambda),
             ("weights.tau_dot", w.tau_dot),
+            ("weights.tilt", w.tilt),
             ("weights.terminal_factor", w.terminal_factor),
             ("lambda_slack_l1", self.lambda_slack_l1),
             ("lambda_slack_l2", self.lambda_slack_l2),

@@ -11,7 +11,7 @@
 //! 3. advance the plant over dt in plant steps (RK4, 1 ms by default), applying the torque of
 //!    the actuation mode; at every plant step check slip with the plant's true mu and
 //!    integrate the object's sliding;
-//! 4. log a [`LogRow`].
+//! 4. log a [`LogRow`] (its Lambda: the measured wrench in the plant's true pyramids).
 //!
 //! The run covers the trajectory plus a settling time at the end pose.
 
@@ -25,7 +25,9 @@ use crate::controller::ocp::{LAMBDA, NX, N_LAMBDA, Q, QD, TAU};
 use crate::controller::system::{JointVector, SystemError, TraySystem, NQ};
 use crate::controller::{ControllerSettings, MpcError, ParameterBuilder, StateReference, TrayMpc};
 use crate::ik::{joint_reference, IkError, IkSettings};
-use crate::object::{Cuboid, ObjectError, ObjectMotion, SlipCheck};
+use crate::object::{
+    ContactModel, Cuboid, ObjectError, ObjectMotion, PaperContactModel, SlipCheck,
+};
 use crate::report::{LogRow, ReportError, Summary, SummaryConfig};
 use crate::trajectory::Trajectory;
 
@@ -46,7 +48,9 @@ pub struct SimulationSettings {
     pub plant_dt: f64,
     /// Actuation mode. Default torque.
     pub mode: ActuationMode,
-    /// Bandwidth of the position mode's PD loop (rad/s). Default 60.
+    /// Bandwidth of the position mode's PD loop (rad/s). Default 15: with the MPC's torque
+    /// fed forward the loop only corrects model errors, and stiffer gains (30 rad/s and
+    /// more) inject torque transients that make the object slip at the corners.
     pub pd_bandwidth: f64,
     /// Damping ratio of the PD loop. Default 1.
     pub pd_damping_ratio: f64,
@@ -79,7 +83,7 @@ impl Default for SimulationSettings {
         Self {
             plant_dt: 0.001,
             mode: ActuationMode::Torque,
-            pd_bandwidth: 60.0,
+            pd_bandwidth: 15.0,
             pd_damping_ratio: 1.0,
             pd_lookahead: 0,
             pd_feedforward: true,
@@ -134,7 +138,9 @@ pub struct RunResult {
     /// Control steps whose SQP-RTI call did not end successfully (the fallback input was
     /// applied).
     pub solver_failures: usize,
-    /// Smallest Lambda the measured wrench gave over the run (N).
+    /// Smallest Lambda over the run (N) of the measured wrench in the plant's true friction
+    /// pyramids (mu of the plant; the logged Lambda). The controller is fed the Lambda of
+    /// its own pyramids (mu_ctrl).
     pub lambda_min_measured: f64,
     /// Whether the object slid off the tray.
     pub object_fell_off: bool,
@@ -210,6 +216,11 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
     let mut sensor = FtSensor::new(&plant_system, sim.wrench_noise, sim.seed)?;
     let gravity = plant_system.gravity();
     let mut slip = SlipCheck::new(&true_cuboid, &gravity)?;
+    // Lambda of the true cones (plant side, logged) next to the controller's (fed back).
+    let true_contacts: PaperContactModel = ContactModel::from_points(
+        true_cuboid.contact_points(),
+        true_cuboid.friction_coefficient(),
+    )?;
     let mut sliding = SlidingObject::new(true_cuboid.mass(), true_cuboid.friction_coefficient());
     let gains = PdGains::from_bandwidth(
         &plant_system,
@@ -250,6 +261,13 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
             sensor.object_in_sensor(),
             &gravity,
         );
+        let lambda_plant = true_contacts.lambda_from_measurement(
+            &reading,
+            sensor.tray(),
+            &tray_motion,
+            sensor.object_in_sensor(),
+            &gravity,
+        );
         for j in 0..NQ {
             x0[TAU + j] = tau_cmd[j];
             x0[Q + j] = q[j];
@@ -258,7 +276,7 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         for j in 0..N_LAMBDA {
             x0[LAMBDA + j] = lambda[j];
         }
-        lambda_min_measured = lambda_min_measured.min(lambda.min());
+        lambda_min_measured = lambda_min_measured.min(lambda_plant.min());
         if i == 0 {
             mpc.initialize(&x0, 0)?;
         }
@@ -357,7 +375,7 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         row.slip_margin = margin_min;
         row.slack = out.slack;
         row.object_displacement = sliding.displacement();
-        row.lambda.copy_from_slice(lambda.as_slice());
+        row.lambda.copy_from_slice(lambda_plant.as_slice());
         rows.push(row);
         progress(i + 1, steps);
     }
