@@ -1,0 +1,81 @@
+//! The paper's experiments in closed loop (torque mode): the rectangle (Fig. 4) and the
+//! lemniscate (Fig. 5) with the non-sliding MPC, and the baseline without Lambda >= 0 at the
+//! speed factor where it slides.
+
+mod common;
+
+use common::{assert_joint_limits, assert_no_slip, simulate, SLIDING_SPEED};
+use tray_transport::controller::ControllerSettings;
+use tray_transport::sim::{SimulationSettings, TrajectoryKind};
+
+#[test]
+fn rectangle_keeps_the_object_in_place_and_tracks() {
+    let (system, r) = simulate(
+        TrajectoryKind::Rectangle,
+        1.0,
+        ControllerSettings::default(),
+        SimulationSettings::default(),
+    );
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    let s = &r.summary;
+    // The constraint binds at the blended corners (Lambda -> 0, the error rises, as in
+    // Fig. 4) and the error recovers on the straight sides.
+    assert!(s.e_p_max_mm < 30.0 && s.e_p_rms_mm < 10.0, "{s:?}");
+    assert!(s.e_o_max_deg < 3.0, "{s:?}");
+    assert!(
+        s.e_p_max_mm > 1.0,
+        "the friction limit must bind on the rectangle"
+    );
+    let end = r.rows.last().unwrap();
+    assert!(end.e_p < 1e-3, "end error {} m", end.e_p);
+    assert!(s.slack_max < 1e-6, "slack {}", s.slack_max);
+}
+
+#[test]
+fn lemniscate_binds_the_velocity_limits_without_slip() {
+    let (system, r) = simulate(
+        TrajectoryKind::Lemniscate,
+        1.0,
+        ControllerSettings::default(),
+        SimulationSettings::default(),
+    );
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    let s = &r.summary;
+    assert!(s.velocity_bound_active_share > 0.05, "{s:?}");
+    assert!(s.e_p_max_mm < 20.0 && s.e_p_rms_mm < 5.0, "{s:?}");
+    // Lambda of the measured wrench in the true pyramids (the plant's Lambda).
+    assert!(
+        r.lambda_min_measured >= -1e-6,
+        "plant Lambda {}",
+        r.lambda_min_measured
+    );
+}
+
+#[test]
+fn baseline_slides_where_the_non_sliding_mpc_does_not() {
+    let baseline = ControllerSettings {
+        non_sliding: false,
+        ..ControllerSettings::default()
+    };
+    let (_, b) = simulate(
+        TrajectoryKind::Rectangle,
+        SLIDING_SPEED,
+        baseline,
+        SimulationSettings::default(),
+    );
+    assert!(b.summary.slip_events > 0, "baseline: {:?}", b.summary);
+    assert!(b.summary.object_displacement_max_mm > 0.1);
+    assert!(b.lambda_min_measured < -0.05);
+    let (system, n) = simulate(
+        TrajectoryKind::Rectangle,
+        SLIDING_SPEED,
+        ControllerSettings::default(),
+        SimulationSettings::default(),
+    );
+    assert_no_slip(&n);
+    assert_joint_limits(&system, &n.rows);
+    // Keeping the object costs tracking: the baseline follows the path more closely.
+    assert!(n.summary.e_p_max_mm > b.summary.e_p_max_mm);
+}

@@ -1,0 +1,87 @@
+//! Shared setup of the closed-loop tests: the paper's object on the iiwa, the start pose,
+//! the trajectories and a run with the Riccati IPM backend.
+
+#![allow(dead_code)]
+
+use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use tray_transport::controller::{ControllerSettings, JointVector, TraySystem};
+use tray_transport::ik::level_start_configuration;
+use tray_transport::object::Cuboid;
+use tray_transport::report::LogRow;
+use tray_transport::sim::{desired_trajectory, run, RunResult, SimulationSettings, TrajectoryKind};
+
+/// The speed factor at which the baseline (no Lambda >= 0) makes the object slide on the
+/// rectangle while the non-sliding MPC keeps it in place (found with the CLI: at 1.0 the
+/// baseline's wrench stays inside the true cones, at 1.1 it slides about 1 mm).
+pub const SLIDING_SPEED: f64 = 1.1;
+
+/// Runs the closed loop on `kind` at `speed` with the given settings.
+pub fn simulate(
+    kind: TrajectoryKind,
+    speed: f64,
+    controller: ControllerSettings,
+    sim: SimulationSettings,
+) -> (TraySystem, RunResult) {
+    let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+    let q0 = level_start_configuration(&system).unwrap();
+    let mut ws = system.workspace();
+    let start = system.object_pose(&mut ws, &q0);
+    let trajectory = desired_trajectory(&kind, &start, speed).unwrap();
+    let result = run(
+        &system,
+        &trajectory,
+        &q0,
+        &controller,
+        &sim,
+        |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()),
+        |_, _| {},
+    )
+    .unwrap();
+    (system, result)
+}
+
+/// Asserts the joint positions stay inside the URDF ranges and the velocities inside their
+/// limits (1 % tolerance: the MPC bounds the predicted stages, the plant may overshoot a
+/// bound by a hair between samples).
+pub fn assert_joint_limits(system: &TraySystem, rows: &[LogRow]) {
+    let chain = system.chain();
+    let (lo, hi, vel) = (
+        chain.position_lower_limits(),
+        chain.position_upper_limits(),
+        chain.velocity_limits(),
+    );
+    for r in rows {
+        let q = JointVector::from_column_slice(&r.q);
+        let qd = JointVector::from_column_slice(&r.q_dot);
+        for j in 0..7 {
+            assert!(
+                q[j] > lo[j] && q[j] < hi[j],
+                "q_{j} = {} at t = {}",
+                q[j],
+                r.time
+            );
+            assert!(
+                qd[j].abs() <= vel[j] * 1.01,
+                "q-dot_{j} = {} beyond {} at t = {}",
+                qd[j],
+                vel[j],
+                r.time
+            );
+        }
+    }
+}
+
+/// Asserts the object stayed in place: no slip step, non-negative plant margin, no
+/// displacement.
+pub fn assert_no_slip(result: &RunResult) {
+    let s = &result.summary;
+    assert_eq!(s.slip_events, 0, "slip events: {s:?}");
+    assert!(
+        s.slip_margin_min >= 0.0,
+        "plant slip margin {}",
+        s.slip_margin_min
+    );
+    assert_eq!(s.object_displacement_max_mm, 0.0);
+    assert!(!result.object_fell_off);
+    assert_eq!(result.solver_failures, 0);
+}
