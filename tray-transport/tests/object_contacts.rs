@@ -38,6 +38,7 @@ fn at_rest_on_level_tray<const K: usize, const NL: usize>() {
 fn object_at_rest_on_a_level_tray_has_positive_lambda_carrying_its_weight() {
     at_rest_on_level_tray::<4, 16>();
     at_rest_on_level_tray::<8, 32>();
+    at_rest_on_level_tray::<3, 12>();
 }
 
 fn tilted<const K: usize, const NL: usize>(tilt: f64, axis: Vector3<f64>) -> SVector<f64, NL> {
@@ -137,4 +138,5 @@ fn polyhedral_inside_circular<const K: usize, const NL: usize>(seed: u64) {
 fn polyhedral_cones_with_4_and_8_edges_are_inside_the_circular_cones() {
     polyhedral_inside_circular::<4, 16>(1);
     polyhedral_inside_circular::<8, 32>(2);
+    polyhedral_inside_circular::<3, 12>(3);
 }

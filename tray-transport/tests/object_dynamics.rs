@@ -81,6 +81,11 @@ fn combined_equals_robot_plus_object_wrench<const N: usize>(seed: u64) {
             + d.body_jacobian.transpose() * f_o;
         assert_relative_eq!(tau, expected, epsilon = 1e-9, max_relative = 1e-10);
         assert_relative_eq!(d.object_wrench(&s.qddot, &s.qdot), f_o, epsilon = 1e-10);
+        assert_relative_eq!(
+            d.object_wrench_at_torque(&tau, &s.qdot),
+            f_o,
+            epsilon = 1e-8
+        );
         // Forward and inverse dynamics are inverse to each other.
         assert_relative_eq!(d.joint_acceleration(&tau, &s.qdot), s.qddot, epsilon = 1e-8);
         // M-tilde is symmetric positive definite.

@@ -44,7 +44,9 @@
 //! term of K, drops C-tilde q-dot and has a factor -2 where the derivation gives -1 on
 //! n-tilde. Both are provided ([`CombinedDynamics::contact_rate_matrices_printed`],
 //! [`CombinedDynamics::contact_rate_matrices_derived`]); a test shows that only the derived
-//! one reproduces the time derivative of F_o.
+//! one reproduces the time derivative of F_o. An MPC that integrates Lambda with eq. (7)
+//! should use the derived matrices (Lambda then stays equal to (G F-hat_c)^+ F_o along the
+//! frozen-matrix prediction); the printed ones are there to reproduce the paper.
 
 use nalgebra::{Cholesky, Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
@@ -268,6 +270,17 @@ impl<const N: usize> CombinedDynamics<N> {
         let twist = self.body_jacobian * qdot;
         let twist_dot = self.body_jacobian * qddot + self.body_jacobian_dot * qdot;
         self.object.wrench(&twist_dot, &twist)
+    }
+
+    /// The object body wrench F_o (in {O}) along eq. (1) at joint torque `tau` and velocity
+    /// `qdot`: [`Self::object_wrench`] at q-ddot = M-tilde^-1 (tau - C-tilde q-dot - n-tilde).
+    /// With [`ContactModel::lambda_from_wrench`] this is the model's Lambda at (q, q-dot, tau).
+    pub fn object_wrench_at_torque(
+        &self,
+        tau: &SVector<f64, N>,
+        qdot: &SVector<f64, N>,
+    ) -> Vector6<f64> {
+        self.object_wrench(&self.joint_acceleration(tau, qdot), qdot)
     }
 
     /// A, B, C of eq. (8) exactly as printed in the paper:

@@ -3,7 +3,9 @@
 //! Setup: a six-axis force/torque sensor with frame {S} sits between the robot's flange
 //! and the tray. Convention of [`FtMeasurement`]: the wrench the flange side exerts on the
 //! tray side, force and moment (about the origin of {S}) both in {S}, as most sensors
-//! report it (a resting tray of weight W then reads f_z = +W in a z-up sensor frame).
+//! report it (a resting tray of weight W then reads f_z = +W in a z-up sensor frame). A
+//! sensor that reports the opposite (the wrench on the flange) is handled by negating
+//! both force and moment before calling.
 //!
 //! The tray is a rigid body of mass m_t, centre of mass c (in {S}) and inertia I_t (about
 //! c, in {S}). With everything in {S} (omega, alpha its angular velocity and acceleration,
