@@ -101,7 +101,7 @@ fn combined_dynamics_is_robot_dynamics_plus_jacobian_transpose_times_object_wren
 }
 
 /// M-tilde-dot - 2 C-tilde is skew when M_m-dot - 2 C_m is: along a synthetic motion with
-/// M_m(t) = M0 + t M1, C_m = M1 / 2, R(t) = R0 exp(t [w0]x), J_w(t) = J0 + t J1.
+/// M_m(t) = M0 + t M1, C_m = M1 / 2, R(t) = R0 exp(t skew(w0)), J_w(t) = J0 + t J1.
 #[test]
 fn combined_coriolis_keeps_the_skew_symmetry_property() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);

@@ -118,7 +118,7 @@ impl<const K: usize, const NL: usize> ContactModel<K, NL> {
         &self.edges
     }
 
-    /// The grasp matrix G (6 x 12): F_o = G F_c, block i = [I_3; [p_{o,c_i}]x].
+    /// The grasp matrix G (6 x 12): F_o = G F_c, block i = [I_3; skew(p_{o,c_i})].
     pub fn grasp_matrix(&self) -> &SMatrix<f64, 6, NUM_FORCE_COMPONENTS> {
         &self.grasp
     }

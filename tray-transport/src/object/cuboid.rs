@@ -4,7 +4,7 @@
 //! outward surface normal). {O} is the object frame of the paper (Fig. 2): origin at the
 //! object's centre of mass, axes along the cuboid's edges, z_O = z_T because the object
 //! rests flat on its bottom face. The robot's "object frame" (whose Jacobian feeds
-//! [`combined_dynamics`](super::combined_dynamics)) must be this {O}, i.e. placed at
+//! [`CombinedDynamics`](super::CombinedDynamics)) must be this {O}, i.e. placed at
 //! [`Cuboid::pose_on_tray`] relative to {T}.
 
 use nalgebra::{Isometry3, Matrix3, Matrix6, Translation3, UnitQuaternion, Vector3};

@@ -10,15 +10,19 @@
 //! derivative J_w-dot = d/dt J_w (so that J_w q-ddot + J_w-dot q-dot is the classical
 //! acceleration (p-ddot_o, omega-dot) in world). Here they become the body Jacobian
 //!
+//! ```text
 //!   J_o = blkdiag(R^T, R^T) J_w,
-//!   J_o-dot = blkdiag(R^T, R^T) J_w-dot - blkdiag([omega_o]x, [omega_o]x) J_o,
+//!   J_o-dot = blkdiag(R^T, R^T) J_w-dot - blkdiag(skew(omega_o), skew(omega_o)) J_o,
+//! ```
 //!
-//! the second term being d/dt R^T = -[omega_o]x R^T. Then V_o = J_o q-dot and
+//! the second term being d/dt R^T = -skew(omega_o) R^T. Then V_o = J_o q-dot and
 //! V_o-dot = J_o q-ddot + J_o-dot q-dot (component-wise derivative of V_o).
 //!
 //! # Object Newton-Euler equations (in {O}, about the centre of mass)
+//! ```text
 //!   M_o V_o-dot + C_o V_o + n_o = F_o,
-//!   M_o = diag(m I, I_o),  C_o = diag(m [omega_o]x, -[I_o omega_o]x),  n_o = (-m R^T g, 0),
+//!   M_o = diag(m I, I_o),  C_o = diag(m skew(omega_o), -skew(I_o omega_o)),  n_o = (-m R^T g, 0),
+//! ```
 //! where F_o = (f_o, tau_o) is the wrench the tray exerts on the object (F_o = G F_c) and g
 //! the gravity vector in world (e.g. (0, 0, -9.81) m/s^2). This C_o gives
 //! C_o V_o = (m omega_o x v_o, omega_o x I_o omega_o) and is skew-symmetric, so with a
@@ -27,18 +31,22 @@
 //! # Combined dynamics, eq. (2)
 //! The robot feels -F_o at the object frame, so tau = M_m q-ddot + C_m q-dot + n_m + J_o^T F_o;
 //! substituting the Newton-Euler equations gives eq. (1) with
+//! ```text
 //!   M-tilde = M_m + J_o^T M_o J_o, C-tilde = C_m + J_o^T (C_o J_o + M_o J_o-dot),
 //!   n-tilde = n_m + J_o^T n_o.
+//! ```
 //!
 //! # Eq. (8)
 //! Under the paper's assumption that all matrices are frozen over the horizon, F_o along
 //! (1) is F_o = M_o (J_o q-ddot + J_o-dot q-dot) + C_o J_o q-dot + n_o with
 //! q-ddot = M-tilde^-1 (tau - C-tilde q-dot - n-tilde). Differentiating once in time
 //! (q-dddot = M-tilde^-1 (tau-dot - C-tilde q-ddot)) gives
+//! ```text
 //!   F_o-dot = A tau-dot + B_d tau + C_d,
 //!   A   = M_o J_o M-tilde^-1                               (as printed),
 //!   K   = M_o J_o-dot + C_o J_o - M_o J_o M-tilde^-1 C-tilde,
 //!   B_d = K M-tilde^-1,   C_d = -K M-tilde^-1 (C-tilde q-dot + n-tilde),
+//! ```
 //! and Lambda-dot = (G F-hat_c)^+ F_o-dot (eq. 7). The printed eq. (8),
 //! B = M_o J_o-dot M-tilde^-1, C = -2 M_o J_o-dot M-tilde^-1 n-tilde, keeps only the first
 //! term of K, drops C-tilde q-dot and has a factor -2 where the derivation gives -1 on
@@ -94,7 +102,7 @@ impl<const N: usize> ObjectFrameKinematics<N> {
     }
 
     /// Time derivative of the body Jacobian, including the rotation's derivative:
-    /// J_o-dot = blkdiag(R^T, R^T) J_w-dot - blkdiag([omega_o]x, [omega_o]x) J_o.
+    /// J_o-dot = blkdiag(R^T, R^T) J_w-dot - blkdiag(skew(omega_o), skew(omega_o)) J_o.
     pub fn body_jacobian_dot(&self) -> SMatrix<f64, 6, N> {
         let rt = self.rotation.transpose();
         let wx = (rt * self.angular_velocity).cross_matrix();
@@ -119,7 +127,7 @@ impl<const N: usize> ObjectFrameKinematics<N> {
 pub struct ObjectDynamics {
     /// M_o = diag(m I_3, I_o), constant.
     pub mass_matrix: Matrix6<f64>,
-    /// C_o = diag(m [omega_o]x, -[I_o omega_o]x), skew-symmetric.
+    /// C_o = diag(m skew(omega_o), -skew(I_o omega_o)), skew-symmetric.
     pub coriolis_matrix: Matrix6<f64>,
     /// n_o = (-m R^T g, 0) (N; N m).
     pub gravity_vector: Vector6<f64>,
@@ -350,7 +358,7 @@ mod tests {
     }
 
     /// J_o-dot against a central difference of J_o(t) = blkdiag(R(t)^T) J_w(t) along a
-    /// synthetic motion R(t) = R0 exp(t [omega_0]x) (world omega = R0 omega_0),
+    /// synthetic motion R(t) = R0 exp(t skew(omega_0)) (world omega = R0 omega_0),
     /// J_w(t) = J0 + t J1.
     #[test]
     fn body_jacobian_dot_includes_the_rotation_derivative() {

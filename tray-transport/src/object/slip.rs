@@ -5,14 +5,18 @@
 //! a, angular velocity omega, angular acceleration alpha, orientation R = ^W R_O) the
 //! object moves rigidly with the tray only if the tray supplies the body wrench
 //!
+//! ```text
 //!   f_o = m R^T (a - g),   tau_o = I_o alpha_o + omega_o x I_o omega_o   (in {O}),
+//! ```
 //!
 //! with alpha_o = R^T alpha, omega_o = R^T omega. Contact forces f_i (in {O}, at the
 //! bottom vertices p_i, z_O = contact normal) can produce it iff some F_c with G F_c = F_o
 //! has every f_i in its cone ||f_{t,i}|| <= mu f_{n,i}. The check solves the SOCP
 //!
+//! ```text
 //!   maximise s  over (f_1, ..., f_4, s)
 //!   s.t.  G F_c = F_o,   ||f_{t,i}|| + s <= mu f_{n,i}   (i = 1..4),
+//! ```
 //!
 //! and reports the optimum s* as the margin (N): the tangential force each contact could
 //! additionally take before the best force distribution slides. s* >= 0 iff the wrench

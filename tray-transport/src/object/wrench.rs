@@ -12,8 +12,10 @@
 //! a the acceleration of the origin of {S}, g_s the gravity), its Newton-Euler equations
 //! with the object's reaction -F_o give
 //!
+//! ```text
 //!   R_SO f_o = f_s + m_t (g_s - a_c),                  a_c = a + alpha x c + omega x (omega x c),
 //!   R_SO tau_o + p_SO x (R_SO f_o) = tau_s + c x m_t (g_s - a_c) - I_t alpha - omega x I_t omega,
+//! ```
 //!
 //! where ^S T_O = (R_SO, p_SO) is the pose of {O} in {S}. This gives the object body wrench
 //! F_o = (f_o, tau_o) in {O} about its origin, and Lambda = (G F-hat_c)^+ F_o.
