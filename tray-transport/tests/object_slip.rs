@@ -121,3 +121,30 @@ fn lambda_nonnegative_implies_the_slip_check_sticks() {
         "inside {inside}, outside {outside}"
     );
 }
+
+/// A tall, narrow, grippy object tips (the rear contacts would need to pull) long before
+/// it could slide: for a > g (w / 2) / (h / 2) the margin is negative although a < mu g.
+#[test]
+fn tall_object_lifts_off_before_it_slides() {
+    let size = Vector3::new(0.02, 0.02, 0.2);
+    let c = Cuboid::new(size, 0.5, Cuboid::solid_inertia(&size, 0.5), 1.0).unwrap();
+    let mut check = SlipCheck::new(&c, &standard_gravity()).unwrap();
+    let tip = G * size.x / size.z;
+    for (a, slips) in [
+        (0.5 * tip, false),
+        (0.9 * tip, false),
+        (1.1 * tip, true),
+        (3.0, true),
+    ] {
+        let mut motion = still(Matrix3::identity());
+        motion.linear_acceleration = Vector3::new(a, 0.0, 0.0);
+        let rep = check.check(&motion);
+        assert!(a < c.friction_coefficient() * G);
+        assert_eq!(
+            rep.slips(),
+            slips,
+            "a = {a}, tipping at {tip}, margin {}",
+            rep.margin
+        );
+    }
+}
