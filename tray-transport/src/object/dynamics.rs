@@ -8,7 +8,12 @@
 //! Jacobian of the object frame in Pinocchio's LOCAL_WORLD_ALIGNED convention, J_w (6 x N,
 //! rows: velocity of the origin of {O} in world, angular velocity in world) and its time
 //! derivative J_w-dot = d/dt J_w (so that J_w q-ddot + J_w-dot q-dot is the classical
-//! acceleration (p-ddot_o, omega-dot) in world). Here they become the body Jacobian
+//! acceleration (p-ddot_o, omega-dot) in world). This is the exact time derivative, the
+//! one a finite difference of J_w gives; Pinocchio's `getFrameJacobianTimeVariation` in
+//! LOCAL_WORLD_ALIGNED has not always matched it (its issue #2141: J-dot v there missed
+//! omega x v against the classical acceleration), so check J_w-dot q-dot against
+//! `getFrameClassicalAcceleration` (at zero q-ddot) when taking it from there. Here they
+//! become the body Jacobian
 //!
 //! ```text
 //!   J_o = blkdiag(R^T, R^T) J_w,
@@ -85,7 +90,8 @@ pub struct ObjectFrameKinematics<const N: usize> {
     /// LOCAL_WORLD_ALIGNED Jacobian J_w of the origin of {O}, 6 x N: rows 0-2 the velocity of
     /// the origin in world, rows 3-5 the angular velocity in world.
     pub jacobian: SMatrix<f64, 6, N>,
-    /// Its time derivative d/dt J_w, 6 x N (same layout).
+    /// Its exact time derivative d/dt J_w, 6 x N (same layout): J_w q-ddot + J_w-dot q-dot is
+    /// the classical acceleration of the origin of {O} and the angular acceleration, in world.
     pub jacobian_dot: SMatrix<f64, 6, N>,
 }
 
