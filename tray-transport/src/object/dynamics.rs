@@ -10,8 +10,8 @@
 //! derivative J_w-dot = d/dt J_w (so that J_w q-ddot + J_w-dot q-dot is the classical
 //! acceleration (p-ddot_o, omega-dot) in world). This is the exact time derivative, the
 //! one a finite difference of J_w gives; Pinocchio's `getFrameJacobianTimeVariation` in
-//! LOCAL_WORLD_ALIGNED has not always matched it (its issue #2141: J-dot v there missed
-//! omega x v against the classical acceleration), so check J_w-dot q-dot against
+//! LOCAL_WORLD_ALIGNED has not matched it in every version (Pinocchio issue #2141 reports a
+//! difference to the classical acceleration), so check J_w-dot q-dot against
 //! `getFrameClassicalAcceleration` (at zero q-ddot) when taking it from there. Here they
 //! become the body Jacobian
 //!
