@@ -28,7 +28,7 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use super::residuals::kkt_residuals;
+use super::residuals::{data_is_usable, kkt_residuals};
 use super::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 
 /// Settings of the Clarabel backend, passed through to Clarabel.
@@ -480,7 +480,7 @@ impl QpSolver for ClarabelQp {
         if qp.dims != self.dims {
             return QpInfo::failed(QpStatus::NumericalFailure);
         }
-        if qp.first_bad_entry().is_some() {
+        if !data_is_usable(qp) {
             return QpInfo::failed(QpStatus::NanInData);
         }
         self.fill(qp);

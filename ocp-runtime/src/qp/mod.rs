@@ -26,7 +26,7 @@ pub mod riccati_ipm;
 
 pub use clarabel::{ClarabelQp, ClarabelSettings};
 pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus};
-pub use residuals::{kkt_residuals, KktResiduals};
+pub use residuals::{data_is_usable, kkt_residuals, KktResiduals};
 pub use riccati_ipm::{IpmError, IpmSettings, RiccatiIpm};
 
 /// A solver for [`OcpQp`]: constructed once for given dimensions, then called repeatedly.

@@ -171,3 +171,39 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &QpSolution) -> KktResiduals {
         },
     }
 }
+
+/// Whether every number of `qp` is usable (bounds may be infinite, nothing is NaN, every
+/// other entry is finite): the allocation-free form of [`OcpQp::first_bad_entry`], for
+/// the solve path.
+pub fn data_is_usable(qp: &OcpQp) -> bool {
+    fn vecs_ok(v: &[nalgebra::DVector<f64>], allow_inf: bool) -> bool {
+        v.iter().all(|x| {
+            x.iter()
+                .all(|e| !e.is_nan() && (allow_inf || e.is_finite()))
+        })
+    }
+    fn mats_ok(v: &[nalgebra::DMatrix<f64>]) -> bool {
+        v.iter().all(|m| m.iter().all(|e| e.is_finite()))
+    }
+    qp.x0.iter().all(|e| e.is_finite())
+        && mats_ok(&qp.a)
+        && mats_ok(&qp.b)
+        && mats_ok(&qp.q_hess)
+        && mats_ok(&qp.r_hess)
+        && mats_ok(&qp.s_cross)
+        && mats_ok(&qp.c)
+        && mats_ok(&qp.d)
+        && vecs_ok(&qp.b_offset, false)
+        && vecs_ok(&qp.q_grad, false)
+        && vecs_ok(&qp.r_grad, false)
+        && vecs_ok(&qp.lbu, true)
+        && vecs_ok(&qp.ubu, true)
+        && vecs_ok(&qp.lbx, true)
+        && vecs_ok(&qp.ubx, true)
+        && vecs_ok(&qp.lg, true)
+        && vecs_ok(&qp.ug, true)
+        && vecs_ok(&qp.zl, false)
+        && vecs_ok(&qp.zu, false)
+        && vecs_ok(&qp.zl2, false)
+        && vecs_ok(&qp.zu2, false)
+}

@@ -20,8 +20,8 @@
 //! the Lagrangian is a positive constant to relative tolerance `infeasibility_tol`, tested
 //! every iteration once the multipliers are that large and once more at the iteration cap);
 //! [`QpStatus::NumericalFailure`] when a Cholesky pivot of `H_bar_uu` is not positive or an
-//! iterate becomes non-finite; [`QpStatus::NanInData`] when [`OcpQp::first_bad_entry`]
-//! finds a bad number (nothing is solved); otherwise [`QpStatus::MaxIterations`].
+//! iterate becomes non-finite; [`QpStatus::NanInData`] when the data hold a NaN or an
+//! infinite non-bound entry (nothing is solved; [`OcpQp::first_bad_entry`] names it); otherwise [`QpStatus::MaxIterations`].
 //! Unbounded (dual infeasible) QPs are not detected: they end in `MaxIterations` or
 //! `NumericalFailure`.
 
@@ -35,6 +35,7 @@ mod workspace;
 
 pub use settings::{IpmSettings, IpmSettingsError};
 
+use super::residuals::data_is_usable;
 use super::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 use workspace::Workspace;
 
@@ -107,7 +108,7 @@ impl QpSolver for RiccatiIpm {
         if qp.dims != self.dims || sol.x.len() != self.dims.n + 1 {
             return QpInfo::failed(QpStatus::NumericalFailure);
         }
-        if qp.first_bad_entry().is_some() {
+        if !data_is_usable(qp) {
             return QpInfo::failed(QpStatus::NanInData);
         }
         let warm = warm_start && self.settings.warm_start && finite_solution(sol);

@@ -105,3 +105,121 @@ pub(crate) fn solve(ws: &mut Workspace) {
         gemv_sym_full(&next.p_full, nx, dx_next, &next.p_vec, &mut st.dpi);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::QpDims;
+    use nalgebra::{DMatrix, DVector};
+
+    /// Deterministic pseudo-random numbers in [-1, 1).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// The Riccati factorisation and solve give the same direction and multipliers as
+    /// a dense solve of the KKT system of the equality-constrained LQ problem.
+    #[test]
+    fn riccati_matches_dense_kkt() {
+        let (n, nx, nu) = (4, 3, 2);
+        let dims = QpDims::new(n, nx, nu);
+        let mut ws = Workspace::new(&dims);
+        let mut seed = 7u64;
+        let nv = nx + nu;
+        let mut hs = Vec::new();
+        let mut bas = Vec::new();
+        for k in 0..=n {
+            let nvk = if k < n { nv } else { nx };
+            let g = DMatrix::from_fn(nvk, nvk, |_, _| lcg(&mut seed));
+            let h = &g * g.transpose() + DMatrix::identity(nvk, nvk) * 0.5;
+            let st = &mut ws.stages[k];
+            st.h.copy_from_slice(h.as_slice());
+            for j in 0..st.nv {
+                st.g[j] = lcg(&mut seed);
+            }
+            if k < n {
+                let b = DMatrix::from_fn(nx, nu, |_, _| lcg(&mut seed));
+                let mut a = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
+                a[(0, 1)] = 0.0; // an exact zero the sparse storage drops
+                st.ba.fill_from(&b, &a);
+                for i in 0..nx {
+                    st.r_pi[i] = lcg(&mut seed);
+                }
+                bas.push((b, a));
+            }
+            hs.push(h);
+        }
+        let gs: Vec<Vec<f64>> = ws.stages.iter().map(|s| s.g.clone()).collect();
+        let rpis: Vec<Vec<f64>> = ws.stages.iter().map(|s| s.r_pi.clone()).collect();
+        factorize(&mut ws, 1e-13).unwrap();
+        solve(&mut ws);
+
+        // Dense KKT: z = [du_0, dx_1, du_1, ..., dx_N], multipliers pi_0..pi_{N-1}.
+        let nz = n * nv;
+        let m = nz + n * nx;
+        let (u_off, x_off) = (|k: usize| k * nv, |k: usize| (k - 1) * nv + nu);
+        let mut kkt = DMatrix::zeros(m, m);
+        let mut rhs = DVector::zeros(m);
+        for k in 0..=n {
+            let h = &hs[k];
+            let idx = |i: usize| -> Option<usize> {
+                if k < n && i < nu {
+                    Some(u_off(k) + i)
+                } else if k > 0 {
+                    Some(x_off(k) + i - if k < n { nu } else { 0 })
+                } else {
+                    None // dx_0 = 0
+                }
+            };
+            let nvk = h.nrows();
+            for i in 0..nvk {
+                let Some(zi) = idx(i) else { continue };
+                rhs[zi] = -gs[k][i];
+                for j in 0..nvk {
+                    if let Some(zj) = idx(j) {
+                        kkt[(zi, zj)] = h[(i, j)];
+                    }
+                }
+            }
+        }
+        for (k, (b, a)) in bas.iter().enumerate() {
+            let row = nz + k * nx;
+            for i in 0..nx {
+                for j in 0..nu {
+                    kkt[(row + i, u_off(k) + j)] = b[(i, j)];
+                    kkt[(u_off(k) + j, row + i)] = b[(i, j)];
+                }
+                if k > 0 {
+                    for j in 0..nx {
+                        kkt[(row + i, x_off(k) + j)] = a[(i, j)];
+                        kkt[(x_off(k) + j, row + i)] = a[(i, j)];
+                    }
+                }
+                kkt[(row + i, x_off(k + 1) + i)] = -1.0;
+                kkt[(x_off(k + 1) + i, row + i)] = -1.0;
+                rhs[row + i] = -rpis[k][i];
+            }
+        }
+        let sol = kkt.lu().solve(&rhs).expect("KKT matrix is nonsingular");
+        for k in 0..n {
+            for j in 0..nu {
+                assert!(
+                    (ws.stages[k].dv[j] - sol[u_off(k) + j]).abs() < 1e-10,
+                    "du_{k}"
+                );
+            }
+            let nnu = ws.stages[k + 1].nu;
+            for i in 0..nx {
+                let dx = ws.stages[k + 1].dv[nnu + i];
+                assert!((dx - sol[x_off(k + 1) + i]).abs() < 1e-10, "dx_{}", k + 1);
+                assert!(
+                    (ws.stages[k].dpi[i] - sol[nz + k * nx + i]).abs() < 1e-10,
+                    "dpi_{k}"
+                );
+            }
+        }
+    }
+}

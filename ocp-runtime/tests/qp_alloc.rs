@@ -1,0 +1,121 @@
+//! The Riccati interior-point solver allocates nothing per solve: a counting global
+//! allocator (thread-local counter, so the multi-threaded test harness does not
+//! interfere) sees zero allocations over many cold and warm solves of the tray QP and of
+//! a random QP with general and soft constraints, including an infeasible and a NaN one.
+
+mod qp_common;
+#[path = "qp_common/tray.rs"]
+mod tray;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use ocp_runtime::qp::{IpmSettings, QpSolution, QpSolver, QpStatus, RiccatiIpm};
+use qp_common::{random_qp, Kind, Shape};
+
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    // try_with: the counter may already be gone while a thread shuts down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: every call is forwarded unchanged to the system allocator; counting touches
+// only a const-initialised thread-local `Cell`, which never allocates.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+#[test]
+fn counter_sees_allocations() {
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 64]);
+    assert!(allocations() > before, "the counting allocator must count");
+    drop(v);
+}
+
+#[test]
+fn riccati_solves_allocate_nothing() {
+    let t = tray::load("qp_tray_A.json");
+    let mut qp = t.qp.clone();
+    let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+    let mut sol = QpSolution::new(&qp.dims);
+    let before = allocations();
+    let mut solved = 0;
+    for (i, x0) in t.x0seq.iter().take(50).enumerate() {
+        qp.x0.copy_from(x0);
+        solved += usize::from(ipm.solve(&qp, &mut sol, i % 5 != 0).status == QpStatus::Solved);
+    }
+    assert_eq!(allocations() - before, 0, "tray solves allocated");
+    assert_eq!(solved, 50);
+
+    let sh = Shape {
+        n: 6,
+        nx: 5,
+        nu: 3,
+        ng: 2,
+        soft: true,
+        kind: Kind::Regular,
+        seed: 11,
+    };
+    let (mut rq, _) = random_qp(&sh);
+    let mut ipm = RiccatiIpm::new(&rq.dims, IpmSettings::default()).unwrap();
+    let mut sol = QpSolution::new(&rq.dims);
+    let (infeasible, _) = random_qp(&Shape {
+        kind: Kind::Infeasible,
+        soft: false,
+        ..sh
+    });
+    let mut ipm_inf = RiccatiIpm::new(&infeasible.dims, IpmSettings::default()).unwrap();
+    let mut sol_inf = QpSolution::new(&infeasible.dims);
+    let before = allocations();
+    let mut statuses = [QpStatus::Solved; 4];
+    for i in 0..20 {
+        rq.x0[0] = 0.1 * i as f64;
+        statuses[0] = ipm.solve(&rq, &mut sol, i > 0).status;
+    }
+    statuses[1] = ipm_inf.solve(&infeasible, &mut sol_inf, false).status;
+    rq.x0[1] = f64::NAN;
+    statuses[2] = ipm.solve(&rq, &mut sol, true).status;
+    rq.x0[1] = 0.0;
+    statuses[3] = ipm.solve(&rq, &mut sol, true).status;
+    assert_eq!(allocations() - before, 0, "random-QP solves allocated");
+    assert_eq!(
+        statuses,
+        [
+            QpStatus::Solved,
+            QpStatus::PrimalInfeasible,
+            QpStatus::NanInData,
+            QpStatus::Solved
+        ]
+    );
+}
