@@ -7,8 +7,8 @@
 //!    compared with the stored HPIPM solution (must be within 1e-6 relative, else the
 //!    bench panics); the deviation at the plain 1e-6 tolerances is printed too;
 //! 2. statistics: the 200 initial states solved in sequence (warm: each from the previous
-//!    solution; cold: from scratch), tolerance 1e-6, 5 passes: median and p99 of the
-//!    per-solve wall time and the iterations per solve, printed as a table;
+//!    solution; cold: from scratch), tolerance 1e-6, 5 passes (Clarabel: 1): median and
+//!    p99 of the per-solve wall time and the iterations per solve, printed as a table;
 //! 3. criterion: one pass over the 200 states per iteration (time per solve = / 200).
 //!
 //! Run with `cargo bench -p ocp-runtime --bench qp`.
@@ -45,13 +45,14 @@ fn sequence_stats(
     solver: &mut dyn QpSolver,
     t: &tray::TrayQp,
     warm: bool,
+    passes: usize,
 ) -> (Vec<f64>, Vec<usize>, usize) {
     let mut qp = t.qp.clone();
     let mut sol = QpSolution::new(&qp.dims);
-    let mut times = Vec::with_capacity(PASSES * t.x0seq.len());
-    let mut iters = Vec::with_capacity(PASSES * t.x0seq.len());
+    let mut times = Vec::with_capacity(passes * t.x0seq.len());
+    let mut iters = Vec::with_capacity(passes * t.x0seq.len());
     let mut failures = 0;
-    for _ in 0..PASSES {
+    for _ in 0..passes {
         for (i, x0) in t.x0seq.iter().enumerate() {
             qp.x0.copy_from(x0);
             let start = Instant::now();
@@ -158,15 +159,15 @@ fn benches(c: &mut Criterion) {
         let mut cl = ClarabelQp::new(&dims, ClarabelSettings::default()).expect("valid dims");
         report(
             &format!("{name} riccati warm"),
-            sequence_stats(&mut ipm, &t, true),
+            sequence_stats(&mut ipm, &t, true, PASSES),
         );
         report(
             &format!("{name} riccati cold"),
-            sequence_stats(&mut ipm, &t, false),
+            sequence_stats(&mut ipm, &t, false, PASSES),
         );
         report(
             &format!("{name} clarabel (no warm start)"),
-            sequence_stats(&mut cl, &t, false),
+            sequence_stats(&mut cl, &t, false, 1), // Clarabel is ~50x slower: one pass
         );
         for (label, warm) in [("riccati_warm", true), ("riccati_cold", false)] {
             let mut qp = t.qp.clone();

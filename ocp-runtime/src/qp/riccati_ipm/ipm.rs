@@ -429,9 +429,13 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         assemble_rhs(ws);
         riccati::solve(ws);
         directions(ws);
+        // Inexact Newton: the direction only needs to be accurate relative to the current
+        // residuals, and to a tenth of the tolerance at the end.
+        let refine_tol = (0.1 * s.tol_stationarity)
+            .max(1e-3 * res.stationarity.max(res.equality).max(res.inequality));
         for _ in 0..s.refinement_steps {
             let e = refinement::residual_of_direction(ws);
-            if e <= 0.1 * s.tol_stationarity {
+            if e <= refine_tol {
                 refinement::restore(ws, false);
                 break;
             }

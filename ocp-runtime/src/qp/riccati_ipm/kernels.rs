@@ -96,29 +96,74 @@ impl SparseCols {
             wj.fill(0.0);
             for q in self.colptr[j]..self.colptr[j + 1] {
                 let (r, v) = (self.rowidx[q], self.vals[q]);
-                let pr = &p[r * ldp..r * ldp + n];
-                for i in 0..n {
-                    wj[i] += v * pr[i];
-                }
+                axpy(v, &p[r * ldp..r * ldp + n], wj);
             }
         }
     }
 
     /// Lower triangle of `H += M' W` (H: ncols x ncols, leading dimension `ldh`), where
-    /// `W = P M` is nrows x ncols with leading dimension `nrows`.
-    pub(crate) fn add_mt_w_lower(&self, w: &[f64], h: &mut [f64], ldh: usize) {
-        let n = self.nrows;
-        for j2 in 0..self.ncols {
-            let wj = &w[j2 * n..(j2 + 1) * n];
-            for j1 in j2..self.ncols {
-                let mut s = 0.0;
-                for q in self.colptr[j1]..self.colptr[j1 + 1] {
-                    s += self.vals[q] * wj[self.rowidx[q]];
+    /// `W = P M` is nrows x ncols with leading dimension `nrows`; `wt` (ncols x nrows
+    /// scratch) receives `W'` so that every update is a contiguous axpy: row `j1` of the
+    /// lower triangle is accumulated in column `j1` of the strict upper triangle (used as
+    /// scratch, left zero), then folded down.
+    pub(crate) fn add_mt_w_lower(&self, w: &[f64], wt: &mut [f64], h: &mut [f64], ldh: usize) {
+        let (n, nc) = (self.nrows, self.ncols);
+        for j in 0..nc {
+            for i in 0..n {
+                wt[i * nc + j] = w[j * n + i];
+            }
+        }
+        for j1 in 0..nc {
+            let col = &mut h[j1 * ldh..j1 * ldh + j1 + 1];
+            // Only the lower triangle of H holds data: the strict upper part is scratch.
+            col[..j1].fill(0.0);
+            for q in self.colptr[j1]..self.colptr[j1 + 1] {
+                let (r, v) = (self.rowidx[q], self.vals[q]);
+                axpy(v, &wt[r * nc..r * nc + j1 + 1], col);
+            }
+        }
+        // Fold the strict upper triangle into the lower one and clear it.
+        for j1 in 0..nc {
+            for j2 in 0..j1 {
+                let v = h[j1 * ldh + j2];
+                if v != 0.0 {
+                    h[j2 * ldh + j1] += v;
+                    h[j1 * ldh + j2] = 0.0;
                 }
-                h[j2 * ldh + j1] += s;
             }
         }
     }
+}
+
+/// `y += H v` for the symmetric `H` stored as its lower triangle (n x n, leading
+/// dimension `n`).
+pub(crate) fn symv_lower_add(h: &[f64], n: usize, v: &[f64], y: &mut [f64]) {
+    for j in 0..n {
+        let col = &h[j * n + j..(j + 1) * n];
+        let vj = v[j];
+        let (yj, ytail) = y[j..n].split_first_mut().expect("j < n");
+        let mut s = col[0] * vj;
+        for ((yi, &hij), &vi) in ytail.iter_mut().zip(&col[1..]).zip(&v[j + 1..n]) {
+            *yi += hij * vj;
+            s += hij * vi;
+        }
+        *yj += s;
+    }
+}
+
+/// `dst += alpha * src` over equal-length slices (the compiler vectorises this form).
+#[inline]
+fn axpy(alpha: f64, src: &[f64], dst: &mut [f64]) {
+    for (d, &x) in dst.iter_mut().zip(src) {
+        *d += alpha * x;
+    }
+}
+
+/// Splits out column `j` (rows `r0..r1`, mutable) and the columns before it (shared).
+#[inline]
+fn column_and_left(h: &mut [f64], ld: usize, j: usize) -> (&[f64], &mut [f64]) {
+    let (left, right) = h.split_at_mut(j * ld);
+    (left, &mut right[..ld])
 }
 
 /// In-place Cholesky `H = L L'` of the leading `n x n` block (lower triangle read and
@@ -139,11 +184,12 @@ pub(crate) fn cholesky_lower(
     for j in 0..n {
         let h0 = h[j * ld + j].abs().max(1.0);
         // Left-looking: column j -= sum_{m<j} L[j,m] L[:,m].
-        for m in 0..j {
-            let ljm = h[m * ld + j];
-            if ljm != 0.0 {
-                for i in j..n {
-                    h[j * ld + i] -= ljm * h[m * ld + i];
+        {
+            let (left, col) = column_and_left(h, ld, j);
+            for m in 0..j {
+                let ljm = left[m * ld + j];
+                if ljm != 0.0 {
+                    axpy(-ljm, &left[m * ld + j..m * ld + n], &mut col[j..n]);
                 }
             }
         }
@@ -170,28 +216,25 @@ pub(crate) fn cholesky_lower(
 pub(crate) fn schur_lower(h: &mut [f64], ld: usize, n: usize, m: usize) {
     // L_xu column j = (H_xu[:, j] - sum_{c<j} L_xu[:, c] L[j, c]) / L[j, j].
     for j in 0..n {
+        let (left, col) = column_and_left(h, ld, j);
         for c in 0..j {
-            let ljc = h[c * ld + j];
+            let ljc = left[c * ld + j];
             if ljc != 0.0 {
-                for i in n..n + m {
-                    h[j * ld + i] -= ljc * h[c * ld + i];
-                }
+                axpy(-ljc, &left[c * ld + n..c * ld + n + m], &mut col[n..n + m]);
             }
         }
-        let inv = 1.0 / h[j * ld + j];
-        for i in n..n + m {
-            h[j * ld + i] *= inv;
+        let inv = 1.0 / col[j];
+        for v in &mut col[n..n + m] {
+            *v *= inv;
         }
     }
-    // H_xx -= L_xu L_xu' (lower triangle).
-    for c in 0..n {
-        for j in n..n + m {
-            let v = h[c * ld + j];
-            if v == 0.0 {
-                continue;
-            }
-            for i in j..n + m {
-                h[j * ld + i] -= v * h[c * ld + i];
+    // H_xx -= L_xu L_xu' (lower triangle), column by column of H_xx.
+    for j in n..n + m {
+        let (left, col) = column_and_left(h, ld, j);
+        for c in 0..n {
+            let v = left[c * ld + j];
+            if v != 0.0 {
+                axpy(-v, &left[c * ld + j..c * ld + n + m], &mut col[j..n + m]);
             }
         }
     }
@@ -314,7 +357,8 @@ mod tests {
         let wd = &p * &ba;
         assert!(w.iter().zip(wd.iter()).all(|(x, y)| (x - y).abs() < 1e-12));
         let mut h = vec![0.0; 25];
-        s.add_mt_w_lower(&w, &mut h, 5);
+        let mut wt = vec![0.0; 15];
+        s.add_mt_w_lower(&w, &mut wt, &mut h, 5);
         let hd = ba.transpose() * &wd;
         for j in 0..5 {
             for i in j..5 {

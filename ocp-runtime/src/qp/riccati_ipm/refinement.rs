@@ -16,12 +16,13 @@
 //! recovery `dlam = -(r_m + lam dt) / t` amplifies rounding in `dv`, so the first two rows
 //! are violated by much more than rounding. One refinement step computes `e = J d + r`,
 //! solves `J delta = -e` with the same factorisation, and adds `delta` to `d`; steps are
-//! taken while `|e|` is above a tenth of the stationarity tolerance, up to
-//! `IpmSettings::refinement_steps`.
+//! taken while `|e|` is above `max(tol_stationarity / 10, 1e-3 |current residuals|)`
+//! (an inexact-Newton rule), up to `IpmSettings::refinement_steps`.
 
 // Index loops mirror the equations above.
 #![allow(clippy::needless_range_loop)]
 
+use super::kernels::symv_lower_add;
 use super::workspace::{SideWs, StageWs, Workspace, HARD};
 
 /// Saves the direction and right-hand side of every stage, then overwrites the
@@ -38,18 +39,7 @@ pub(crate) fn residual_of_direction(ws: &mut Workspace) -> f64 {
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // Stationarity row: r_z + H dv + [B A]' dpi - [0; dpi_{k-1}] + sum a (dlam_u - dlam_l).
         let e = &mut st.r_z;
-        for j in 0..nv {
-            let mut s = 0.0;
-            for i in 0..nv {
-                let h = if i >= j {
-                    st.rsq[j * nv + i]
-                } else {
-                    st.rsq[i * nv + j]
-                };
-                s += h * st.dv[i];
-            }
-            e[j] += s;
-        }
+        symv_lower_add(&st.rsq, nv, &st.dv, e);
         if k < n {
             st.ba.gemv_t_add(&st.dpi, e);
         }

@@ -26,6 +26,7 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
+use super::kernels::symv_lower_add;
 use super::workspace::{Workspace, HARD};
 
 /// Norms of the residuals of one iterate.
@@ -45,22 +46,6 @@ impl ResNorms {
             && self.equality.is_finite()
             && self.inequality.is_finite()
             && self.mu.is_finite()
-    }
-}
-
-/// `y = H v` for the symmetric `H` stored as its lower triangle (nv x nv).
-fn symv_lower(h: &[f64], nv: usize, v: &[f64], y: &mut [f64]) {
-    y[..nv].fill(0.0);
-    for j in 0..nv {
-        let vj = v[j];
-        let col = &h[j * nv..(j + 1) * nv];
-        y[j] += col[j] * vj;
-        let mut s = 0.0;
-        for i in j + 1..nv {
-            y[i] += col[i] * vj;
-            s += col[i] * v[i];
-        }
-        y[j] += s;
     }
 }
 
@@ -98,7 +83,8 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
         let st = &mut cur[0];
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // Stationarity.
-        symv_lower(&st.rsq, nv, &st.v, &mut st.r_z);
+        st.r_z.fill(0.0);
+        symv_lower_add(&st.rsq, nv, &st.v, &mut st.r_z);
         for j in 0..nv {
             st.r_z[j] += st.grad[j];
         }

@@ -44,7 +44,7 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
         let next = &tail[0];
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         st.ba.left_mul(&next.p_full, nx, &mut ws.w);
-        st.ba.add_mt_w_lower(&ws.w, &mut st.h, nv);
+        st.ba.add_mt_w_lower(&ws.w, &mut ws.wt, &mut st.h, nv);
         cholesky_lower(&mut st.h, nv, nu, pivot_tol).map_err(|_| k)?;
         if k > 0 {
             schur_lower(&mut st.h, nv, nu, nx);
