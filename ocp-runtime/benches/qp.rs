@@ -8,7 +8,8 @@
 //!    bench panics); the deviation at the plain 1e-6 tolerances is printed too;
 //! 2. statistics: the 200 initial states solved in sequence (warm: each from the previous
 //!    solution; cold: from scratch), tolerance 1e-6, 5 passes (Clarabel: 1): median and
-//!    p99 of the per-solve wall time and the iterations per solve, printed as a table;
+//!    p99 of the per-solve wall time over all solves and of the best-of-passes time per
+//!    state (robust to preemption on a shared machine), and the iterations per solve;
 //! 3. criterion: one pass over the 200 states per iteration (time per solve = / 200).
 //!
 //! Run with `cargo bench -p ocp-runtime --bench qp`.
@@ -72,14 +73,28 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[idx]
 }
 
-fn report(label: &str, (mut times, iters, failures): (Vec<f64>, Vec<usize>, usize)) {
-    times.sort_by(f64::total_cmp);
+fn report(label: &str, (times, iters, failures): (Vec<f64>, Vec<usize>, usize), states: usize) {
     let mean_it = iters.iter().sum::<usize>() as f64 / iters.len() as f64;
     let max_it = iters.iter().copied().max().unwrap_or(0);
+    // Per state, the fastest of the passes: the machine is shared, and preemption
+    // otherwise dominates the tail.
+    let passes = times.len() / states;
+    let mut best: Vec<f64> = (0..states)
+        .map(|i| {
+            (0..passes)
+                .map(|p| times[p * states + i])
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let mut all = times;
+    all.sort_by(f64::total_cmp);
+    best.sort_by(f64::total_cmp);
     println!(
-        "{label:<28} median {:>8.3} ms  p99 {:>8.3} ms  iterations mean {:>5.1} max {:>3}  not solved {}",
-        1e3 * percentile(&times, 0.5),
-        1e3 * percentile(&times, 0.99),
+        "{label:<28} wall: median {:>7.3} ms p99 {:>7.3} ms | best of {passes}: median {:>7.3} ms p99 {:>7.3} ms | iterations mean {:>4.1} max {:>3} | not solved {}",
+        1e3 * percentile(&all, 0.5),
+        1e3 * percentile(&all, 0.99),
+        1e3 * percentile(&best, 0.5),
+        1e3 * percentile(&best, 0.99),
         mean_it,
         max_it,
         failures
@@ -160,14 +175,17 @@ fn benches(c: &mut Criterion) {
         report(
             &format!("{name} riccati warm"),
             sequence_stats(&mut ipm, &t, true, PASSES),
+            t.x0seq.len(),
         );
         report(
             &format!("{name} riccati cold"),
             sequence_stats(&mut ipm, &t, false, PASSES),
+            t.x0seq.len(),
         );
         report(
             &format!("{name} clarabel (no warm start)"),
             sequence_stats(&mut cl, &t, false, 1), // Clarabel is ~50x slower: one pass
+            t.x0seq.len(),
         );
         for (label, warm) in [("riccati_warm", true), ("riccati_cold", false)] {
             let mut qp = t.qp.clone();
