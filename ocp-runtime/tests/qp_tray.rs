@@ -3,7 +3,7 @@
 //! structured solver runs the 200-state warm-started sequence without a failure.
 //!
 //! The data are large (objective ~ -1.2e4, bounds up to 100): with the default absolute
-//! tolerances 1e-6 the first solution is within ~4e-5 of HPIPM's 1e-10 one; all four
+//! tolerances 1e-6 the first solution is within a few 1e-5 of HPIPM's 1e-10 one; all four
 //! tolerances at 1e-8 (one more iteration) bring it within ~3e-7.
 
 #[path = "qp_common/tray.rs"]

@@ -28,7 +28,7 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use super::residuals::{data_is_usable, kkt_residuals};
+use super::residuals::{data_is_usable, kkt_residuals, KktResiduals};
 use super::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 
 /// Settings of the Clarabel backend, passed through to Clarabel.
@@ -168,7 +168,9 @@ struct IneqRow {
 ///
 /// [`ClarabelQp::new`] allocates the sparsity patterns and value buffers; Clarabel itself is
 /// set up on the first solve (so its equilibration sees real data) and updated in place
-/// after that. Warm starting is not supported by Clarabel; the flag is ignored.
+/// after that. Warm starting is not supported by Clarabel; the flag is ignored. As with
+/// [`RiccatiIpm`](super::RiccatiIpm), `sol` is only written for `Solved` and
+/// `MaxIterations`; otherwise it is left as given and the objective is NaN.
 pub struct ClarabelQp {
     dims: QpDims,
     settings: ClarabelSettings,
@@ -519,21 +521,32 @@ impl QpSolver for ClarabelQp {
             std::mem::take(&mut solver.solution.z),
         );
         let qp_status = self.map_status(status);
-        if x.iter().chain(y.iter()).all(|v| v.is_finite()) {
+        let usable = matches!(qp_status, QpStatus::Solved | QpStatus::MaxIterations)
+            && x.iter().chain(y.iter()).all(|v| v.is_finite());
+        if usable {
             self.extract(qp, &x, &y, sol);
         }
         if let Some(s) = self.solver.as_mut() {
             s.solution.x = x;
             s.solution.z = y;
         }
-        let res = kkt_residuals(qp, sol);
+        let res = if usable {
+            kkt_residuals(qp, sol)
+        } else {
+            KktResiduals {
+                primal: f64::NAN,
+                dual: f64::NAN,
+                complementarity: f64::NAN,
+                complementarity_mean: f64::NAN,
+            }
+        };
         QpInfo {
             status: qp_status,
             iterations,
-            objective: qp.objective(sol),
+            objective: if usable { qp.objective(sol) } else { f64::NAN },
             primal_residual: res.primal,
             dual_residual: res.dual,
-            complementarity: res.complementarity,
+            complementarity: res.complementarity_mean,
             solve_time: start.elapsed().as_secs_f64(),
         }
     }

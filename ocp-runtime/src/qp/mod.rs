@@ -18,6 +18,15 @@
 //! soft; `zl, zu` (L1) and `zl2, zu2` (diagonal L2) hold their penalties in the same order.
 //!
 //! All memory is allocated by [`OcpQp::new`]; the data are then updated in place.
+//!
+//! Solvers ([`QpSolver`]):
+//! - [`RiccatiIpm`] ([`riccati_ipm`]): the structured primal-dual interior-point solver,
+//!   Mehrotra predictor-corrector with the Newton systems solved by a backward Riccati
+//!   recursion (HPIPM's approach); allocation-free after construction; warm starts.
+//! - [`ClarabelQp`] ([`clarabel`]): the same QP as one sparse conic problem for Clarabel,
+//!   set up once and updated in place; the reference and a fallback.
+//!
+//! [`kkt_residuals`] checks any candidate solution independently of the solver.
 
 pub mod clarabel;
 mod data;

@@ -375,7 +375,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         if res.stationarity <= s.tol_stationarity
             && res.equality <= s.tol_equality
             && res.inequality <= s.tol_inequality
-            && res.mu <= s.tol_complementarity
+            && res.comp_max <= s.tol_complementarity
         {
             return LoopResult {
                 status: QpStatus::Solved,

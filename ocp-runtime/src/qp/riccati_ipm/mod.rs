@@ -51,6 +51,15 @@ pub enum IpmError {
 }
 
 /// The Riccati interior-point QP solver (see the module docs).
+///
+/// `solve(qp, sol, warm_start)`: with `warm_start` (and [`IpmSettings::warm_start`]) the
+/// iterate starts from `sol` (the previous or a shifted solution: `u, x, pi`, the
+/// multipliers and the slacks), pushed into the interior (slacks at least
+/// `sqrt(mu_warm)`, every product at least `mu_warm`); a `sol` with non-finite entries
+/// falls back to a cold start. On return `sol` holds the solution ([`QpStatus::Solved`])
+/// or the last iterate ([`QpStatus::MaxIterations`]); after any other outcome `sol` is
+/// left as it was given (the caller's previous or shifted plan stays usable as a
+/// fallback) and the info's objective is NaN.
 #[derive(Debug, Clone)]
 pub struct RiccatiIpm {
     dims: QpDims,
@@ -115,11 +124,14 @@ impl QpSolver for RiccatiIpm {
         self.ws.load(qp);
         ipm::initialize(&mut self.ws, sol, warm, &self.settings);
         let out = ipm::run(&mut self.ws, &self.settings);
-        ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);
+        let usable = matches!(out.status, QpStatus::Solved | QpStatus::MaxIterations);
+        if usable {
+            ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);
+        }
         QpInfo {
             status: out.status,
             iterations: out.iterations,
-            objective: qp.objective(sol),
+            objective: if usable { qp.objective(sol) } else { f64::NAN },
             primal_residual: out.res.equality.max(out.res.inequality),
             dual_residual: out.res.stationarity,
             complementarity: out.res.mu,

@@ -12,8 +12,10 @@
 //! mu   = mean(lam t, nu sig)                                            (complementarity)
 //! ```
 //!
-//! Termination (HPIPM-style absolute tolerances): `|r_z, r_s|_inf <= tol_stationarity`,
-//! `|r_pi|_inf <= tol_equality`, `|r_c|_inf <= tol_inequality`, `mu <= tol_complementarity`.
+//! Termination (HPIPM's absolute tolerances): `|r_z, r_s|_inf <= tol_stationarity`,
+//! `|r_pi|_inf <= tol_equality`, `|r_c|_inf <= tol_inequality` and the largest single
+//! product `max(lam t, nu sig) <= tol_complementarity` (HPIPM's `res_m` infinity norm;
+//! the mean `mu` only drives the centring).
 //!
 //! Infeasibility (Farkas): the constraint part `phi(v) = L - f - slack costs` of the
 //! Lagrangian, evaluated with the current multipliers `y = (pi, lam)`, is affine in the
@@ -36,6 +38,8 @@ pub(crate) struct ResNorms {
     pub(crate) equality: f64,
     pub(crate) inequality: f64,
     pub(crate) mu: f64,
+    /// Largest single product `lam t` or `nu sig` (HPIPM's `res_m` infinity norm).
+    pub(crate) comp_max: f64,
     /// Largest multiplier `|pi, lam, nu|_inf`.
     pub(crate) max_multiplier: f64,
 }
@@ -76,6 +80,7 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
     let mut eq = 0.0_f64;
     let mut ineq = 0.0_f64;
     let mut comp = 0.0;
+    let mut comp_max = 0.0_f64;
     let mut ymax = 0.0_f64;
     for k in 0..=n {
         let (head, tail) = ws.stages.split_at_mut(k);
@@ -140,7 +145,9 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
                 let sig = if js == HARD { 0.0 } else { side.sig[js] };
                 side.r_c[i] = c + sig - side.t[i];
                 ineq = ineq.max(side.r_c[i].abs());
-                comp += side.lam[i] * side.t[i];
+                let m = side.lam[i] * side.t[i];
+                comp += m;
+                comp_max = comp_max.max(m);
                 ymax = ymax.max(side.lam[i]);
             }
         }
@@ -156,7 +163,9 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
                 let lam = if side.active[i] { side.lam[i] } else { 0.0 };
                 side.r_s[j] = z2 * side.sig[j] + z1 - lam - side.nu[j];
                 stat = stat.max(side.r_s[j].abs());
-                comp += side.nu[j] * side.sig[j];
+                let m = side.nu[j] * side.sig[j];
+                comp += m;
+                comp_max = comp_max.max(m);
                 ymax = ymax.max(side.nu[j]);
             }
         }
@@ -170,6 +179,7 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
         } else {
             0.0
         },
+        comp_max,
         max_multiplier: ymax,
     }
 }

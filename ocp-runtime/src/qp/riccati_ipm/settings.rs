@@ -22,8 +22,8 @@ pub enum IpmSettingsError {
 /// Settings of [`RiccatiIpm`](super::RiccatiIpm).
 ///
 /// Tolerances are absolute infinity norms, as in HPIPM: stationarity of the Lagrangian
-/// (`res_g`), dynamics defects (`res_b`), inequality residuals (`res_d`) and the mean
-/// complementarity product (`res_m`, i.e. `mu`).
+/// (`res_g`), dynamics defects (`res_b`), inequality residuals (`res_d`) and the largest
+/// complementarity product `lam t` (`res_m`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct IpmSettings {
     /// Iteration cap. Default 50.
@@ -34,14 +34,15 @@ pub struct IpmSettings {
     pub tol_equality: f64,
     /// Inequality residual tolerance. Default 1e-6.
     pub tol_inequality: f64,
-    /// Complementarity tolerance on the mean of `lam * t`. Default 1e-6.
+    /// Complementarity tolerance on the largest product `lam * t`. Default 1e-6.
     pub tol_complementarity: f64,
     /// Initial barrier parameter of a cold start: multipliers start at `mu0 / t`.
     /// Default 1.0.
     pub mu0: f64,
     /// Barrier parameter a warm start is pushed to: slacks and multipliers of the
     /// previous solution are raised so that every product is at least `mu_warm`.
-    /// Default 1e-3.
+    /// Default 1e-4 (on the tray sequences 1e-2: 5.3, 1e-3: 4.9, 1e-4: 4.6, 1e-5: 4.5
+    /// iterations a solve; 1e-4 keeps a margin from the boundary).
     pub mu_warm: f64,
     /// Smallest constraint slack `t` (and soft slack) of a cold starting point. Default 1.0:
     /// with smaller values a start far outside the bounds gets huge multipliers and stalls.
@@ -78,7 +79,7 @@ impl Default for IpmSettings {
             tol_inequality: 1e-6,
             tol_complementarity: 1e-6,
             mu0: 1.0,
-            mu_warm: 1e-3,
+            mu_warm: 1e-4,
             t_min_init: 1.0,
             warm_start: true,
             fraction_to_boundary: 0.995,

@@ -309,7 +309,7 @@ impl Workspace {
             pairs += st.up.active.iter().filter(|a| **a).count();
             pairs += 2 * st.ns();
         }
-        // x_0 into the general rows of stage 0 is handled through v_0 (x-part fixed).
+        // x_0 enters the general rows of stage 0 through the fixed x-part of v_0.
         self.n_pairs = pairs;
     }
 }
