@@ -54,7 +54,16 @@ fn check(name: &str) {
         assert_eq!(info.status, QpStatus::Solved, "{name}: {info:?}");
         iters += info.iterations;
     }
-    assert!(iters > 0);
+    // Warm starting must pay off on this closed-loop-like sequence.
+    let mut cold_iters = 0;
+    for x0 in &t.x0seq {
+        qp.x0.copy_from(x0);
+        cold_iters += ipm.solve(&qp, &mut sol, false).iterations;
+    }
+    assert!(
+        2 * iters < cold_iters,
+        "{name}: warm {iters} vs cold {cold_iters} iterations"
+    );
 }
 
 #[test]

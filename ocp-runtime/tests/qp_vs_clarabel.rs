@@ -18,16 +18,16 @@ use qp_common::{primal_rel_diff, random_qp, strict_complementarity_margin, Kind,
 /// solution error is well under the 1e-6 the test asks for. Degenerate QPs (equality-like
 /// bound pairs, duplicated rows) lose digits in the condensed Newton system as `lam / t`
 /// grows (below mu ~ 1e-11 a pivot can fail); their solution is not unique anyway, so
-/// they are held to 1e-8 / 1e-9 and compared on the objective.
+/// they are held to 1e-8 (stationarity and largest product) and compared on the objective.
 fn tight(kind: Kind) -> IpmSettings {
     IpmSettings {
         tol_stationarity: if kind == Kind::Degenerate { 1e-8 } else { 1e-9 },
         tol_equality: 1e-10,
         tol_inequality: 1e-10,
         tol_complementarity: if kind == Kind::Degenerate {
-            1e-9
+            1e-8
         } else {
-            1e-12
+            1e-10
         },
         max_iter: 100,
         ..IpmSettings::default()

@@ -254,9 +254,10 @@ fn directions(ws: &mut Workspace) {
     }
 }
 
-/// Largest `alpha <= 1` keeping `t, lam, sig, nu` nonnegative along the direction.
+/// Largest `alpha` keeping `t, lam, sig, nu` nonnegative along the direction (infinite
+/// when no component decreases).
 fn max_step(ws: &Workspace) -> f64 {
-    let mut alpha = 1.0_f64;
+    let mut alpha = f64::INFINITY;
     let mut limit = |x: f64, dx: f64| {
         if dx < 0.0 {
             alpha = alpha.min(-x / dx);
@@ -361,6 +362,14 @@ fn take_step(ws: &mut Workspace, alpha: f64) {
     }
 }
 
+/// Whether `res` meets all four tolerances.
+fn converged(res: &ResNorms, s: &IpmSettings) -> bool {
+    res.stationarity <= s.tol_stationarity
+        && res.equality <= s.tol_equality
+        && res.inequality <= s.tol_inequality
+        && res.comp_max <= s.tol_complementarity
+}
+
 /// Runs the interior-point iterations on the loaded and initialised workspace.
 pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
     let mut res = residuals::compute(ws);
@@ -372,11 +381,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
                 res,
             };
         }
-        if res.stationarity <= s.tol_stationarity
-            && res.equality <= s.tol_equality
-            && res.inequality <= s.tol_inequality
-            && res.comp_max <= s.tol_complementarity
-        {
+        if converged(&res, s) {
             return LoopResult {
                 status: QpStatus::Solved,
                 iterations: it,
@@ -411,7 +416,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         assemble_rhs(ws);
         riccati::solve(ws);
         directions(ws);
-        let alpha_aff = max_step(ws);
+        let alpha_aff = max_step(ws).min(1.0);
         let mu_aff = mu_after(ws, alpha_aff);
         let sigma = if res.mu > 0.0 {
             (mu_aff / res.mu).clamp(0.0, 1.0).powi(3)
@@ -448,12 +453,14 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         take_step(ws, alpha);
         res = residuals::compute(ws);
     }
-    let status = if res.is_finite() && residuals::farkas(ws).certifies(s.infeasibility_tol) {
-        QpStatus::PrimalInfeasible
-    } else if res.is_finite() {
-        QpStatus::MaxIterations
-    } else {
+    let status = if !res.is_finite() {
         QpStatus::NumericalFailure
+    } else if converged(&res, s) {
+        QpStatus::Solved
+    } else if residuals::farkas(ws).certifies(s.infeasibility_tol) {
+        QpStatus::PrimalInfeasible
+    } else {
+        QpStatus::MaxIterations
     };
     LoopResult {
         status,

@@ -139,3 +139,85 @@ impl QpSolver for RiccatiIpm {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::kkt_residuals;
+
+    fn lq(n: usize) -> OcpQp {
+        let dims = QpDims::new(n, 2, 1);
+        let mut qp = OcpQp::new(dims).unwrap();
+        for k in 0..n {
+            qp.a[k] = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.1, 0.0, 1.0]);
+            qp.b[k] = nalgebra::DMatrix::from_row_slice(2, 1, &[0.005, 0.1]);
+            qp.r_hess[k][(0, 0)] = 0.1;
+            qp.q_hess[k].fill_with_identity();
+        }
+        qp.q_hess[n].fill_with_identity();
+        qp.x0[0] = 1.0;
+        qp
+    }
+
+    /// Without inequalities one Newton step is exact; a converged last iteration is
+    /// reported as solved, not as the iteration cap.
+    #[test]
+    fn unconstrained_lq_in_one_iteration() {
+        let qp = lq(5);
+        let s = IpmSettings {
+            max_iter: 1,
+            ..IpmSettings::default()
+        };
+        let mut ipm = RiccatiIpm::new(&qp.dims, s).unwrap();
+        let mut sol = QpSolution::new(&qp.dims);
+        let info = ipm.solve(&qp, &mut sol, false);
+        assert_eq!(info.status, QpStatus::Solved);
+        assert_eq!(info.iterations, 1);
+        let r = kkt_residuals(&qp, &sol);
+        assert!(r.primal < 1e-12 && r.dual < 1e-10, "{r:?}");
+    }
+
+    #[test]
+    fn bad_settings_and_dims_are_rejected() {
+        let qp = lq(3);
+        let s = IpmSettings {
+            mu0: f64::NAN,
+            ..IpmSettings::default()
+        };
+        assert!(matches!(
+            RiccatiIpm::new(&qp.dims, s),
+            Err(IpmError::Settings(IpmSettingsError::NotPositive {
+                name: "mu0",
+                ..
+            }))
+        ));
+        let mut dims = qp.dims.clone();
+        dims.n = 0;
+        assert!(matches!(
+            RiccatiIpm::new(&dims, IpmSettings::default()),
+            Err(IpmError::Dims(_))
+        ));
+    }
+
+    /// Infeasible and NaN outcomes leave the caller's solution untouched.
+    #[test]
+    fn failed_solves_keep_the_previous_plan() {
+        let mut qp = lq(3);
+        let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+        let mut sol = QpSolution::new(&qp.dims);
+        assert_eq!(ipm.solve(&qp, &mut sol, false).status, QpStatus::Solved);
+        let plan = sol.clone();
+        // u in [-0.1, 0.1] cannot bring the velocity of x_1 to 5.
+        qp.lbu[0].fill(-0.1);
+        qp.ubu[0].fill(0.1);
+        qp.lbx[1][1] = 5.0;
+        let info = ipm.solve(&qp, &mut sol, true);
+        assert_eq!(info.status, QpStatus::PrimalInfeasible);
+        assert!(info.objective.is_nan());
+        assert_eq!(sol, plan);
+        qp.lbx[1][1] = f64::NEG_INFINITY;
+        qp.q_grad[2][0] = f64::NAN;
+        assert_eq!(ipm.solve(&qp, &mut sol, true).status, QpStatus::NanInData);
+        assert_eq!(sol, plan);
+    }
+}
