@@ -87,11 +87,11 @@ impl SparseCols {
         }
     }
 
-    /// `w = P M` for a full symmetric `P` (nrows x nrows, leading dimension `ldp`);
-    /// `w` is nrows x ncols with leading dimension `nrows`.
-    pub(crate) fn left_mul(&self, p: &[f64], ldp: usize, w: &mut [f64]) {
+    /// The first `cols` columns of `w = P M` for a full symmetric `P` (nrows x nrows,
+    /// leading dimension `ldp`); `w` is nrows x ncols with leading dimension `nrows`.
+    pub(crate) fn left_mul(&self, p: &[f64], ldp: usize, w: &mut [f64], cols: usize) {
         let n = self.nrows;
-        for j in 0..self.ncols {
+        for j in 0..cols.min(self.ncols) {
             let wj = &mut w[j * n..(j + 1) * n];
             wj.fill(0.0);
             for q in self.colptr[j]..self.colptr[j + 1] {
@@ -106,14 +106,25 @@ impl SparseCols {
     /// scratch) receives `W'` so that every update is a contiguous axpy: row `j1` of the
     /// lower triangle is accumulated in column `j1` of the strict upper triangle (used as
     /// scratch, left zero), then folded down.
-    pub(crate) fn add_mt_w_lower(&self, w: &[f64], wt: &mut [f64], h: &mut [f64], ldh: usize) {
+    ///
+    /// Only the leading `cols x cols` block is formed (`cols <= ncols`; `w` needs its
+    /// first `cols` columns).
+    pub(crate) fn add_mt_w_lower(
+        &self,
+        w: &[f64],
+        wt: &mut [f64],
+        h: &mut [f64],
+        ldh: usize,
+        cols: usize,
+    ) {
         let (n, nc) = (self.nrows, self.ncols);
-        for j in 0..nc {
+        let cols = cols.min(nc);
+        for j in 0..cols {
             for i in 0..n {
                 wt[i * nc + j] = w[j * n + i];
             }
         }
-        for j1 in 0..nc {
+        for j1 in 0..cols {
             let col = &mut h[j1 * ldh..j1 * ldh + j1 + 1];
             // Only the lower triangle of H holds data: the strict upper part is scratch.
             col[..j1].fill(0.0);
@@ -123,7 +134,7 @@ impl SparseCols {
             }
         }
         // Fold the strict upper triangle into the lower one and clear it.
-        for j1 in 0..nc {
+        for j1 in 0..cols {
             for j2 in 0..j1 {
                 let v = h[j1 * ldh + j2];
                 if v != 0.0 {
@@ -353,12 +364,12 @@ mod tests {
         assert_eq!(s.nnz(), ba.iter().filter(|v| **v != 0.0).count());
         let p = DMatrix::from_fn(3, 3, |i, j| 1.0 + (i + j) as f64);
         let mut w = vec![0.0; 15];
-        s.left_mul(p.as_slice(), 3, &mut w);
+        s.left_mul(p.as_slice(), 3, &mut w, 5);
         let wd = &p * &ba;
         assert!(w.iter().zip(wd.iter()).all(|(x, y)| (x - y).abs() < 1e-12));
         let mut h = vec![0.0; 25];
         let mut wt = vec![0.0; 15];
-        s.add_mt_w_lower(&w, &mut wt, &mut h, 5);
+        s.add_mt_w_lower(&w, &mut wt, &mut h, 5, 5);
         let hd = ba.transpose() * &wd;
         for j in 0..5 {
             for i in j..5 {
