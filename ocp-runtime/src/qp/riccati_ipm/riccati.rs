@@ -1,0 +1,227 @@
+//! Backward Riccati factorisation and solve of the interior-point Newton system.
+//!
+//! The Newton system of one iteration is the equality-constrained LQ problem
+//! `min sum_k 1/2 dv_k' H~_k dv_k + g~_k' dv_k  s.t.  dx_{k+1} = B_k du_k + A_k dx_k + r_pi_k`,
+//! `dx_0 = 0`, where `H~_k` is the stage Hessian with the barrier terms of the bound,
+//! general and soft constraints condensed into it and `g~_k` the matching gradient
+//! (built in `ipm.rs`). With `[B A]` the stage's dynamics matrix:
+//!
+//! ```text
+//! P_N = H~_N,                                   p_N = g~_N
+//! H_bar_k = H~_k + [B A]' P_{k+1} [B A],        g_bar_k = g~_k + [B A]' (P_{k+1} r_pi_k + p_{k+1})
+//! H_bar_uu = L L',  L_xu = H_bar_xu L^{-T},     P_k = H_bar_xx - L_xu L_xu'
+//! l_k = L^{-1} g_bar_u,                         p_k = g_bar_x - L_xu l_k
+//! du_k = -L^{-T} (l_k + L_xu' dx_k),            dx_{k+1} = B du_k + A dx_k + r_pi_k
+//! dpi_k = P_{k+1} dx_{k+1} + p_{k+1}
+//! ```
+//!
+//! (HPIPM's Cholesky-based backward Riccati recursion.) `factorize` needs only the
+//! Hessians; `solve` only the right-hand side, so the predictor and the corrector share one
+//! factorisation. Products with `[B A]` run over its nonzeros ([`SparseCols`]).
+//! Nothing allocates.
+
+// Index loops mirror the notation above.
+#![allow(clippy::needless_range_loop)]
+
+#[cfg(doc)]
+use super::kernels::SparseCols;
+use super::kernels::{
+    cholesky_lower, gemv_sym_full, schur_lower, symmetrize_block, trsv_lower, trsv_lower_t,
+};
+use super::workspace::Workspace;
+
+/// Factorises the Newton matrix; `stages[k].h` must hold the lower triangle of `H~_k`.
+/// Fails with the stage whose `H_bar_uu` is not positive definite.
+pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize> {
+    let n = ws.stages.len() - 1;
+    {
+        let st = &mut ws.stages[n];
+        symmetrize_block(&st.h, st.nv, 0, st.nx, &mut st.p_full);
+    }
+    for k in (0..n).rev() {
+        let (head, tail) = ws.stages.split_at_mut(k + 1);
+        let st = &mut head[k];
+        let next = &tail[0];
+        let (nu, nx, nv) = (st.nu, st.nx, st.nv);
+        // At stage 0 x_0 is fixed: only H_bar_uu (the B columns) is needed.
+        let cols = if k == 0 { nu } else { nv };
+        st.ba.left_mul(&next.p_full, nx, &mut ws.w, cols);
+        st.ba.add_mt_w_lower(&ws.w, &mut ws.wt, &mut st.h, nv, cols);
+        cholesky_lower(&mut st.h, nv, nu, pivot_tol).map_err(|_| k)?;
+        if k > 0 {
+            schur_lower(&mut st.h, nv, nu, nx);
+            symmetrize_block(&st.h, nv, nu, nx, &mut st.p_full);
+        }
+    }
+    Ok(())
+}
+
+/// Solves the Newton system for the right-hand side in `stages[k].g` (`g~_k`) and
+/// `stages[k].r_pi`, writing `dv_k` and `dpi_k`. `g` is overwritten.
+pub(crate) fn solve(ws: &mut Workspace) {
+    let n = ws.stages.len() - 1;
+    {
+        let st = &mut ws.stages[n];
+        st.p_vec.copy_from_slice(&st.g[..st.nx]);
+    }
+    for k in (0..n).rev() {
+        let (head, tail) = ws.stages.split_at_mut(k + 1);
+        let st = &mut head[k];
+        let next = &tail[0];
+        let (nu, nx, nv) = (st.nu, st.nx, st.nv);
+        gemv_sym_full(&next.p_full, nx, &st.r_pi, &next.p_vec, &mut ws.tmp);
+        st.ba.gemv_t_add(&ws.tmp, &mut st.g);
+        trsv_lower(&st.h, nv, nu, &mut st.g[..nu]);
+        if k > 0 {
+            for i in 0..nx {
+                let mut s = st.g[nu + i];
+                for j in 0..nu {
+                    s -= st.h[j * nv + nu + i] * st.g[j];
+                }
+                st.p_vec[i] = s;
+            }
+        }
+    }
+    // Forward sweep.
+    ws.stages[0].dv.fill(0.0);
+    for k in 0..n {
+        let (head, tail) = ws.stages.split_at_mut(k + 1);
+        let st = &mut head[k];
+        let next = &mut tail[0];
+        let (nu, nx, nv) = (st.nu, st.nx, st.nv);
+        for j in 0..nu {
+            let mut s = st.g[j];
+            for i in 0..nx {
+                s += st.h[j * nv + nu + i] * st.dv[nu + i];
+            }
+            st.dv[j] = s;
+        }
+        trsv_lower_t(&st.h, nv, nu, &mut st.dv[..nu]);
+        for j in 0..nu {
+            st.dv[j] = -st.dv[j];
+        }
+        let nnu = next.nu;
+        let dx_next = &mut next.dv[nnu..nnu + nx];
+        dx_next.copy_from_slice(&st.r_pi);
+        st.ba.gemv_add(&st.dv, dx_next);
+        gemv_sym_full(&next.p_full, nx, dx_next, &next.p_vec, &mut st.dpi);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::QpDims;
+    use nalgebra::{DMatrix, DVector};
+
+    /// Deterministic pseudo-random numbers in [-1, 1).
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// The Riccati factorisation and solve give the same direction and multipliers as
+    /// a dense solve of the KKT system of the equality-constrained LQ problem.
+    #[test]
+    fn riccati_matches_dense_kkt() {
+        let (n, nx, nu) = (4, 3, 2);
+        let dims = QpDims::new(n, nx, nu);
+        let mut ws = Workspace::new(&dims);
+        let mut seed = 7u64;
+        let nv = nx + nu;
+        let mut hs = Vec::new();
+        let mut bas = Vec::new();
+        for k in 0..=n {
+            let nvk = if k < n { nv } else { nx };
+            let g = DMatrix::from_fn(nvk, nvk, |_, _| lcg(&mut seed));
+            let h = &g * g.transpose() + DMatrix::identity(nvk, nvk) * 0.5;
+            let st = &mut ws.stages[k];
+            st.h.copy_from_slice(h.as_slice());
+            for j in 0..st.nv {
+                st.g[j] = lcg(&mut seed);
+            }
+            if k < n {
+                let b = DMatrix::from_fn(nx, nu, |_, _| lcg(&mut seed));
+                let mut a = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
+                a[(0, 1)] = 0.0; // an exact zero the sparse storage drops
+                st.ba.fill_from(&b, &a);
+                for i in 0..nx {
+                    st.r_pi[i] = lcg(&mut seed);
+                }
+                bas.push((b, a));
+            }
+            hs.push(h);
+        }
+        let gs: Vec<Vec<f64>> = ws.stages.iter().map(|s| s.g.clone()).collect();
+        let rpis: Vec<Vec<f64>> = ws.stages.iter().map(|s| s.r_pi.clone()).collect();
+        factorize(&mut ws, 1e-13).unwrap();
+        solve(&mut ws);
+
+        // Dense KKT: z = [du_0, dx_1, du_1, ..., dx_N], multipliers pi_0..pi_{N-1}.
+        let nz = n * nv;
+        let m = nz + n * nx;
+        let (u_off, x_off) = (|k: usize| k * nv, |k: usize| (k - 1) * nv + nu);
+        let mut kkt = DMatrix::zeros(m, m);
+        let mut rhs = DVector::zeros(m);
+        for k in 0..=n {
+            let h = &hs[k];
+            let idx = |i: usize| -> Option<usize> {
+                if k < n && i < nu {
+                    Some(u_off(k) + i)
+                } else if k > 0 {
+                    Some(x_off(k) + i - if k < n { nu } else { 0 })
+                } else {
+                    None // dx_0 = 0
+                }
+            };
+            let nvk = h.nrows();
+            for i in 0..nvk {
+                let Some(zi) = idx(i) else { continue };
+                rhs[zi] = -gs[k][i];
+                for j in 0..nvk {
+                    if let Some(zj) = idx(j) {
+                        kkt[(zi, zj)] = h[(i, j)];
+                    }
+                }
+            }
+        }
+        for (k, (b, a)) in bas.iter().enumerate() {
+            let row = nz + k * nx;
+            for i in 0..nx {
+                for j in 0..nu {
+                    kkt[(row + i, u_off(k) + j)] = b[(i, j)];
+                    kkt[(u_off(k) + j, row + i)] = b[(i, j)];
+                }
+                if k > 0 {
+                    for j in 0..nx {
+                        kkt[(row + i, x_off(k) + j)] = a[(i, j)];
+                        kkt[(x_off(k) + j, row + i)] = a[(i, j)];
+                    }
+                }
+                kkt[(row + i, x_off(k + 1) + i)] = -1.0;
+                kkt[(x_off(k + 1) + i, row + i)] = -1.0;
+                rhs[row + i] = -rpis[k][i];
+            }
+        }
+        let sol = kkt.lu().solve(&rhs).expect("KKT matrix is nonsingular");
+        for k in 0..n {
+            for j in 0..nu {
+                assert!(
+                    (ws.stages[k].dv[j] - sol[u_off(k) + j]).abs() < 1e-10,
+                    "du_{k}"
+                );
+            }
+            let nnu = ws.stages[k + 1].nu;
+            for i in 0..nx {
+                let dx = ws.stages[k + 1].dv[nnu + i];
+                assert!((dx - sol[x_off(k + 1) + i]).abs() < 1e-10, "dx_{}", k + 1);
+                assert!(
+                    (ws.stages[k].dpi[i] - sol[nz + k * nx + i]).abs() < 1e-10,
+                    "dpi_{k}"
+                );
+            }
+        }
+    }
+}
