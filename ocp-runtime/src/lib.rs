@@ -2,13 +2,16 @@
 //!
 //! - [`model`]: the [`OcpModel`] trait the macro implements.
 //! - [`qp`]: the stage-wise QP, its solution, and the solvers for it.
+//! - [`check`]: the derivative checker (central finite differences) for tests.
 //!
 //! Panic policy: nothing in a solve or control-loop path panics on data; bad data are
 //! reported as errors or statuses. Slices of the wrong length passed to a model are a
 //! caller bug and may panic.
 #![deny(missing_docs)]
 
+pub mod check;
 pub mod model;
 pub mod qp;
 
+pub use check::{check_model, JacobianReport, ModelReport};
 pub use model::{OcpModel, Sparsity};

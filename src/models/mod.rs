@@ -1,6 +1,9 @@
 //! Example models, shared by `examples/`, `tests/` and `benches/`.
 //!
-//! Each file holds one `#[ocp_derive::ocp]` module exactly as a user writes it; they are
+//! Each file holds `#[ocp_derive::ocp]` modules exactly as a user writes them; they are
 //! included here so that the module path is `ocp_toolkit::models::<name>`.
 
+include!("pendulum.rs");
 include!("cartpole.rs");
+include!("unicycle.rs");
+include!("arm.rs");
