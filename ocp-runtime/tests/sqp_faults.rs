@@ -412,3 +412,53 @@ fn construction_mistakes_are_clear_errors() {
     );
     assert!(matches!(r, Err(Error::QpBackend(_))));
 }
+
+#[test]
+fn stage_soft_penalties_are_set_and_checked() {
+    let soft = [
+        SoftConstraint::new(ConstraintRow::Input(0), 1.0, 0.0),
+        SoftConstraint::new(ConstraintRow::State(1), 1.0, 0.0),
+    ];
+    let mut mpc = pendulum_omega_bound(&soft, clarabel);
+    // The state bound does not exist at stage 0, the input bound not at N.
+    assert!(matches!(
+        mpc.set_soft_penalties(0, 1, 1.0, 1.0, 0.0, 0.0),
+        Err(Error::StageOutOfRange {
+            stage: 0,
+            first: 1,
+            ..
+        })
+    ));
+    assert!(matches!(
+        mpc.set_soft_penalties(N, 0, 1.0, 1.0, 0.0, 0.0),
+        Err(Error::StageOutOfRange {
+            stage: 15,
+            last: 14,
+            ..
+        })
+    ));
+    assert!(matches!(
+        mpc.set_soft_penalties(3, 2, 1.0, 1.0, 0.0, 0.0),
+        Err(Error::IndexOutOfRange {
+            index: 2,
+            size: 2,
+            ..
+        })
+    ));
+    assert!(matches!(
+        mpc.set_soft_penalties(3, 1, 1.0, -1.0, 0.0, 0.0),
+        Err(Error::Negative { index: 1, .. })
+    ));
+    mpc.set_soft_penalties(3, 1, 5.0, 6.0, 7.0, 8.0).unwrap();
+    mpc.set_soft_penalties(N, 1, 9.0, 9.0, 9.0, 9.0).unwrap();
+    let qp = mpc.qp();
+    // Stage 3 holds [input 0, state 1] in that order; stage N only the state bound.
+    assert_eq!(qp.dims.soft_idx[3], vec![0, 2]);
+    assert_eq!(
+        (qp.zl[3][1], qp.zu[3][1], qp.zl2[3][1], qp.zu2[3][1]),
+        (5.0, 6.0, 7.0, 8.0)
+    );
+    assert_eq!((qp.zl[3][0], qp.zl[4][1]), (1.0, 1.0));
+    assert_eq!(qp.dims.soft_idx[N], vec![1]);
+    assert_eq!(qp.zl[N][0], 9.0);
+}

@@ -47,16 +47,14 @@ fn prepare_then_feedback_is_step_and_feedback_alone_linearises() {
     let mut b = cartpole(SqpSettings::default());
     let mut c = cartpole(SqpSettings::default());
     let mut x = [0.0; 4];
-    // First call: `feedback` without `prepare` linearises by itself (no shift yet).
-    let uc = c.feedback(&x).unwrap().u0[0];
     for t in 0..30 {
         let ua = a.step(&x).unwrap().u0[0];
         b.prepare().unwrap();
         let ub = b.feedback(&x).unwrap().u0[0];
         assert_eq!(ua.to_bits(), ub.to_bits(), "step {t}: {ua} vs {ub}");
-        if t == 0 {
-            assert_eq!(ua.to_bits(), uc.to_bits());
-        }
+        // `feedback` alone does the preparation (shift included) itself.
+        let uc = c.feedback(&x).unwrap().u0[0];
+        assert_eq!(ua.to_bits(), uc.to_bits(), "step {t}: {ua} vs {uc}");
         simulate_plant(&CartPole, &mut x, &[ua], &CARTPOLE_PARAMS, 0.05);
     }
 }

@@ -25,8 +25,10 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     ///
     /// With [`super::SqpSettings::max_iterations`] `> 1` it continues with full SQP
     /// iterations (re-linearise, solve, update) until the step's infinity norm is below
-    /// the tolerance. If `prepare` has not run since the plan last changed, the
-    /// linearisation is done here (without shift).
+    /// the tolerance. If `prepare` has not run since the last `feedback` (or the data
+    /// changed after it), its work (shift and linearisation) is done here first, so a
+    /// loop of `feedback` calls alone behaves like a loop of `step` calls, with the
+    /// preparation inside the feedback delay.
     ///
     /// Errors, changing nothing: a wrong length of `x0`, a NaN or infinite entry of
     /// `x0`, of a parameter or of a reference (named in the error). A QP that is not
@@ -39,7 +41,9 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         check_vec("x0", x0, nx, 0, false)?;
         self.check_data()?;
         if !self.mem.prepared {
-            self.linearize();
+            self.stats.time_linearization = 0.0;
+            self.stats.time_prepare = 0.0;
+            self.shift_and_linearize();
         }
         let alpha = self.settings.step_length;
         let max_it = self.settings.max_iterations;

@@ -409,6 +409,58 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         Ok(())
     }
 
+    /// Sets the penalties of soft constraint `j` (its index in the list given to
+    /// [`Self::new`]) at stage `k` only: L1 `zl, zu` and L2 `Zl, Zu` (finite, >= 0).
+    /// Fails if that constraint does not exist at stage `k` (state bounds live on
+    /// `1..=N`, input and path bounds on `0..N`).
+    pub fn set_soft_penalties(
+        &mut self,
+        k: usize,
+        j: usize,
+        l1_lower: f64,
+        l1_upper: f64,
+        l2_lower: f64,
+        l2_upper: f64,
+    ) -> Result<(), Error> {
+        let n = self.mem.n;
+        check_stage("soft penalties", k, 0, n)?;
+        let Some(s) = self.soft.get(j) else {
+            return Err(Error::IndexOutOfRange {
+                what: "soft constraint",
+                index: j,
+                size: self.soft.len(),
+            });
+        };
+        let (first, last) = match s.row {
+            ConstraintRow::State(_) => (1, n),
+            ConstraintRow::Input(_) | ConstraintRow::Path(_) => (0, n - 1),
+        };
+        if s.row.qp_row(k, n, M::NX, M::NU).is_none() {
+            return Err(Error::StageOutOfRange {
+                what: s.row.kind(),
+                stage: k,
+                first,
+                last,
+            });
+        }
+        let pens = [l1_lower, l1_upper, l2_lower, l2_upper];
+        check_diag(
+            "soft penalty (l1_lower, l1_upper, l2_lower, l2_upper)",
+            &pens,
+            4,
+            k,
+        )?;
+        let pos = self.soft[..j]
+            .iter()
+            .filter(|t| t.row.qp_row(k, n, M::NX, M::NU).is_some())
+            .count();
+        self.qp.zl[k][pos] = l1_lower;
+        self.qp.zu[k][pos] = l1_upper;
+        self.qp.zl2[k][pos] = l2_lower;
+        self.qp.zu2[k][pos] = l2_upper;
+        Ok(())
+    }
+
     /// Marks the QP as stale and drops the QP warm start after the plan was replaced.
     fn invalidate_plan(&mut self) {
         self.mem.prepared = false;

@@ -19,13 +19,19 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         let t0 = Instant::now();
         self.stats.time_linearization = 0.0;
         self.check_data()?;
+        self.shift_and_linearize();
+        self.stats.time_prepare = t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Shift (if a `feedback` ran since the last shift and the settings ask for it),
+    /// then linearise. The data must have been checked.
+    pub(super) fn shift_and_linearize(&mut self) {
         if self.mem.needs_shift && self.settings.shift == ShiftMode::Shift {
             self.shift();
         }
         self.mem.needs_shift = false;
         self.linearize();
-        self.stats.time_prepare = t0.elapsed().as_secs_f64();
-        Ok(())
     }
 
     /// The first non-finite parameter or reference, as an error.
