@@ -52,6 +52,7 @@ fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
     };
     let mut theta = Vec::with_capacity(STEPS);
     let (mut t_prep, mut t_fb, mut qp_it) = (Vec::new(), Vec::new(), Vec::new());
+    let mut t_fb_outside_qp = Vec::new();
     println!("   t [s]    p [m]  theta [rad]   force [N]  status");
     for k in 0..STEPS {
         let out = mpc.step(&x.to_array())?;
@@ -59,6 +60,7 @@ fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
         let stats = mpc.stats();
         t_prep.push(stats.time_prepare);
         t_fb.push(stats.time_feedback);
+        t_fb_outside_qp.push(stats.time_feedback - stats.time_qp);
         qp_it.push(stats.qp_iterations as f64);
         if k % 5 == 0 {
             println!(
@@ -81,6 +83,10 @@ fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
         1e6 * max(&t_fb),
         median(&mut qp_it),
         max(&qp_it),
+    );
+    println!(
+        "feedback outside the QP solve (embedding, update, stats): median {:.2} us",
+        1e6 * median(&mut t_fb_outside_qp)
     );
     // Upright from 4 s on (the swing-up takes about 1 s).
     let worst = theta[80..]

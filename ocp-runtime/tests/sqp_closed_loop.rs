@@ -205,3 +205,22 @@ fn pendulum_with_unbounded_path_rows_swings_up_riccati() {
         );
     }
 }
+
+#[test]
+fn riccati_and_clarabel_backends_give_the_same_feedback_along_a_swing_up() {
+    // Both solvers see the same measured states (those of the Riccati closed loop), so
+    // their plans must stay within the QP tolerances of each other at every step.
+    let mut ric = cartpole_mpc(|qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap());
+    let mut cla =
+        cartpole_mpc(|qp| ClarabelQp::new(&qp.dims, ClarabelSettings::default()).unwrap());
+    let mut x = [0.0; 4];
+    let mut worst: f64 = 0.0;
+    for _ in 0..60 {
+        let ur = ric.step(&x).unwrap().u0[0];
+        let uc = cla.step(&x).unwrap().u0[0];
+        worst = worst.max((ur - uc).abs() / uc.abs().max(1.0));
+        simulate_plant(&CartPole, &mut x, &[ur], &CARTPOLE_PARAMS, CART_DT);
+    }
+    // Measured: about 2e-7 (Riccati IPM tolerance 1e-6, Clarabel 1e-10).
+    assert!(worst < 1e-5, "largest relative difference of u0: {worst:e}");
+}
