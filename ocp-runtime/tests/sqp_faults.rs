@@ -462,3 +462,29 @@ fn stage_soft_penalties_are_set_and_checked() {
     assert_eq!(qp.dims.soft_idx[N], vec![1]);
     assert_eq!(qp.zl[N][0], 9.0);
 }
+
+#[test]
+fn a_model_evaluating_to_nan_is_a_qp_failure_not_a_panic() {
+    // Zero parameters make the cart-pole dynamics 0/0: finite inputs, NaN outputs.
+    fn run<Q: QpSolver, E: std::fmt::Display>(make_qp: impl FnOnce(&OcpQp) -> Result<Q, E>) {
+        let mut mpc = SqpRti::new(
+            CartPole,
+            Erk::rk4(0.05, 1).unwrap(),
+            N,
+            &[],
+            SqpSettings::default(),
+            make_qp,
+        )
+        .unwrap();
+        mpc.set_params_all(&[0.0; 4]).unwrap();
+        let out = mpc.step(&X0).unwrap();
+        assert_eq!(out.status, SqpStatus::QpFailure(QpStatus::NanInData));
+        assert_eq!(out.u0, &[0.0]);
+        // Fixing the data recovers.
+        mpc.set_params_all(&CARTPOLE_PARAMS).unwrap();
+        assert_eq!(mpc.step(&X0).unwrap().status, SqpStatus::Solved);
+        assert!(mpc.state_plan(N).iter().all(|v| v.is_finite()));
+    }
+    run(riccati);
+    run(clarabel);
+}

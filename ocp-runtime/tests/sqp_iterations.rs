@@ -437,3 +437,41 @@ fn user_supplied_discrete_map_is_what_the_plan_follows() {
     let ux = exact.step(&x0).unwrap().u0[0];
     assert!((ux - ue).abs() < 1e-6, "{ux} vs {ue}");
 }
+
+#[test]
+fn horizon_one_converges_to_the_brute_force_minimiser() {
+    let settings = SqpSettings {
+        shift: ShiftMode::Keep,
+        ..Default::default()
+    };
+    let mut mpc = SqpRti::new(
+        Pendulum,
+        Erk::rk4(0.1, 1).unwrap(),
+        1,
+        &[],
+        settings,
+        clarabel,
+    )
+    .unwrap();
+    mpc.set_input_bounds_all(&[-1.0], &[1.0]).unwrap();
+    mpc.set_terminal_weight_diag(&[10.0, 1.0]).unwrap();
+    let x0 = [0.5, 0.0];
+    let mut u0 = 0.0;
+    for _ in 0..8 {
+        let out = mpc.step(&x0).unwrap();
+        assert_eq!(out.status, SqpStatus::Solved);
+        u0 = out.u0[0];
+    }
+    // J(u) = 1/2 (theta0^2 + omega0^2 + u^2) + 1/2 (10 theta1^2 + omega1^2).
+    let mut erk = Erk::<Pendulum>::rk4(0.1, 1).unwrap();
+    let mut cost = |u: f64| {
+        let mut x1 = [0.0; 2];
+        erk.simulate(&Pendulum, &x0, &[u], &[], &mut x1);
+        0.5 * (x0[0] * x0[0] + u * u) + 0.5 * (10.0 * x1[0] * x1[0] + x1[1] * x1[1])
+    };
+    let best = (0..=20000)
+        .map(|i| -1.0 + i as f64 * 1e-4)
+        .min_by(|a, b| cost(*a).total_cmp(&cost(*b)))
+        .unwrap();
+    assert!((u0 - best).abs() < 2e-4, "SQP {u0} vs grid {best}");
+}
