@@ -36,13 +36,12 @@ fn generate(item: ItemMod, errors: &mut Vec<syn::Error>) -> Option<TokenStream> 
     if !errors.is_empty() {
         return None;
     }
+    // Roles with a valid signature are lowered even when another role's is not, so that
+    // all errors of the module are reported at once.
     let sigs: Vec<_> = Role::ALL
         .into_iter()
         .filter_map(|r| check::role(&module, &structs, r, errors))
         .collect();
-    if !errors.is_empty() {
-        return None;
-    }
     let dims = Dims::of(&structs);
     let mut lowered = Vec::new();
     for sig in &sigs {
@@ -66,4 +65,66 @@ fn generate(item: ItemMod, errors: &mut Vec<syn::Error>) -> Option<TokenStream> 
 fn with_errors(item: TokenStream, errors: Vec<syn::Error>) -> TokenStream {
     let errors = errors.into_iter().map(|e| e.to_compile_error());
     quote!(#item #(#errors)*)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Token text broken into one statement or item per line, for a readable diff.
+    fn lines(ts: &TokenStream) -> String {
+        let mut out = String::new();
+        for piece in ts.to_string().split_inclusive(['{', ';', '}']) {
+            out.push_str(piece.trim());
+            out.push('\n');
+        }
+        out
+    }
+
+    /// The whole expansion of a small OCP, against a checked-in snapshot; regenerate with
+    /// `OCP_DERIVE_BLESS=1 cargo test -p ocp-derive --lib` and review the diff.
+    #[test]
+    fn expansion_snapshot() {
+        let item = quote! {
+            pub mod decay {
+                pub struct State { pub x: f64, pub v: [f64; 2] }
+                pub struct Input { pub u: f64 }
+                pub struct Params { pub k: f64 }
+                pub fn dynamics(x: &State, u: &Input, p: &Params) -> State {
+                    State { x: -p.k * x.x + u.u, v: [x.v[1], x.x.sin() * x.v[0]] }
+                }
+                pub fn stage_residual(x: &State, u: &Input, _p: &Params) -> [f64; 2] {
+                    [x.x * 1.0 + 0.0, u.u.powi(2)]
+                }
+                pub fn terminal_residual(x: &State, _p: &Params) -> [f64; 1] {
+                    [x.v[0] - x.v[0] + x.x]
+                }
+            }
+        };
+        let got = lines(&expand(TokenStream::new(), item));
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/snapshots/decay.expanded"
+        );
+        if std::env::var_os("OCP_DERIVE_BLESS").is_some() {
+            std::fs::write(path, &got).unwrap();
+        }
+        let want = std::fs::read_to_string(path).unwrap_or_default();
+        assert!(got == want, "expansion differs from {path}:\n{got}");
+    }
+
+    #[test]
+    fn errors_are_collected_from_several_functions() {
+        let item = quote! {
+            mod m {
+                pub struct State { pub x: f64 }
+                pub fn dynamics(x: &State) -> State { State { x: x.y } }
+                pub fn stage_residual(x: &State) -> [f64; 1] { [x.x.cbrt()] }
+            }
+        };
+        let out = expand(TokenStream::new(), item).to_string();
+        assert!(out.contains("no field `y` in `State`"), "{out}");
+        assert!(out.contains("unsupported method `cbrt`"), "{out}");
+        assert_eq!(out.matches("compile_error").count(), 2, "{out}");
+    }
 }

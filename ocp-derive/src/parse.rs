@@ -153,14 +153,16 @@ impl Module {
                 _ => {}
             }
         }
+        let declared = |n: &str| seen.contains_key(n);
+        let (has_state, has_dynamics) = (declared("State"), declared("dynamics"));
         let span = item.ident.span();
-        if !structs.contains_key(&Arg::State) {
+        if !has_state {
             errors.push(syn::Error::new(
                 span,
                 "missing `struct State { .. }`: an #[ocp] module declares its state",
             ));
         }
-        if !fns.contains_key("dynamics") {
+        if !has_dynamics {
             errors.push(syn::Error::new(
                 span,
                 "missing `fn dynamics(x: &State, u: &Input, p: &Params) -> State`",

@@ -1,0 +1,19 @@
+#[ocp_derive::ocp]
+pub mod m {
+    pub struct State {
+        pub a: f64,
+        pub b: [f64; 2],
+    }
+    pub struct Input {
+        pub f: f64,
+    }
+    pub fn dynamics(x: &State, u: &Input) -> State {
+        let mut s = 0.0;
+        for i in 0..x.a {
+            s += x.b[i];
+        }
+        State { a: s, b: [u.f, x.a] }
+    }
+}
+
+fn main() {}

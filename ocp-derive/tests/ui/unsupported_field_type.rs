@@ -1,0 +1,18 @@
+#[ocp_derive::ocp]
+pub mod m {
+    pub struct State {
+        pub a: f64,
+        pub b: [f64; 2],
+    }
+    pub struct Input {
+        pub f: f64,
+    }
+    pub struct Params {
+        pub n: u8,
+    }
+    pub fn dynamics(x: &State, u: &Input, _p: &Params) -> State {
+        State { a: x.a, b: [u.f, x.a] }
+    }
+}
+
+fn main() {}
