@@ -1,0 +1,117 @@
+//! SQP-RTI on a model declared with `#[ocp_derive::ocp]` (the cart-pole of the
+//! ocp-derive issue, with a soft cart-position limit through its path constraint):
+//! the swing-up must succeed as with the hand-written model, and the limit must act.
+
+use std::f64::consts::PI;
+
+use ocp_runtime::qp::{ClarabelQp, ClarabelSettings};
+use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
+use ocp_runtime::{DiscreteDynamics, Erk, SqpRti, SqpSettings};
+
+#[ocp_derive::ocp]
+pub mod cartpole {
+    pub struct State {
+        pub p: f64,
+        pub theta: f64,
+        pub v: f64,
+        pub omega: f64,
+    }
+    pub struct Input {
+        pub force: f64,
+    }
+    pub struct Params {
+        pub m_cart: f64,
+        pub m_pole: f64,
+        pub l: f64,
+        pub g: f64,
+    }
+
+    pub fn dynamics(x: &State, u: &Input, p: &Params) -> State {
+        let s = x.theta.sin();
+        let c = x.theta.cos();
+        let den = p.m_cart + p.m_pole * s * s;
+        State {
+            p: x.v,
+            theta: x.omega,
+            v: (u.force + p.m_pole * s * (p.l * x.omega * x.omega + p.g * c)) / den,
+            omega: (-u.force * c
+                - p.m_pole * p.l * x.omega * x.omega * c * s
+                - (p.m_cart + p.m_pole) * p.g * s)
+                / (p.l * den),
+        }
+    }
+    pub fn stage_residual(x: &State, u: &Input, _p: &Params) -> [f64; 5] {
+        [x.p, x.theta, x.v, x.omega, u.force]
+    }
+    pub fn terminal_residual(x: &State, _p: &Params) -> [f64; 4] {
+        [x.p, x.theta, x.v, x.omega]
+    }
+    pub fn constraints(x: &State, _u: &Input, _p: &Params) -> [f64; 1] {
+        [x.p]
+    }
+}
+
+/// Runs the swing-up with the cart position softly limited to `track` (infinite: no
+/// limit); returns the pole angles, the largest cart excursion and the largest slack
+/// the solver reported. Clarabel backend: the Riccati IPM (qp d0db205) stalls at its
+/// iteration cap on L1 penalties this large (see the ignored test in sqp_faults.rs).
+fn swing_up(track: f64) -> (Vec<f64>, f64, f64) {
+    const DT: f64 = 0.05;
+    let params = cartpole::Params {
+        m_cart: 1.0,
+        m_pole: 0.1,
+        l: 0.8,
+        g: 9.81,
+    }
+    .to_array();
+    let soft = [SoftConstraint::new(ConstraintRow::Path(0), 1e5, 1e6)];
+    let mut mpc = SqpRti::new(
+        cartpole::Model,
+        Erk::rk4(DT, 2).unwrap(),
+        20,
+        &soft,
+        SqpSettings::default(),
+        |qp| ClarabelQp::new(&qp.dims, ClarabelSettings::default()),
+    )
+    .unwrap();
+    mpc.set_params_all(&params).unwrap();
+    mpc.set_reference_all(&[0.0, PI, 0.0, 0.0, 0.0]).unwrap();
+    mpc.set_terminal_reference(&[0.0, PI, 0.0, 0.0]).unwrap();
+    mpc.set_weight_diag_all(&[2e3, 2e3, 2e-2, 2e-2, 2e-2])
+        .unwrap();
+    mpc.set_terminal_weight_diag(&[2e3, 2e3, 2e-2, 2e-2])
+        .unwrap();
+    mpc.set_input_bounds_all(&[-80.0], &[80.0]).unwrap();
+    mpc.set_path_bounds_all(&[-track], &[track]).unwrap();
+
+    let mut plant = Erk::<cartpole::Model>::rk4(DT, 20).unwrap();
+    let (mut x, mut next) = ([0.0; 4], [0.0; 4]);
+    let (mut p_max, mut slack_max): (f64, f64) = (0.0, 0.0);
+    let mut theta = Vec::new();
+    for _ in 0..120 {
+        let out = mpc.step(&x).unwrap();
+        assert!(out.status.is_success(), "{:?}", out.status);
+        let u = [out.u0[0]];
+        slack_max = slack_max.max(mpc.stats().max_slack);
+        plant.simulate(&cartpole::Model, &x, &u, &params, &mut next);
+        x = next;
+        p_max = p_max.max(x[0].abs());
+        theta.push(x[1]);
+    }
+    (theta, p_max, slack_max)
+}
+
+#[test]
+fn macro_declared_cartpole_swings_up_and_a_soft_track_limit_acts() {
+    let (theta_free, p_free, slack_free) = swing_up(f64::INFINITY);
+    let (theta, p_lim, slack) = swing_up(1.0);
+    for t in theta_free[80..].iter().chain(&theta[80..]) {
+        assert!((t - PI).abs() < 0.1, "pole not upright: theta = {t}");
+    }
+    // The free swing-up travels beyond 1 m; with the (stiffly penalised) soft limit the
+    // cart stays within a few centimetres of it, and the solver reports the slack.
+    assert!(p_free > 1.1, "free swing-up travelled only {p_free}");
+    assert!(slack_free < 1e-8, "slack without a limit: {slack_free}");
+    assert!(p_lim < 1.05, "soft limit of 1 m: cart went to {p_lim}");
+    assert!(slack > 1e-3, "no slack reported: {slack}");
+}
