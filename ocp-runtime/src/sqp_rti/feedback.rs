@@ -39,8 +39,10 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         let t0 = Instant::now();
         let (n, nx, nu) = (self.mem.n, M::NX, M::NU);
         check_vec("x0", x0, nx, 0, false)?;
-        self.check_data()?;
+        // Every setter of parameters or references clears `prepared`, so prepared data
+        // were checked by `prepare` and need no second scan.
         if !self.mem.prepared {
+            self.check_data()?;
             self.stats.time_linearization = 0.0;
             self.stats.time_prepare = 0.0;
             self.shift_and_linearize();
