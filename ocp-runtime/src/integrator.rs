@@ -253,7 +253,7 @@ impl<M: OcpModel> DiscreteDynamics<M> for Erk<M> {
         for i in 0..nx {
             self.s[i * nv + i] = 1.0;
         }
-        for _ in 0..self.num_steps {
+        for step in 0..self.num_steps {
             for i in 0..ns {
                 // Stage point and its sensitivity.
                 self.stage_state(i, h);
@@ -278,11 +278,18 @@ impl<M: OcpModel> DiscreteDynamics<M> for Erk<M> {
                 // dK_i = f_x S_stage + [0 f_u], over the structural non-zeros only.
                 let dki = &mut self.dk[i * nx * nv..(i + 1) * nx * nv];
                 dki.fill(0.0);
-                for &(r, c) in nz_x {
-                    let v = self.fx[r * nx + c];
-                    let src = &self.s_stage[c * nv..(c + 1) * nv];
-                    for (d, s) in dki[r * nv..(r + 1) * nv].iter_mut().zip(src) {
-                        *d += v * s;
+                if step == 0 && i == 0 {
+                    // S_stage = [I 0]: the product is f_x itself.
+                    for &(r, c) in nz_x {
+                        dki[r * nv + c] = self.fx[r * nx + c];
+                    }
+                } else {
+                    for &(r, c) in nz_x {
+                        let v = self.fx[r * nx + c];
+                        let src = &self.s_stage[c * nv..(c + 1) * nv];
+                        for (d, s) in dki[r * nv..(r + 1) * nv].iter_mut().zip(src) {
+                            *d += v * s;
+                        }
                     }
                 }
                 for &(r, c) in nz_u {
