@@ -127,4 +127,35 @@ mod tests {
         assert!(out.contains("unsupported method `cbrt`"), "{out}");
         assert_eq!(out.matches("compile_error").count(), 2, "{out}");
     }
+
+    /// The tray-shaped 37-state model (the root package's `src/models/arm.rs`) expands
+    /// without errors; prints the expansion time and size (no timing assertion).
+    #[test]
+    fn expands_the_tray_shaped_models() {
+        let src = include_str!("../../src/models/arm.rs");
+        let file: syn::File = syn::parse_str(src).unwrap();
+        let mut expanded = 0;
+        for item in file.items {
+            let Item::Mod(mut m) = item else { continue };
+            m.attrs
+                .retain(|a| !a.path().segments.iter().any(|s| s.ident == "ocp"));
+            let name = m.ident.to_string();
+            let start = std::time::Instant::now();
+            let out = expand(TokenStream::new(), m.into_token_stream());
+            let elapsed = start.elapsed();
+            let text = out.to_string();
+            assert!(!text.contains("compile_error"), "{name}: {text}");
+            assert!(text.contains("fn dynamics_jacobian"), "{name}");
+            assert!(
+                text.contains("pub fn constraints_jacobian (x") == (name == "arm37"),
+                "{name}"
+            );
+            eprintln!(
+                "{name}: expanded in {elapsed:?}, {} bytes of tokens",
+                text.len()
+            );
+            expanded += 1;
+        }
+        assert_eq!(expanded, 2);
+    }
 }
