@@ -62,9 +62,11 @@ pub fn float(v: f64) -> TokenStream {
     }
 }
 
-/// `let` statements for every live non-leaf node below `roots`, in topological order.
-fn lets(dag: &Dag, roots: &[NodeId], dims: Dims) -> TokenStream {
-    let live = dag.live(roots.iter().copied());
+/// Straight-line code for `writes` (`target = node;`): one `let` for every live non-leaf
+/// node, in topological order, then the writes in order. (Placing each write right after
+/// its `let` measured about 2x slower: grouped, adjacent stores vectorise.)
+fn body(dag: &Dag, writes: &[(TokenStream, NodeId)], dims: Dims) -> TokenStream {
+    let live = dag.live(writes.iter().map(|w| w.1));
     let mut out = TokenStream::new();
     for (id, &is_live) in live.iter().enumerate() {
         if !is_live {
@@ -114,6 +116,10 @@ fn lets(dag: &Dag, roots: &[NodeId], dims: Dims) -> TokenStream {
         };
         let v = format_ident!("v{}", id);
         out.extend(quote!(let #v: f64 = #rhs;));
+    }
+    for (target, node) in writes {
+        let t = operand(dag, *node, dims);
+        out.extend(quote!(#target = #t;));
     }
     out
 }
@@ -199,40 +205,32 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
     let allow = allow();
     let (value_body, jac_body, nz_x, nz_u, mode) = match l {
         Some(l) => {
-            let value_lets = lets(&l.dag, &l.outputs, dims);
-            let writes = l.outputs.iter().enumerate().map(|(i, &o)| {
-                let i = Literal::usize_unsuffixed(i);
-                let t = operand(&l.dag, o, dims);
-                quote!(out[#i] = #t;)
-            });
-            let writes: Vec<_> = writes.collect();
-            let value_body = quote!(#value_lets #(#writes)*);
-            let roots: Vec<NodeId> = l
+            let mut writes: Vec<(TokenStream, NodeId)> = l
                 .outputs
                 .iter()
-                .copied()
-                .chain(l.jac.iter().flatten().copied())
+                .enumerate()
+                .map(|(i, &o)| {
+                    let i = Literal::usize_unsuffixed(i);
+                    (quote!(out[#i]), o)
+                })
                 .collect();
-            let jac_lets = lets(&l.dag, &roots, dims);
-            let ncols_x = dims.nx;
-            let mut jac_writes = TokenStream::new();
+            let value_body = body(&l.dag, &writes, dims);
             for (i, row) in l.jac.iter().enumerate() {
                 for (j, &e) in row.iter().enumerate() {
                     if l.dag.constant(e) == Some(0.0) {
                         continue;
                     }
-                    let t = operand(&l.dag, e, dims);
-                    if j < ncols_x {
+                    let target = if j < dims.nx {
                         let k = Literal::usize_unsuffixed(i * dims.nx + j);
-                        jac_writes.extend(quote!(jac_x[#k] = #t;));
+                        quote!(jac_x[#k])
                     } else {
-                        let k = Literal::usize_unsuffixed(i * dims.nu + (j - ncols_x));
-                        jac_writes.extend(quote!(jac_u[#k] = #t;));
-                    }
+                        let k = Literal::usize_unsuffixed(i * dims.nu + (j - dims.nx));
+                        quote!(jac_u[#k])
+                    };
+                    writes.push((target, e));
                 }
             }
-            let jac_body = quote!(#jac_lets #(#writes)* #jac_writes);
-
+            let jac_body = body(&l.dag, &writes, dims);
             let nz_x = nonzeros(l, 0..dims.nx);
             let nz_u = if names.has_u() {
                 nonzeros(l, dims.nx..dims.nx + dims.nu)
