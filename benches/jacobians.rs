@@ -133,7 +133,20 @@ fn bench_arm21(c: &mut Criterion) {
     g.bench_function("generated value + dense jac_x, jac_u", |b| {
         b.iter(|| arm21::dynamics_jacobian(black_box(&x), black_box(&u), black_box(&p)))
     });
-    let (mut jx, mut ju) = ([0.0; 21 * 21], [0.0; 21 * 7]);
+    let (mut f, mut jx, mut ju) = ([0.0; 21], [0.0; 21 * 21], [0.0; 21 * 7]);
+    g.bench_function("generated via OcpModel slices (zero fill + write)", |b| {
+        b.iter(|| {
+            arm21::Model.dynamics_jacobian(
+                black_box(&x),
+                black_box(&u),
+                black_box(&p),
+                &mut f,
+                &mut jx,
+                &mut ju,
+            );
+            black_box((&f, &jx, &ju));
+        })
+    });
     let (mut xs, mut us, mut work) = (x, u, [0.0; 42]);
     g.bench_function("central finite differences (56 evaluations of f)", |b| {
         b.iter(|| {
