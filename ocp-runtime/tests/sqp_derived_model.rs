@@ -53,7 +53,7 @@ pub mod cartpole {
 
 /// Runs the swing-up with the cart position softly limited to `track` (infinite: no
 /// limit); returns the pole angles, the largest cart excursion and the largest slack
-/// the solver reported. Clarabel backend: the Riccati IPM (qp d0db205) stalls at its
+/// the solver reported. Clarabel backend: the Riccati IPM (qp a3ff91b) stalls at its
 /// iteration cap on L1 penalties this large (see the ignored test in sqp_faults.rs).
 fn swing_up(track: f64) -> (Vec<f64>, f64, f64) {
     const DT: f64 = 0.05;
