@@ -221,7 +221,18 @@ fn soft_state_bound_gives_a_solution_and_reports_the_slack() {
 }
 
 #[test]
-#[ignore = "RiccatiIpm at qp a3d3b7a stops at MaxIterations on this soft QP (92553e8 solved it, agreeing with Clarabel to 1e-5); reported to the qp engineer"]
+fn soft_state_bound_riccati_agrees_with_clarabel_at_moderate_penalty() {
+    let soft = [SoftConstraint::new(ConstraintRow::State(1), 100.0, 10.0)];
+    let s_c = soft_bound_reports_slack(pendulum_omega_bound(&soft, clarabel));
+    let s_r = soft_bound_reports_slack(pendulum_omega_bound(&soft, riccati));
+    assert!(
+        (s_c - s_r).abs() < 1e-5 * s_c,
+        "Clarabel {s_c} vs Riccati {s_r}"
+    );
+}
+
+#[test]
+#[ignore = "RiccatiIpm (qp a3d3b7a..a3ff91b) stops at MaxIterations with an L1 slack penalty of 1e3 (100 works; 92553e8 solved it, agreeing with Clarabel to 1e-5); reported to the qp engineer"]
 fn soft_state_bound_riccati_agrees_with_clarabel() {
     let soft = [SoftConstraint::new(ConstraintRow::State(1), 1e3, 10.0)];
     let s_c = soft_bound_reports_slack(pendulum_omega_bound(&soft, clarabel));
@@ -400,4 +411,80 @@ fn construction_mistakes_are_clear_errors() {
         },
     );
     assert!(matches!(r, Err(Error::QpBackend(_))));
+}
+
+#[test]
+fn stage_soft_penalties_are_set_and_checked() {
+    let soft = [
+        SoftConstraint::new(ConstraintRow::Input(0), 1.0, 0.0),
+        SoftConstraint::new(ConstraintRow::State(1), 1.0, 0.0),
+    ];
+    let mut mpc = pendulum_omega_bound(&soft, clarabel);
+    // The state bound does not exist at stage 0, the input bound not at N.
+    assert!(matches!(
+        mpc.set_soft_penalties(0, 1, 1.0, 1.0, 0.0, 0.0),
+        Err(Error::StageOutOfRange {
+            stage: 0,
+            first: 1,
+            ..
+        })
+    ));
+    assert!(matches!(
+        mpc.set_soft_penalties(N, 0, 1.0, 1.0, 0.0, 0.0),
+        Err(Error::StageOutOfRange {
+            stage: 15,
+            last: 14,
+            ..
+        })
+    ));
+    assert!(matches!(
+        mpc.set_soft_penalties(3, 2, 1.0, 1.0, 0.0, 0.0),
+        Err(Error::IndexOutOfRange {
+            index: 2,
+            size: 2,
+            ..
+        })
+    ));
+    assert!(matches!(
+        mpc.set_soft_penalties(3, 1, 1.0, -1.0, 0.0, 0.0),
+        Err(Error::Negative { index: 1, .. })
+    ));
+    mpc.set_soft_penalties(3, 1, 5.0, 6.0, 7.0, 8.0).unwrap();
+    mpc.set_soft_penalties(N, 1, 9.0, 9.0, 9.0, 9.0).unwrap();
+    let qp = mpc.qp();
+    // Stage 3 holds [input 0, state 1] in that order; stage N only the state bound.
+    assert_eq!(qp.dims.soft_idx[3], vec![0, 2]);
+    assert_eq!(
+        (qp.zl[3][1], qp.zu[3][1], qp.zl2[3][1], qp.zu2[3][1]),
+        (5.0, 6.0, 7.0, 8.0)
+    );
+    assert_eq!((qp.zl[3][0], qp.zl[4][1]), (1.0, 1.0));
+    assert_eq!(qp.dims.soft_idx[N], vec![1]);
+    assert_eq!(qp.zl[N][0], 9.0);
+}
+
+#[test]
+fn a_model_evaluating_to_nan_is_a_qp_failure_not_a_panic() {
+    // Zero parameters make the cart-pole dynamics 0/0: finite inputs, NaN outputs.
+    fn run<Q: QpSolver, E: std::fmt::Display>(make_qp: impl FnOnce(&OcpQp) -> Result<Q, E>) {
+        let mut mpc = SqpRti::new(
+            CartPole,
+            Erk::rk4(0.05, 1).unwrap(),
+            N,
+            &[],
+            SqpSettings::default(),
+            make_qp,
+        )
+        .unwrap();
+        mpc.set_params_all(&[0.0; 4]).unwrap();
+        let out = mpc.step(&X0).unwrap();
+        assert_eq!(out.status, SqpStatus::QpFailure(QpStatus::NanInData));
+        assert_eq!(out.u0, &[0.0]);
+        // Fixing the data recovers.
+        mpc.set_params_all(&CARTPOLE_PARAMS).unwrap();
+        assert_eq!(mpc.step(&X0).unwrap().status, SqpStatus::Solved);
+        assert!(mpc.state_plan(N).iter().all(|v| v.is_finite()));
+    }
+    run(riccati);
+    run(clarabel);
 }

@@ -81,6 +81,11 @@ fn combined_equals_robot_plus_object_wrench<const N: usize>(seed: u64) {
             + d.body_jacobian.transpose() * f_o;
         assert_relative_eq!(tau, expected, epsilon = 1e-9, max_relative = 1e-10);
         assert_relative_eq!(d.object_wrench(&s.qddot, &s.qdot), f_o, epsilon = 1e-10);
+        assert_relative_eq!(
+            d.object_wrench_at_torque(&tau, &s.qdot),
+            f_o,
+            epsilon = 1e-8
+        );
         // Forward and inverse dynamics are inverse to each other.
         assert_relative_eq!(d.joint_acceleration(&tau, &s.qdot), s.qddot, epsilon = 1e-8);
         // M-tilde is symmetric positive definite.
@@ -96,7 +101,7 @@ fn combined_dynamics_is_robot_dynamics_plus_jacobian_transpose_times_object_wren
 }
 
 /// M-tilde-dot - 2 C-tilde is skew when M_m-dot - 2 C_m is: along a synthetic motion with
-/// M_m(t) = M0 + t M1, C_m = M1 / 2, R(t) = R0 exp(t [w0]x), J_w(t) = J0 + t J1.
+/// M_m(t) = M0 + t M1, C_m = M1 / 2, R(t) = R0 exp(t skew(w0)), J_w(t) = J0 + t J1.
 #[test]
 fn combined_coriolis_keeps_the_skew_symmetry_property() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);

@@ -8,17 +8,26 @@
 //! Jacobian of the object frame in Pinocchio's LOCAL_WORLD_ALIGNED convention, J_w (6 x N,
 //! rows: velocity of the origin of {O} in world, angular velocity in world) and its time
 //! derivative J_w-dot = d/dt J_w (so that J_w q-ddot + J_w-dot q-dot is the classical
-//! acceleration (p-ddot_o, omega-dot) in world). Here they become the body Jacobian
+//! acceleration (p-ddot_o, omega-dot) in world). This is the exact time derivative, the
+//! one a finite difference of J_w gives; Pinocchio's `getFrameJacobianTimeVariation` in
+//! LOCAL_WORLD_ALIGNED has not matched it in every version (Pinocchio issue #2141 reports a
+//! difference to the classical acceleration), so check J_w-dot q-dot against
+//! `getFrameClassicalAcceleration` (at zero q-ddot) when taking it from there. Here they
+//! become the body Jacobian
 //!
+//! ```text
 //!   J_o = blkdiag(R^T, R^T) J_w,
-//!   J_o-dot = blkdiag(R^T, R^T) J_w-dot - blkdiag([omega_o]x, [omega_o]x) J_o,
+//!   J_o-dot = blkdiag(R^T, R^T) J_w-dot - blkdiag(skew(omega_o), skew(omega_o)) J_o,
+//! ```
 //!
-//! the second term being d/dt R^T = -[omega_o]x R^T. Then V_o = J_o q-dot and
+//! the second term being d/dt R^T = -skew(omega_o) R^T. Then V_o = J_o q-dot and
 //! V_o-dot = J_o q-ddot + J_o-dot q-dot (component-wise derivative of V_o).
 //!
 //! # Object Newton-Euler equations (in {O}, about the centre of mass)
+//! ```text
 //!   M_o V_o-dot + C_o V_o + n_o = F_o,
-//!   M_o = diag(m I, I_o),  C_o = diag(m [omega_o]x, -[I_o omega_o]x),  n_o = (-m R^T g, 0),
+//!   M_o = diag(m I, I_o),  C_o = diag(m skew(omega_o), -skew(I_o omega_o)),  n_o = (-m R^T g, 0),
+//! ```
 //! where F_o = (f_o, tau_o) is the wrench the tray exerts on the object (F_o = G F_c) and g
 //! the gravity vector in world (e.g. (0, 0, -9.81) m/s^2). This C_o gives
 //! C_o V_o = (m omega_o x v_o, omega_o x I_o omega_o) and is skew-symmetric, so with a
@@ -27,24 +36,30 @@
 //! # Combined dynamics, eq. (2)
 //! The robot feels -F_o at the object frame, so tau = M_m q-ddot + C_m q-dot + n_m + J_o^T F_o;
 //! substituting the Newton-Euler equations gives eq. (1) with
+//! ```text
 //!   M-tilde = M_m + J_o^T M_o J_o, C-tilde = C_m + J_o^T (C_o J_o + M_o J_o-dot),
 //!   n-tilde = n_m + J_o^T n_o.
+//! ```
 //!
 //! # Eq. (8)
 //! Under the paper's assumption that all matrices are frozen over the horizon, F_o along
 //! (1) is F_o = M_o (J_o q-ddot + J_o-dot q-dot) + C_o J_o q-dot + n_o with
 //! q-ddot = M-tilde^-1 (tau - C-tilde q-dot - n-tilde). Differentiating once in time
 //! (q-dddot = M-tilde^-1 (tau-dot - C-tilde q-ddot)) gives
+//! ```text
 //!   F_o-dot = A tau-dot + B_d tau + C_d,
 //!   A   = M_o J_o M-tilde^-1                               (as printed),
 //!   K   = M_o J_o-dot + C_o J_o - M_o J_o M-tilde^-1 C-tilde,
 //!   B_d = K M-tilde^-1,   C_d = -K M-tilde^-1 (C-tilde q-dot + n-tilde),
+//! ```
 //! and Lambda-dot = (G F-hat_c)^+ F_o-dot (eq. 7). The printed eq. (8),
 //! B = M_o J_o-dot M-tilde^-1, C = -2 M_o J_o-dot M-tilde^-1 n-tilde, keeps only the first
 //! term of K, drops C-tilde q-dot and has a factor -2 where the derivation gives -1 on
 //! n-tilde. Both are provided ([`CombinedDynamics::contact_rate_matrices_printed`],
 //! [`CombinedDynamics::contact_rate_matrices_derived`]); a test shows that only the derived
-//! one reproduces the time derivative of F_o.
+//! one reproduces the time derivative of F_o. An MPC that integrates Lambda with eq. (7)
+//! should use the derived matrices (Lambda then stays equal to (G F-hat_c)^+ F_o along the
+//! frozen-matrix prediction); the printed ones are there to reproduce the paper.
 
 use nalgebra::{Cholesky, Matrix3, Matrix6, SMatrix, SVector, Vector3, Vector6};
 
@@ -75,7 +90,8 @@ pub struct ObjectFrameKinematics<const N: usize> {
     /// LOCAL_WORLD_ALIGNED Jacobian J_w of the origin of {O}, 6 x N: rows 0-2 the velocity of
     /// the origin in world, rows 3-5 the angular velocity in world.
     pub jacobian: SMatrix<f64, 6, N>,
-    /// Its time derivative d/dt J_w, 6 x N (same layout).
+    /// Its exact time derivative d/dt J_w, 6 x N (same layout): J_w q-ddot + J_w-dot q-dot is
+    /// the classical acceleration of the origin of {O} and the angular acceleration, in world.
     pub jacobian_dot: SMatrix<f64, 6, N>,
 }
 
@@ -92,7 +108,7 @@ impl<const N: usize> ObjectFrameKinematics<N> {
     }
 
     /// Time derivative of the body Jacobian, including the rotation's derivative:
-    /// J_o-dot = blkdiag(R^T, R^T) J_w-dot - blkdiag([omega_o]x, [omega_o]x) J_o.
+    /// J_o-dot = blkdiag(R^T, R^T) J_w-dot - blkdiag(skew(omega_o), skew(omega_o)) J_o.
     pub fn body_jacobian_dot(&self) -> SMatrix<f64, 6, N> {
         let rt = self.rotation.transpose();
         let wx = (rt * self.angular_velocity).cross_matrix();
@@ -117,7 +133,7 @@ impl<const N: usize> ObjectFrameKinematics<N> {
 pub struct ObjectDynamics {
     /// M_o = diag(m I_3, I_o), constant.
     pub mass_matrix: Matrix6<f64>,
-    /// C_o = diag(m [omega_o]x, -[I_o omega_o]x), skew-symmetric.
+    /// C_o = diag(m skew(omega_o), -skew(I_o omega_o)), skew-symmetric.
     pub coriolis_matrix: Matrix6<f64>,
     /// n_o = (-m R^T g, 0) (N; N m).
     pub gravity_vector: Vector6<f64>,
@@ -270,6 +286,17 @@ impl<const N: usize> CombinedDynamics<N> {
         self.object.wrench(&twist_dot, &twist)
     }
 
+    /// The object body wrench F_o (in {O}) along eq. (1) at joint torque `tau` and velocity
+    /// `qdot`: [`Self::object_wrench`] at q-ddot = M-tilde^-1 (tau - C-tilde q-dot - n-tilde).
+    /// With [`ContactModel::lambda_from_wrench`] this is the model's Lambda at (q, q-dot, tau).
+    pub fn object_wrench_at_torque(
+        &self,
+        tau: &SVector<f64, N>,
+        qdot: &SVector<f64, N>,
+    ) -> Vector6<f64> {
+        self.object_wrench(&self.joint_acceleration(tau, qdot), qdot)
+    }
+
     /// A, B, C of eq. (8) exactly as printed in the paper:
     /// A = M_o J_o M-tilde^-1, B = M_o J_o-dot M-tilde^-1, C = -2 M_o J_o-dot M-tilde^-1 n-tilde.
     pub fn contact_rate_matrices_printed(&self) -> ContactRateMatrices<N> {
@@ -337,7 +364,7 @@ mod tests {
     }
 
     /// J_o-dot against a central difference of J_o(t) = blkdiag(R(t)^T) J_w(t) along a
-    /// synthetic motion R(t) = R0 exp(t [omega_0]x) (world omega = R0 omega_0),
+    /// synthetic motion R(t) = R0 exp(t skew(omega_0)) (world omega = R0 omega_0),
     /// J_w(t) = J0 + t J1.
     #[test]
     fn body_jacobian_dot_includes_the_rotation_derivative() {

@@ -3,15 +3,19 @@
 //! Setup: a six-axis force/torque sensor with frame {S} sits between the robot's flange
 //! and the tray. Convention of [`FtMeasurement`]: the wrench the flange side exerts on the
 //! tray side, force and moment (about the origin of {S}) both in {S}, as most sensors
-//! report it (a resting tray of weight W then reads f_z = +W in a z-up sensor frame).
+//! report it (a resting tray of weight W then reads f_z = +W in a z-up sensor frame). A
+//! sensor that reports the opposite (the wrench on the flange) is handled by negating
+//! both force and moment before calling.
 //!
 //! The tray is a rigid body of mass m_t, centre of mass c (in {S}) and inertia I_t (about
 //! c, in {S}). With everything in {S} (omega, alpha its angular velocity and acceleration,
 //! a the acceleration of the origin of {S}, g_s the gravity), its Newton-Euler equations
 //! with the object's reaction -F_o give
 //!
+//! ```text
 //!   R_SO f_o = f_s + m_t (g_s - a_c),                  a_c = a + alpha x c + omega x (omega x c),
 //!   R_SO tau_o + p_SO x (R_SO f_o) = tau_s + c x m_t (g_s - a_c) - I_t alpha - omega x I_t omega,
+//! ```
 //!
 //! where ^S T_O = (R_SO, p_SO) is the pose of {O} in {S}. This gives the object body wrench
 //! F_o = (f_o, tau_o) in {O} about its origin, and Lambda = (G F-hat_c)^+ F_o.

@@ -20,8 +20,8 @@
 //! the Lagrangian is a positive constant to relative tolerance `infeasibility_tol`, tested
 //! every iteration once the multipliers are that large and once more at the iteration cap);
 //! [`QpStatus::NumericalFailure`] when a Cholesky pivot of `H_bar_uu` is not positive or an
-//! iterate becomes non-finite; [`QpStatus::NanInData`] when [`OcpQp::first_bad_entry`]
-//! finds a bad number (nothing is solved); otherwise [`QpStatus::MaxIterations`].
+//! iterate becomes non-finite; [`QpStatus::NanInData`] when the data hold a NaN or an
+//! infinite non-bound entry (nothing is solved; [`OcpQp::first_bad_entry`] names it); otherwise [`QpStatus::MaxIterations`].
 //! Unbounded (dual infeasible) QPs are not detected: they end in `MaxIterations` or
 //! `NumericalFailure`.
 
@@ -35,6 +35,7 @@ mod workspace;
 
 pub use settings::{IpmSettings, IpmSettingsError};
 
+use super::residuals::data_is_usable;
 use super::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
 use workspace::Workspace;
 
@@ -50,6 +51,15 @@ pub enum IpmError {
 }
 
 /// The Riccati interior-point QP solver (see the module docs).
+///
+/// `solve(qp, sol, warm_start)`: with `warm_start` (and [`IpmSettings::warm_start`]) the
+/// iterate starts from `sol` (the previous or a shifted solution: `u, x, pi`, the
+/// multipliers and the slacks), pushed into the interior (slacks at least
+/// `sqrt(mu_warm)`, every product at least `mu_warm`); a `sol` with non-finite entries
+/// falls back to a cold start. On return `sol` holds the solution ([`QpStatus::Solved`])
+/// or the last iterate ([`QpStatus::MaxIterations`]); after any other outcome `sol` is
+/// left as it was given (the caller's previous or shifted plan stays usable as a
+/// fallback) and the info's objective is NaN.
 #[derive(Debug, Clone)]
 pub struct RiccatiIpm {
     dims: QpDims,
@@ -107,22 +117,107 @@ impl QpSolver for RiccatiIpm {
         if qp.dims != self.dims || sol.x.len() != self.dims.n + 1 {
             return QpInfo::failed(QpStatus::NumericalFailure);
         }
-        if qp.first_bad_entry().is_some() {
+        if !data_is_usable(qp) {
             return QpInfo::failed(QpStatus::NanInData);
         }
         let warm = warm_start && self.settings.warm_start && finite_solution(sol);
         self.ws.load(qp);
         ipm::initialize(&mut self.ws, sol, warm, &self.settings);
         let out = ipm::run(&mut self.ws, &self.settings);
-        ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);
+        let usable = matches!(out.status, QpStatus::Solved | QpStatus::MaxIterations);
+        if usable {
+            ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);
+        }
         QpInfo {
             status: out.status,
             iterations: out.iterations,
-            objective: qp.objective(sol),
+            objective: if usable { qp.objective(sol) } else { f64::NAN },
             primal_residual: out.res.equality.max(out.res.inequality),
             dual_residual: out.res.stationarity,
             complementarity: out.res.mu,
             solve_time: start.elapsed().as_secs_f64(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::kkt_residuals;
+
+    fn lq(n: usize) -> OcpQp {
+        let dims = QpDims::new(n, 2, 1);
+        let mut qp = OcpQp::new(dims).unwrap();
+        for k in 0..n {
+            qp.a[k] = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.1, 0.0, 1.0]);
+            qp.b[k] = nalgebra::DMatrix::from_row_slice(2, 1, &[0.005, 0.1]);
+            qp.r_hess[k][(0, 0)] = 0.1;
+            qp.q_hess[k].fill_with_identity();
+        }
+        qp.q_hess[n].fill_with_identity();
+        qp.x0[0] = 1.0;
+        qp
+    }
+
+    /// Without inequalities one Newton step is exact; a converged last iteration is
+    /// reported as solved, not as the iteration cap.
+    #[test]
+    fn unconstrained_lq_in_one_iteration() {
+        let qp = lq(5);
+        let s = IpmSettings {
+            max_iter: 1,
+            ..IpmSettings::default()
+        };
+        let mut ipm = RiccatiIpm::new(&qp.dims, s).unwrap();
+        let mut sol = QpSolution::new(&qp.dims);
+        let info = ipm.solve(&qp, &mut sol, false);
+        assert_eq!(info.status, QpStatus::Solved);
+        assert_eq!(info.iterations, 1);
+        let r = kkt_residuals(&qp, &sol);
+        assert!(r.primal < 1e-12 && r.dual < 1e-10, "{r:?}");
+    }
+
+    #[test]
+    fn bad_settings_and_dims_are_rejected() {
+        let qp = lq(3);
+        let s = IpmSettings {
+            mu0: f64::NAN,
+            ..IpmSettings::default()
+        };
+        assert!(matches!(
+            RiccatiIpm::new(&qp.dims, s),
+            Err(IpmError::Settings(IpmSettingsError::NotPositive {
+                name: "mu0",
+                ..
+            }))
+        ));
+        let mut dims = qp.dims.clone();
+        dims.n = 0;
+        assert!(matches!(
+            RiccatiIpm::new(&dims, IpmSettings::default()),
+            Err(IpmError::Dims(_))
+        ));
+    }
+
+    /// Infeasible and NaN outcomes leave the caller's solution untouched.
+    #[test]
+    fn failed_solves_keep_the_previous_plan() {
+        let mut qp = lq(3);
+        let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+        let mut sol = QpSolution::new(&qp.dims);
+        assert_eq!(ipm.solve(&qp, &mut sol, false).status, QpStatus::Solved);
+        let plan = sol.clone();
+        // u in [-0.1, 0.1] cannot bring the velocity of x_1 to 5.
+        qp.lbu[0].fill(-0.1);
+        qp.ubu[0].fill(0.1);
+        qp.lbx[1][1] = 5.0;
+        let info = ipm.solve(&qp, &mut sol, true);
+        assert_eq!(info.status, QpStatus::PrimalInfeasible);
+        assert!(info.objective.is_nan());
+        assert_eq!(sol, plan);
+        qp.lbx[1][1] = f64::NEG_INFINITY;
+        qp.q_grad[2][0] = f64::NAN;
+        assert_eq!(ipm.solve(&qp, &mut sol, true).status, QpStatus::NanInData);
+        assert_eq!(sol, plan);
     }
 }

@@ -12,8 +12,10 @@
 //! mu   = mean(lam t, nu sig)                                            (complementarity)
 //! ```
 //!
-//! Termination (HPIPM-style absolute tolerances): `|r_z, r_s|_inf <= tol_stationarity`,
-//! `|r_pi|_inf <= tol_equality`, `|r_c|_inf <= tol_inequality`, `mu <= tol_complementarity`.
+//! Termination (HPIPM's absolute tolerances): `|r_z, r_s|_inf <= tol_stationarity`,
+//! `|r_pi|_inf <= tol_equality`, `|r_c|_inf <= tol_inequality` and the largest single
+//! product `max(lam t, nu sig) <= tol_complementarity` (HPIPM's `res_m` infinity norm;
+//! the mean `mu` only drives the centring).
 //!
 //! Infeasibility (Farkas): the constraint part `phi(v) = L - f - slack costs` of the
 //! Lagrangian, evaluated with the current multipliers `y = (pi, lam)`, is affine in the
@@ -26,6 +28,7 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
+use super::kernels::symv_lower_add;
 use super::workspace::{Workspace, HARD};
 
 /// Norms of the residuals of one iterate.
@@ -35,6 +38,8 @@ pub(crate) struct ResNorms {
     pub(crate) equality: f64,
     pub(crate) inequality: f64,
     pub(crate) mu: f64,
+    /// Largest single product `lam t` or `nu sig` (HPIPM's `res_m` infinity norm).
+    pub(crate) comp_max: f64,
     /// Largest multiplier `|pi, lam, nu|_inf`.
     pub(crate) max_multiplier: f64,
 }
@@ -45,22 +50,6 @@ impl ResNorms {
             && self.equality.is_finite()
             && self.inequality.is_finite()
             && self.mu.is_finite()
-    }
-}
-
-/// `y = H v` for the symmetric `H` stored as its lower triangle (nv x nv).
-fn symv_lower(h: &[f64], nv: usize, v: &[f64], y: &mut [f64]) {
-    y[..nv].fill(0.0);
-    for j in 0..nv {
-        let vj = v[j];
-        let col = &h[j * nv..(j + 1) * nv];
-        y[j] += col[j] * vj;
-        let mut s = 0.0;
-        for i in j + 1..nv {
-            y[i] += col[i] * vj;
-            s += col[i] * v[i];
-        }
-        y[j] += s;
     }
 }
 
@@ -91,6 +80,7 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
     let mut eq = 0.0_f64;
     let mut ineq = 0.0_f64;
     let mut comp = 0.0;
+    let mut comp_max = 0.0_f64;
     let mut ymax = 0.0_f64;
     for k in 0..=n {
         let (head, tail) = ws.stages.split_at_mut(k);
@@ -98,7 +88,8 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
         let st = &mut cur[0];
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // Stationarity.
-        symv_lower(&st.rsq, nv, &st.v, &mut st.r_z);
+        st.r_z.fill(0.0);
+        symv_lower_add(&st.rsq, nv, &st.v, &mut st.r_z);
         for j in 0..nv {
             st.r_z[j] += st.grad[j];
         }
@@ -154,7 +145,9 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
                 let sig = if js == HARD { 0.0 } else { side.sig[js] };
                 side.r_c[i] = c + sig - side.t[i];
                 ineq = ineq.max(side.r_c[i].abs());
-                comp += side.lam[i] * side.t[i];
+                let m = side.lam[i] * side.t[i];
+                comp += m;
+                comp_max = comp_max.max(m);
                 ymax = ymax.max(side.lam[i]);
             }
         }
@@ -170,7 +163,9 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
                 let lam = if side.active[i] { side.lam[i] } else { 0.0 };
                 side.r_s[j] = z2 * side.sig[j] + z1 - lam - side.nu[j];
                 stat = stat.max(side.r_s[j].abs());
-                comp += side.nu[j] * side.sig[j];
+                let m = side.nu[j] * side.sig[j];
+                comp += m;
+                comp_max = comp_max.max(m);
                 ymax = ymax.max(side.nu[j]);
             }
         }
@@ -184,6 +179,7 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
         } else {
             0.0
         },
+        comp_max,
         max_multiplier: ymax,
     }
 }

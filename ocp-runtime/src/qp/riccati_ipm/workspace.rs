@@ -279,6 +279,8 @@ pub(crate) struct Workspace {
     pub(crate) stages: Vec<StageWs>,
     /// `W = P_{k+1} [B A]` (nx x (nu + nx)).
     pub(crate) w: Vec<f64>,
+    /// `W'` ((nu + nx) x nx).
+    pub(crate) wt: Vec<f64>,
     /// Scratch vector (nx).
     pub(crate) tmp: Vec<f64>,
     /// Number of complementarity pairs (active sides plus soft slacks).
@@ -292,6 +294,7 @@ impl Workspace {
         Self {
             stages: (0..=dims.n).map(|k| StageWs::new(dims, k)).collect(),
             w: vec![0.0; nx * nv],
+            wt: vec![0.0; nx * nv],
             tmp: vec![0.0; nx],
             n_pairs: 0,
         }
@@ -306,7 +309,7 @@ impl Workspace {
             pairs += st.up.active.iter().filter(|a| **a).count();
             pairs += 2 * st.ns();
         }
-        // x_0 into the general rows of stage 0 is handled through v_0 (x-part fixed).
+        // x_0 enters the general rows of stage 0 through the fixed x-part of v_0.
         self.n_pairs = pairs;
     }
 }
