@@ -1,0 +1,97 @@
+//! The MPC step allocates nothing: 200 consecutive `TrayMpc::step` calls (parameters of
+//! (2)/(8), references, SQP-RTI with the Riccati IPM) along the rectangle, held and
+//! stage-varying parameters, counted by a global allocator with a thread-local counter.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use tray_transport::controller::{
+    ControllerSettings, ParameterBuilder, ParameterMode, StateReference, TrayMpc, TraySystem,
+};
+use tray_transport::ik::{joint_reference, level_start_configuration, IkSettings};
+use tray_transport::object::Cuboid;
+use tray_transport::sim::{desired_trajectory, TrajectoryKind};
+
+struct CountingAlloc;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: forwards every call unchanged to the system allocator; the counter is a
+// thread-local `Cell` with const initialisation, which itself never allocates.
+unsafe impl GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count();
+        // SAFETY: same contract as the caller's.
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+fn steps_allocate_nothing(mode: ParameterMode) {
+    let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+    let q0 = level_start_configuration(&system).unwrap();
+    let mut ws = system.workspace();
+    let start = system.object_pose(&mut ws, &q0);
+    let traj = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
+    let settings = ControllerSettings {
+        parameter_mode: mode,
+        ..ControllerSettings::default()
+    };
+    let joints =
+        joint_reference(&system, &traj, &q0, settings.dt, 20, &IkSettings::default()).unwrap();
+    let params = ParameterBuilder::new(&system, &settings).unwrap();
+    let reference = StateReference::new(&system, &joints, &params).unwrap();
+    let mut mpc = TrayMpc::new(system, params, reference.clone(), settings, |qp| {
+        RiccatiIpm::new(&qp.dims, IpmSettings::default())
+    })
+    .unwrap();
+    mpc.initialize(reference.at(0), 0).unwrap();
+    // Warm-up step outside the count (nothing is expected to be lazy, but be fair).
+    mpc.step(0, reference.at(0)).unwrap();
+    let before = allocations();
+    let mut solved = 0;
+    for i in 1..=200 {
+        // Feed the reference itself as the measurement (a perfectly tracking plant).
+        let out = mpc.step(i, reference.at(i)).unwrap();
+        solved += usize::from(out.status.is_success());
+    }
+    assert_eq!(allocations() - before, 0, "MPC steps allocated");
+    assert_eq!(solved, 200);
+}
+
+#[test]
+fn held_parameter_steps_allocate_nothing() {
+    steps_allocate_nothing(ParameterMode::HeldOverHorizon);
+}
+
+#[test]
+fn stage_varying_steps_allocate_nothing() {
+    steps_allocate_nothing(ParameterMode::StageVarying);
+}
