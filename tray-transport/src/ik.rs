@@ -25,8 +25,9 @@
 //! turn about parallel axes in the arm's vertical plane and the tray normal tilts by
 //! `q_2 - q_4 + q_6`, so `q_6 = q_4 - q_2` makes the tray level (flange axis up): the
 //! upper arm leans 0.4 rad forward, the forearm points forward almost horizontally and the
-//! wrist bends back up. The object then sits about 0.5 m in front of the base (+x) at
-//! about 1 m height; every joint keeps at least 0.39 rad to its limit and the arm is far
+//! wrist bends back up. The object's centre of mass then sits at (0.560, 0, 0.907) m in the
+//! base frame with the identity orientation (tray level, object axes along the world's);
+//! every joint keeps at least 0.39 rad to its limit and the arm is far
 //! from the stretched and folded singularities. [`level_start_configuration`] removes the
 //! residual tilt of the rounded guess with the IK.
 

@@ -79,3 +79,25 @@ fn baseline_slides_where_the_non_sliding_mpc_does_not() {
     // Keeping the object costs tracking: the baseline follows the path more closely.
     assert!(n.summary.e_p_max_mm > b.summary.e_p_max_mm);
 }
+
+#[test]
+fn csv_waypoints_run_in_closed_loop() {
+    let path = std::env::temp_dir().join(format!("tray_waypoints_{}.csv", std::process::id()));
+    std::fs::write(
+        &path,
+        "t, x, y, z\n0.0, 0.560, 0.0, 0.907\n1.0, 0.560, 0.1, 0.907\n2.0, 0.50, 0.1, 0.95\n\
+         3.0, 0.560, 0.0, 0.907\n",
+    )
+    .unwrap();
+    let (system, r) = simulate(
+        TrajectoryKind::Csv(path.clone()),
+        1.0,
+        ControllerSettings::default(),
+        SimulationSettings::default(),
+    );
+    std::fs::remove_file(&path).unwrap();
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    assert!(r.summary.e_p_max_mm < 2.0, "{:?}", r.summary);
+    assert_eq!(r.rows.len(), (3.3f64 / 0.008).round() as usize);
+}

@@ -1,7 +1,7 @@
 //! The paper's two trajectories placed in the iiwa's workspace, and CSV paths.
 //!
 //! Both start (and end) at the object's pose in the start configuration
-//! ([`crate::ik::level_start_configuration`], about 0.5 m in front of the base, 1 m up):
+//! ([`crate::ik::level_start_configuration`]: (0.560, 0, 0.907) m, identity orientation):
 //!
 //! - rectangle (Fig. 4): the trajectory module's default 0.3 m x 0.2 m, 4.5 s, 0.2 s
 //!   acceleration time, blended via points; first side along +y (yaw = pi/2), then towards
@@ -9,7 +9,8 @@
 //! - lemniscate (Fig. 5): a 0.66 m x 0.33 m figure-eight ([`LEMNISCATE_WIDTH`]), 5.5 s, in
 //!   the vertical y-z plane facing the robot (plane normal x), centred at the start pose;
 //! - a CSV of timed waypoints (absolute world positions, see
-//!   [`crate::trajectory::WaypointTrajectory`]).
+//!   [`crate::trajectory::WaypointTrajectory`]); its first waypoint should be the start pose
+//!   above (the orientation defaults to the identity, which is the start orientation).
 //!
 //! Any of them is time-scaled by a speed factor.
 
