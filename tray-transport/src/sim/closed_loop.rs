@@ -146,6 +146,48 @@ pub struct RunResult {
     pub object_fell_off: bool,
 }
 
+/// The torque law of the actuation mode over one control interval.
+struct Actuator {
+    mode: ActuationMode,
+    feedforward: bool,
+    gains: PdGains,
+    dt: f64,
+}
+
+impl Actuator {
+    /// Torque at time `s` into the interval: torque mode tau_k + u s (eq. (9)); position
+    /// mode the PD loop on the plan interpolated between `setpoints[0]` and `setpoints[1]`
+    /// plus the fed-forward MPC torque or the gravity compensation `gravity()`.
+    #[allow(clippy::too_many_arguments)]
+    fn torque(
+        &self,
+        s: f64,
+        tau_k: &JointVector,
+        u: &JointVector,
+        setpoints: &[[f64; NX]; 2],
+        q: &JointVector,
+        qd: &JointVector,
+        gravity: impl FnOnce() -> JointVector,
+    ) -> JointVector {
+        let tau_mpc = tau_k + u * s;
+        match self.mode {
+            ActuationMode::Torque => tau_mpc,
+            ActuationMode::Position => {
+                let a = (s / self.dt).clamp(0.0, 1.0);
+                let lerp = |k: usize| {
+                    JointVector::from_fn(|j, _| {
+                        (1.0 - a) * setpoints[0][k + j] + a * setpoints[1][k + j]
+                    })
+                };
+                let base = if self.feedforward { tau_mpc } else { gravity() };
+                self.gains.kp.component_mul(&(lerp(Q) - q))
+                    + self.gains.kd.component_mul(&(lerp(QD) - qd))
+                    + base
+            }
+        }
+    }
+}
+
 /// The plant's object: the controller's with the mass and mu factors applied.
 fn plant_cuboid(c: &Cuboid, s: &SimulationSettings) -> Result<Cuboid, ObjectError> {
     let pose = c.pose_on_tray();
@@ -241,6 +283,12 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
     let la = sim.pd_lookahead.min(n);
     let lb = (sim.pd_lookahead + 1).min(n);
     let mut setpoints = [[0.0; NX]; 2];
+    let actuator = Actuator {
+        mode: sim.mode,
+        feedforward: sim.pd_feedforward,
+        gains,
+        dt,
+    };
 
     for i in 0..steps {
         let t = i as f64 * dt;
@@ -296,54 +344,38 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         let h = sim.plant_dt;
         for s in 0..substeps {
             let s0 = s as f64 * h;
-            let mode = sim.mode;
-            let ff = sim.pd_feedforward;
             let tau_k = tau_cmd;
-            let sp = &setpoints;
             let torque = |ds: f64,
                           q: &JointVector,
                           qd: &JointVector,
-                          st: &crate::controller::SystemState| match mode {
-                ActuationMode::Torque => tau_k + u * (s0 + ds),
-                ActuationMode::Position => {
-                    let a = ((s0 + ds) / dt).clamp(0.0, 1.0);
-                    let qs =
-                        JointVector::from_fn(|j, _| (1.0 - a) * sp[0][Q + j] + a * sp[1][Q + j]);
-                    let vs =
-                        JointVector::from_fn(|j, _| (1.0 - a) * sp[0][QD + j] + a * sp[1][QD + j]);
-                    let base = if ff {
-                        tau_k + u * (s0 + ds)
-                    } else {
-                        st.combined.gravity_vector
-                    };
-                    gains.kp.component_mul(&(qs - q)) + gains.kd.component_mul(&(vs - qd)) + base
-                }
+                          st: &crate::controller::SystemState| {
+                actuator.torque(s0 + ds, &tau_k, &u, &setpoints, q, qd, || {
+                    st.combined.gravity_vector
+                })
             };
             plant.step(h, torque)?;
             // Torque at the end of the plant step, its acceleration, the slip check.
-            let s1 = s0 + h;
-            tau_applied = match sim.mode {
-                ActuationMode::Torque => tau_cmd + u * s1,
-                ActuationMode::Position => {
-                    let (q1, qd1) = (*plant.q(), *plant.qd());
-                    let a = (s1 / dt).clamp(0.0, 1.0);
-                    let qs = JointVector::from_fn(|j, _| {
-                        (1.0 - a) * setpoints[0][Q + j] + a * setpoints[1][Q + j]
-                    });
-                    let vs = JointVector::from_fn(|j, _| {
-                        (1.0 - a) * setpoints[0][QD + j] + a * setpoints[1][QD + j]
-                    });
-                    let base = if sim.pd_feedforward {
-                        tau_cmd + u * s1
-                    } else {
-                        plant_system
-                            .evaluate(&mut ctrl_ws, &q1, &JointVector::zeros())?
-                            .combined
-                            .gravity_vector
-                    };
-                    gains.kp.component_mul(&(qs - q1)) + gains.kd.component_mul(&(vs - qd1)) + base
-                }
-            };
+            let (q1, qd1) = (*plant.q(), *plant.qd());
+            let mut gravity_error = None;
+            tau_applied =
+                actuator.torque(
+                    s0 + h,
+                    &tau_cmd,
+                    &u,
+                    &setpoints,
+                    &q1,
+                    &qd1,
+                    || match plant_system.evaluate(&mut ctrl_ws, &q1, &JointVector::zeros()) {
+                        Ok(g) => g.combined.gravity_vector,
+                        Err(e) => {
+                            gravity_error = Some(e);
+                            JointVector::zeros()
+                        }
+                    },
+                );
+            if let Some(e) = gravity_error {
+                return Err(e.into());
+            }
             (qdd, st) = plant.acceleration(&tau_applied)?;
             let qd1 = *plant.qd();
             let motion = ObjectMotion::from_joint_motion(&st.object_frame, &qd1, &qdd);
