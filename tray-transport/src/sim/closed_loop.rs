@@ -118,6 +118,16 @@ pub enum SimError {
     /// The summary could not be computed.
     #[error(transparent)]
     Report(#[from] ReportError),
+    /// The plant's state left the finite numbers or the joint ranges by far (the loop went
+    /// unstable).
+    #[error(
+        "the closed loop diverged at t = {time:.3} s: joint state not finite or beyond \
+         twice the joint range (unstable settings?)"
+    )]
+    Diverged {
+        /// Simulated time (s).
+        time: f64,
+    },
     /// A simulation setting is out of range.
     #[error("invalid simulation setting `{name}`: {reason}")]
     InvalidSetting {
@@ -186,6 +196,18 @@ impl Actuator {
             }
         }
     }
+}
+
+/// Whether `(q, q-dot)` is finite and q within twice the joint ranges about their middle.
+fn state_is_sane(system: &TraySystem, q: &JointVector, qd: &JointVector) -> bool {
+    let (lo, hi) = (
+        system.chain().position_lower_limits(),
+        system.chain().position_upper_limits(),
+    );
+    (0..NQ).all(|j| {
+        let (mid, half) = (0.5 * (lo[j] + hi[j]), (hi[j] - lo[j]).abs());
+        q[j].is_finite() && qd[j].is_finite() && (!half.is_finite() || (q[j] - mid).abs() <= half)
+    })
 }
 
 /// The plant's object: the controller's with the mass and mu factors applied.
@@ -354,6 +376,9 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
                 })
             };
             plant.step(h, torque)?;
+            if !state_is_sane(&plant_system, plant.q(), plant.qd()) {
+                return Err(SimError::Diverged { time: plant.time() });
+            }
             // Torque at the end of the plant step, its acceleration, the slip check.
             let (q1, qd1) = (*plant.q(), *plant.qd());
             let mut gravity_error = None;
