@@ -3,7 +3,7 @@
 //! - [`system`]: the robot + tray + object bundle (FK, J, J-dot, eq. (2)) at one state;
 //! - [`ocp`]: the OCP (6)-(7) declared with `#[ocp_derive::ocp]` (37 states, 7 inputs);
 //! - [`params`]: its parameters (the matrices of (2), (8)) from a measured or predicted state;
-//! - [`reference`]: x* = (tau*, q*, q-dot*, Lambda*) along the trajectory;
+//! - [`reference`](mod@reference): x* = (tau*, q*, q-dot*, Lambda*) along the trajectory;
 //! - [`settings`]: weights, bounds, options, each with its default;
 //! - [`mpc`]: [`TrayMpc`], SQP-RTI over all of it.
 

@@ -54,8 +54,8 @@ impl ParameterBuilder {
     }
 
     /// N_qd (6 x 7): n_o-dot = N_qd q-dot, the rate of the object's gravity wrench in {O}
-    /// as the tray turns: n_o = (-m R^T g, 0), d/dt R^T g = -[omega_o]x R^T g, so
-    /// n_o-dot = (-m [R^T g]x J_o,omega q-dot, 0) with the body Jacobian's angular rows.
+    /// as the tray turns: n_o = (-m R^T g, 0), d/dt R^T g = -\[omega_o\]x R^T g, so
+    /// n_o-dot = (-m \[R^T g\]x J_o,omega q-dot, 0) with the body Jacobian's angular rows.
     pub fn gravity_turn_rate(&self, state: &SystemState) -> SMatrix<f64, 6, NQ> {
         let n_o = &state.combined.object.gravity_vector;
         // -m R^T g = first three rows of n_o.
