@@ -297,11 +297,10 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
                 #[doc = #doc]
                 #[inline]
                 pub fn #public(x: &[f64; NX], u: &[f64; NU], p: &[f64; NP]) -> ([f64; #n], [[f64; NX]; #n], [[f64; NU]; #n]) {
-                    let mut out = [0.0; #n];
-                    let mut jac_x = [[0.0; NX]; #n];
-                    let mut jac_u = [[0.0; NU]; #n];
-                    #jac_core(x, u, p, &mut out, jac_x.as_flattened_mut(), jac_u.as_flattened_mut());
-                    (out, jac_x, jac_u)
+                    // Built in place in the return value (no copy of the arrays on return).
+                    let mut r = ([0.0; #n], [[0.0; NX]; #n], [[0.0; NU]; #n]);
+                    #jac_core(x, u, p, &mut r.0, r.1.as_flattened_mut(), r.2.as_flattened_mut());
+                    r
                 }
             });
         }
@@ -328,10 +327,9 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
             #[doc = #doc]
             #[inline]
             pub fn #public(x: &[f64; NX], p: &[f64; NP]) -> ([f64; #n], [[f64; NX]; #n]) {
-                let mut out = [0.0; #n];
-                let mut jac_x = [[0.0; NX]; #n];
-                #jac_core(x, p, &mut out, jac_x.as_flattened_mut());
-                (out, jac_x)
+                let mut r = ([0.0; #n], [[0.0; NX]; #n]);
+                #jac_core(x, p, &mut r.0, r.1.as_flattened_mut());
+                r
             }
         });
     }
