@@ -267,16 +267,14 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
         ));
         items.extend(quote! {
             #allow
-            #[doc(hidden)]
-            pub fn #value_core(x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) {
+            fn #value_core(x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) {
                 #conv
                 let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
                 #value_body
             }
             #allow
-            #[doc(hidden)]
             #[doc = #mode_doc]
-            pub fn #jac_core(
+            fn #jac_core(
                 x: &[f64], u: &[f64], p: &[f64],
                 out: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64],
             ) {
@@ -311,15 +309,13 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
         );
         items.extend(quote! {
             #allow
-            #[doc(hidden)]
-            pub fn #value_core(x: &[f64], p: &[f64], out: &mut [f64]) {
+            fn #value_core(x: &[f64], p: &[f64], out: &mut [f64]) {
                 #conv
                 #value_body
             }
             #allow
-            #[doc(hidden)]
             #[doc = #mode_doc]
-            pub fn #jac_core(x: &[f64], p: &[f64], out: &mut [f64], jac_x: &mut [f64]) {
+            fn #jac_core(x: &[f64], p: &[f64], out: &mut [f64], jac_x: &mut [f64]) {
                 #conv
                 let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
                 #jac_body
