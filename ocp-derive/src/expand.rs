@@ -74,9 +74,21 @@ mod tests {
     /// Token text broken into one statement or item per line, for a readable diff.
     fn lines(ts: &TokenStream) -> String {
         let mut out = String::new();
-        for piece in ts.to_string().split_inclusive(['{', ';', '}']) {
-            out.push_str(piece.trim());
-            out.push('\n');
+        let (mut in_string, mut brackets) = (false, 0usize);
+        for c in ts.to_string().chars() {
+            match c {
+                '"' => in_string = !in_string,
+                '[' if !in_string => brackets += 1,
+                ']' if !in_string => brackets = brackets.saturating_sub(1),
+                _ => {}
+            }
+            if c == ' ' && out.ends_with('\n') {
+                continue;
+            }
+            out.push(c);
+            if !in_string && (matches!(c, '{' | '}') || (c == ';' && brackets == 0)) {
+                out.push('\n');
+            }
         }
         out
     }

@@ -264,9 +264,20 @@ fn expect_len(what: &'static str, s: &[f64], expected: usize) -> Result<(), Chec
 /// Checks every Jacobian of `model` at `(x, u, p)` against central finite differences of
 /// the model's own value functions, and against its declared sparsity.
 ///
-/// ```ignore
-/// let report = ocp_runtime::check::check_model(&my_ocp::Model, &x, &u, &p)?;
+/// ```text
+/// let report = ocp_runtime::check_model(&my_ocp::Model, &x, &u, &p)?;
 /// assert!(report.within(1e-6), "{report}");
+/// ```
+///
+/// For a single function, [`check_jacobian`]:
+///
+/// ```
+/// use ocp_runtime::check::check_jacobian;
+/// let f = |x: &[f64], out: &mut [f64]| out[0] = x[0].sin() * x[1];
+/// let x = [0.4, 2.0];
+/// let jac = [x[0].cos() * x[1], x[0].sin()];
+/// let report = check_jacobian(f, &x, 1, &jac, None).unwrap();
+/// assert!(report.within(1e-8), "{report}");
 /// ```
 pub fn check_model<M: OcpModel>(
     model: &M,
