@@ -274,7 +274,7 @@ fn expect_len(what: &'static str, s: &[f64], expected: usize) -> Result<(), Chec
 /// ```
 /// use ocp_runtime::check::check_jacobian;
 /// let f = |x: &[f64], out: &mut [f64]| out[0] = x[0].sin() * x[1];
-/// let x = [0.4, 2.0];
+/// let x = [0.4_f64, 2.0];
 /// let jac = [x[0].cos() * x[1], x[0].sin()];
 /// let report = check_jacobian(f, &x, 1, &jac, None).unwrap();
 /// assert!(report.within(1e-8), "{report}");
