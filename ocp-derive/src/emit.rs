@@ -267,16 +267,14 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
         ));
         items.extend(quote! {
             #allow
-            #[doc(hidden)]
-            pub fn #value_core(x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) {
+            fn #value_core(x: &[f64], u: &[f64], p: &[f64], out: &mut [f64]) {
                 #conv
                 let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
                 #value_body
             }
             #allow
-            #[doc(hidden)]
             #[doc = #mode_doc]
-            pub fn #jac_core(
+            fn #jac_core(
                 x: &[f64], u: &[f64], p: &[f64],
                 out: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64],
             ) {
@@ -297,11 +295,10 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
                 #[doc = #doc]
                 #[inline]
                 pub fn #public(x: &[f64; NX], u: &[f64; NU], p: &[f64; NP]) -> ([f64; #n], [[f64; NX]; #n], [[f64; NU]; #n]) {
-                    let mut out = [0.0; #n];
-                    let mut jac_x = [[0.0; NX]; #n];
-                    let mut jac_u = [[0.0; NU]; #n];
-                    #jac_core(x, u, p, &mut out, jac_x.as_flattened_mut(), jac_u.as_flattened_mut());
-                    (out, jac_x, jac_u)
+                    // Built in place in the return value (no copy of the arrays on return).
+                    let mut r = ([0.0; #n], [[0.0; NX]; #n], [[0.0; NU]; #n]);
+                    #jac_core(x, u, p, &mut r.0, r.1.as_flattened_mut(), r.2.as_flattened_mut());
+                    r
                 }
             });
         }
@@ -312,15 +309,13 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
         );
         items.extend(quote! {
             #allow
-            #[doc(hidden)]
-            pub fn #value_core(x: &[f64], p: &[f64], out: &mut [f64]) {
+            fn #value_core(x: &[f64], p: &[f64], out: &mut [f64]) {
                 #conv
                 #value_body
             }
             #allow
-            #[doc(hidden)]
             #[doc = #mode_doc]
-            pub fn #jac_core(x: &[f64], p: &[f64], out: &mut [f64], jac_x: &mut [f64]) {
+            fn #jac_core(x: &[f64], p: &[f64], out: &mut [f64], jac_x: &mut [f64]) {
                 #conv
                 let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
                 #jac_body
@@ -328,10 +323,9 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
             #[doc = #doc]
             #[inline]
             pub fn #public(x: &[f64; NX], p: &[f64; NP]) -> ([f64; #n], [[f64; NX]; #n]) {
-                let mut out = [0.0; #n];
-                let mut jac_x = [[0.0; NX]; #n];
-                #jac_core(x, p, &mut out, jac_x.as_flattened_mut());
-                (out, jac_x)
+                let mut r = ([0.0; #n], [[0.0; NX]; #n]);
+                #jac_core(x, p, &mut r.0, r.1.as_flattened_mut());
+                r
             }
         });
     }
