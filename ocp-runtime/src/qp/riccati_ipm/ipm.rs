@@ -36,9 +36,15 @@ pub(crate) struct LoopResult {
 }
 
 /// Starting point. Cold: `v = 0` (`x_0` fixed), `pi = 0`, `t = max(c(v) + sig, t_min)`,
-/// `lam = mu0 / t`, soft slacks `sig = max(t_min, -c(v) + t_min)`, `nu = mu0 / sig`.
+/// `lam = mu0 / t`, soft slacks `sig = max(t_min, -c(v) + t_min)`.
 /// Warm: `v, pi, lam, sig` from `sol`, then pushed into the interior: every slack at
-/// least `sqrt(mu_warm)` and every multiplier at least `mu_warm / slack`.
+/// least `sqrt(mu_warm)` (a soft slack at least `-c(v) + sqrt(mu_warm)`, so that it
+/// absorbs a violation of the start) and every multiplier at least `mu_warm / slack`.
+/// Both: the soft multiplier `nu = max(Z2 sig + z - lam, mu / sig)` satisfies the slack
+/// stationarity `Z2 sig + z - lam - nu = 0` whenever it can; `nu` is not part of
+/// [`QpSolution`], and with `nu = mu / sig` the whole L1 penalty `z` (1e3..1e5 on the
+/// tray's soft `Lambda >= 0`) was residual, a start so far off the central path that
+/// Mehrotra's steps stalled at lengths of 1e-3.
 pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &IpmSettings) {
     let n = ws.stages.len() - 1;
     let (t_floor, mu) = if warm {
@@ -68,7 +74,11 @@ pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &I
             st.row[i] = st.row_value(i, &st.v);
         }
         for upper in [false, true] {
-            let side = if upper { &mut st.up } else { &mut st.lo };
+            let (side, z1, z2) = if upper {
+                (&mut st.up, &st.zu, &st.zu2)
+            } else {
+                (&mut st.lo, &st.zl, &st.zl2)
+            };
             let lam_prev = if upper {
                 &sol.lam_upper[k]
             } else {
@@ -83,13 +93,18 @@ pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &I
                     st.row[i] - side.bound[i]
                 };
                 if js != HARD {
-                    let sig = if warm && sig_prev[js].is_finite() {
-                        sig_prev[js].max(t_floor)
-                    } else if side.active[i] {
-                        t_floor.max(t_floor - c)
+                    // The slack absorbs a violation of the start (what it is for).
+                    let given = if warm && sig_prev[js].is_finite() {
+                        sig_prev[js]
                     } else {
-                        t_floor
+                        0.0
                     };
+                    let sig = if side.active[i] {
+                        given.max(t_floor - c)
+                    } else {
+                        given
+                    }
+                    .max(t_floor);
                     side.sig[js] = sig;
                     side.nu[js] = mu / sig;
                 }
@@ -108,8 +123,44 @@ pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &I
                     lam0
                 };
             }
+            // Soft slacks: `nu` from the slack stationarity `Z2 sig + z - lam - nu = 0`
+            // (exact at a previous solution, whose `nu` is not stored), at least
+            // `mu / sig`. Without this the L1 penalty `z` is all residual: with
+            // `z = 1e3` the start is far off the central path and the steps stall.
+            for j in 0..st.soft_rows.len() {
+                let i = st.soft_rows[j];
+                let lam = if side.active[i] { side.lam[i] } else { 0.0 };
+                let sig = side.sig[j];
+                side.nu[j] = (z2[j] * sig + z1[j] - lam).max(mu / sig);
+            }
         }
     }
+}
+
+/// Largest dynamics defect `|B_k u_k + A_k x_k + b_k - x_{k+1}|_inf` of the primal
+/// iterate `v` (with `cold`: of the cold start, `v = 0` except `x_0`). Uses `r_pi` as
+/// scratch (it is recomputed with the residuals).
+pub(crate) fn dynamics_defect(ws: &mut Workspace, cold: bool) -> f64 {
+    let n = ws.stages.len() - 1;
+    let mut defect = 0.0_f64;
+    for k in 0..n {
+        let (head, tail) = ws.stages.split_at_mut(k + 1);
+        let (st, next) = (&mut head[k], &tail[0]);
+        let nnu = next.nu;
+        for i in 0..st.nx {
+            st.r_pi[i] = st.b_off[i] - if cold { 0.0 } else { next.v[nnu + i] };
+        }
+        if !cold {
+            st.ba.gemv_add(&st.v, &mut st.r_pi);
+        } else if k == 0 {
+            // v_0 = [0; x_0]: only the columns of A_0 contribute.
+            st.ba.gemv_cols_add(st.nu, &st.v, &mut st.r_pi);
+        }
+        for &r in &st.r_pi {
+            defect = defect.max(r.abs());
+        }
+    }
+    defect
 }
 
 /// Condensed Hessian terms of one side (sets `d_eff` and the soft `w`).

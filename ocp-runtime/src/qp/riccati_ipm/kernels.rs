@@ -65,7 +65,12 @@ impl SparseCols {
 
     /// `y += M x` (y: nrows, x: ncols).
     pub(crate) fn gemv_add(&self, x: &[f64], y: &mut [f64]) {
-        for j in 0..self.ncols {
+        self.gemv_cols_add(0, x, y);
+    }
+
+    /// `y += M[:, first..] x[first..]`: the product with the columns from `first` on.
+    pub(crate) fn gemv_cols_add(&self, first: usize, x: &[f64], y: &mut [f64]) {
+        for j in first..self.ncols {
             let xj = x[j];
             if xj == 0.0 {
                 continue;

@@ -55,8 +55,9 @@ pub enum IpmError {
 /// `solve(qp, sol, warm_start)`: with `warm_start` (and [`IpmSettings::warm_start`]) the
 /// iterate starts from `sol` (the previous or a shifted solution: `u, x, pi`, the
 /// multipliers and the slacks), pushed into the interior (slacks at least
-/// `sqrt(mu_warm)`, every product at least `mu_warm`); a `sol` with non-finite entries
-/// falls back to a cold start. On return `sol` holds the solution ([`QpStatus::Solved`])
+/// `sqrt(mu_warm)`, every product at least `mu_warm`); a `sol` with non-finite entries,
+/// or whose dynamics defect is above [`IpmSettings::warm_start_defect_ratio`] times the
+/// cold start's, falls back to a cold start. On return `sol` holds the solution ([`QpStatus::Solved`])
 /// or the last iterate ([`QpStatus::MaxIterations`]); after any other outcome `sol` is
 /// left as it was given (the caller's previous or shifted plan stays usable as a
 /// fallback) and the info's objective is NaN.
@@ -120,9 +121,20 @@ impl QpSolver for RiccatiIpm {
         if !data_is_usable(qp) {
             return QpInfo::failed(QpStatus::NanInData);
         }
-        let warm = warm_start && self.settings.warm_start && finite_solution(sol);
+        let mut warm = warm_start && self.settings.warm_start && finite_solution(sol);
         self.ws.load(qp);
         ipm::initialize(&mut self.ws, sol, warm, &self.settings);
+        if warm {
+            // A warm start must be closer to the dynamics than the cold one: a start
+            // near the bounds with a wrong active set (the zero step an SQP hands over
+            // after a jump of x0, a plan for another x0) stalls on short steps.
+            let defect = ipm::dynamics_defect(&mut self.ws, false);
+            let cold = ipm::dynamics_defect(&mut self.ws, true);
+            if defect > self.settings.warm_start_defect_ratio * cold {
+                warm = false;
+                ipm::initialize(&mut self.ws, sol, warm, &self.settings);
+            }
+        }
         let out = ipm::run(&mut self.ws, &self.settings);
         let usable = matches!(out.status, QpStatus::Solved | QpStatus::MaxIterations);
         if usable {

@@ -50,6 +50,10 @@ pub struct IpmSettings {
     /// Whether `solve(.., warm_start = true)` really warm starts from the given solution.
     /// Default `true`; with `false` every solve is a cold start.
     pub warm_start: bool,
+    /// A warm start is used only when its largest dynamics defect
+    /// `|B u + A x + b - x+|_inf` is at most this fraction of the cold start's (`v = 0`);
+    /// otherwise the solve starts cold. Default 0.5.
+    pub warm_start_defect_ratio: f64,
     /// Fraction-to-boundary factor of the step length (HPIPM's `alpha_min` analogue).
     /// Default 0.995.
     pub fraction_to_boundary: f64,
@@ -82,6 +86,7 @@ impl Default for IpmSettings {
             mu_warm: 1e-4,
             t_min_init: 1.0,
             warm_start: true,
+            warm_start_defect_ratio: 0.5,
             fraction_to_boundary: 0.995,
             infeasibility_lambda: 1e6,
             infeasibility_tol: 1e-6,
@@ -110,6 +115,7 @@ impl IpmSettings {
             ("infeasibility_tol", self.infeasibility_tol),
             ("pivot_tol", self.pivot_tol),
             ("regularization", self.regularization),
+            ("warm_start_defect_ratio", self.warm_start_defect_ratio),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {

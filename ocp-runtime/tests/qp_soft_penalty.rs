@@ -1,0 +1,266 @@
+//! Soft constraints with large L1 penalties: the Riccati interior-point solver converges
+//! and agrees with Clarabel when a soft row is active by a lot.
+//!
+//! The tray MPC keeps the non-sliding condition `Lambda >= 0` soft with an L1 penalty of
+//! 1e3..1e5 so that its QP is never infeasible; the slack of such a row is then large
+//! (the bound is violated by the initial state) while its multiplier sits near the L1
+//! penalty. The fixed cases are a linearised pendulum whose angular velocity starts four
+//! times above its soft bound; the property tests draw random QPs of the `qp_common`
+//! families with penalties up to 1e5 and a soft state bound violated at `x_1`.
+
+mod qp_common;
+
+use nalgebra::{DMatrix, DVector};
+use ocp_runtime::qp::{
+    kkt_residuals, ClarabelQp, ClarabelSettings, IpmSettings, OcpQp, QpDims, QpSolution, QpSolver,
+    QpStatus, RiccatiIpm,
+};
+use proptest::prelude::*;
+use qp_common::{primal_rel_diff, random_qp, Kind, Shape};
+
+const DT: f64 = 0.05;
+
+/// Pendulum `theta'' = -g/l sin(theta) - d omega + u`, linearised at the bottom and
+/// discretised with explicit Euler; `|u| <= 1`, `|omega| <= 1` soft (both sides, L1 `z1`,
+/// L2 `z2`) at stages 1..N, `x0 = (0, 4)`: the upper bound is violated by about 3 at
+/// `x_1` and needs slack for several stages.
+fn pendulum(n: usize, z1: f64, z2: f64) -> OcpQp {
+    let mut dims = QpDims::new(n, 2, 1);
+    for k in 1..=n {
+        // Row numbering: input bounds (nu), then state bounds; omega is state 1.
+        dims.soft_idx[k] = vec![dims.nu_at(k) + 1];
+    }
+    let mut qp = OcpQp::new(dims).unwrap();
+    let (g_l, damping) = (9.81, 0.1);
+    for k in 0..n {
+        qp.a[k] = DMatrix::from_row_slice(2, 2, &[1.0, DT, -g_l * DT, 1.0 - damping * DT]);
+        qp.b[k] = DMatrix::from_row_slice(2, 1, &[0.0, DT]);
+        qp.r_hess[k][(0, 0)] = 0.01;
+        qp.lbu[k].fill(-1.0);
+        qp.ubu[k].fill(1.0);
+    }
+    for k in 0..=n {
+        qp.q_hess[k] = DMatrix::from_diagonal(&DVector::from_row_slice(&[1.0, 0.1]));
+        if k > 0 {
+            qp.lbx[k][1] = -1.0;
+            qp.ubx[k][1] = 1.0;
+            qp.zl[k].fill(z1);
+            qp.zu[k].fill(z1);
+            qp.zl2[k].fill(z2);
+            qp.zu2[k].fill(z2);
+        }
+    }
+    qp.x0 = DVector::from_row_slice(&[0.0, 4.0]);
+    qp
+}
+
+fn clarabel_reference(qp: &OcpQp) -> QpSolution {
+    let settings = ClarabelSettings {
+        tol_gap: 1e-12,
+        tol_feas: 1e-12,
+        ..ClarabelSettings::default()
+    };
+    let mut clarabel = ClarabelQp::new(&qp.dims, settings).unwrap();
+    let mut sol = QpSolution::new(&qp.dims);
+    let info = clarabel.solve(qp, &mut sol, false);
+    assert_eq!(info.status, QpStatus::Solved, "clarabel: {info:?}");
+    sol
+}
+
+/// Solves with the default settings from `start` and checks the result against Clarabel:
+/// status, objective (1e-6 relative), states and inputs (1e-5 relative, the default
+/// tolerances are 1e-6 absolute) and the slack of the soft row.
+fn check_against_clarabel(qp: &OcpQp, start: &QpSolution, warm: bool) -> usize {
+    let reference = clarabel_reference(qp);
+    let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+    let mut sol = start.clone();
+    let info = ipm.solve(qp, &mut sol, warm);
+    assert_eq!(
+        info.status,
+        QpStatus::Solved,
+        "riccati (warm {warm}): {info:?}"
+    );
+    let obj_ref = qp.objective(&reference);
+    assert!(
+        (info.objective - obj_ref).abs() <= 1e-6 * obj_ref.abs().max(1.0),
+        "objective {} vs clarabel {obj_ref}",
+        info.objective
+    );
+    let d = primal_rel_diff(&sol, &reference);
+    assert!(d <= 1e-5, "solutions differ by {d:e}");
+    let (s, s_ref) = (sol.max_slack(), reference.max_slack());
+    assert!((s - s_ref).abs() <= 1e-5 * s_ref, "slack {s} vs {s_ref}");
+    info.iterations
+}
+
+/// The start an SQP-RTI loop hands over on its first call: the state trajectory held at
+/// `x0`, zero inputs and multipliers.
+fn held_start(qp: &OcpQp) -> QpSolution {
+    let mut sol = QpSolution::new(&qp.dims);
+    for x in sol.x.iter_mut() {
+        x.copy_from(&qp.x0);
+    }
+    sol
+}
+
+#[test]
+fn pendulum_soft_bound_converges_for_large_l1_penalties() {
+    for n in [10, 20] {
+        for z1 in [1e2, 1e3, 1e4, 1e5] {
+            for z2 in [10.0, 0.0] {
+                let qp = pendulum(n, z1, z2);
+                let zero = QpSolution::new(&qp.dims);
+                let cold = check_against_clarabel(&qp, &zero, false);
+                let warm_held = check_against_clarabel(&qp, &held_start(&qp), true);
+                let warm0 = check_against_clarabel(&qp, &zero, true);
+
+                // The slack really is used: omega_1 is about 2.5 above its bound.
+                assert!(clarabel_reference(&qp).max_slack() > 2.0);
+                eprintln!("N {n} z1 {z1:e} z2 {z2}: iterations cold {cold}, warm from zero {warm0}, warm held {warm_held}");
+            }
+        }
+    }
+}
+
+/// Warm start from the solution of the same QP after the initial state moved: the
+/// solver's own solution is a start with large soft multipliers and slacks.
+#[test]
+fn pendulum_soft_bound_warm_started_along_a_sequence() {
+    for z1 in [1e3, 1e5] {
+        let mut qp = pendulum(15, z1, 10.0);
+        let mut sol = QpSolution::new(&qp.dims);
+        let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+        for step in 0..8 {
+            qp.x0[1] = 4.0 - 0.4 * step as f64;
+            qp.x0[0] = 0.05 * step as f64;
+            let info = ipm.solve(&qp, &mut sol, step > 0);
+            assert_eq!(
+                info.status,
+                QpStatus::Solved,
+                "z1 {z1:e} step {step}: {info:?}"
+            );
+            let reference = clarabel_reference(&qp);
+            let d = primal_rel_diff(&sol, &reference);
+            assert!(
+                d <= 1e-5,
+                "z1 {z1:e} step {step}: solutions differ by {d:e}"
+            );
+        }
+    }
+}
+
+/// Random QPs with soft rows, L1 penalties `10^e` for `e` in 2..5 and a state bound of
+/// stage 1 made soft and violated by `gap` at the unconstrained reach.
+fn soft_heavy(sh: &Shape, log_z1: f64, gap: f64) -> OcpQp {
+    let (qp0, _) = random_qp(sh);
+    let mut dims = qp0.dims.clone();
+    let nu1 = dims.nu_at(1);
+    if !dims.soft_idx[1].contains(&nu1) {
+        dims.soft_idx[1].push(nu1);
+    }
+    let mut qp = OcpQp::new(dims.clone()).unwrap();
+    // Copy the data; soft penalties are redrawn below.
+    qp.x0 = qp0.x0.clone();
+    qp.a = qp0.a.clone();
+    qp.b = qp0.b.clone();
+    qp.b_offset = qp0.b_offset.clone();
+    qp.q_hess = qp0.q_hess.clone();
+    qp.r_hess = qp0.r_hess.clone();
+    qp.s_cross = qp0.s_cross.clone();
+    qp.q_grad = qp0.q_grad.clone();
+    qp.r_grad = qp0.r_grad.clone();
+    qp.lbu = qp0.lbu.clone();
+    qp.ubu = qp0.ubu.clone();
+    qp.lbx = qp0.lbx.clone();
+    qp.ubx = qp0.ubx.clone();
+    qp.c = qp0.c.clone();
+    qp.d = qp0.d.clone();
+    qp.lg = qp0.lg.clone();
+    qp.ug = qp0.ug.clone();
+    let z1 = 10f64.powf(log_z1);
+    for k in 0..=dims.n {
+        for j in 0..dims.soft_idx[k].len() {
+            // Penalties spread over two decades below z1, L2 sometimes zero.
+            let f = 1.0 - 0.5 * ((j + k) % 3) as f64;
+            qp.zl[k][j] = z1 * 10f64.powf(f - 1.0);
+            qp.zu[k][j] = z1 * 10f64.powf(-f);
+            qp.zl2[k][j] = if (j + k) % 2 == 0 { 0.0 } else { 10.0 };
+            qp.zu2[k][j] = if (j + k) % 2 == 0 { 10.0 } else { 0.0 };
+        }
+    }
+    // x_1[0] reachable range: A x0 + b + B u, u within the stage-0 input bounds when
+    // they are finite. Put the lower bound `gap` above the largest value |u| <= 2 gives.
+    let x1 = &qp.a[0] * &qp.x0 + &qp.b_offset[0];
+    let reach: f64 = (0..dims.nu).map(|j| qp.b[0][(0, j)].abs() * 2.0).sum();
+    qp.lbx[1][0] = x1[0] + reach + gap;
+    qp.ubx[1][0] = f64::INFINITY;
+    for i in 0..dims.nu {
+        qp.lbu[0][i] = qp.lbu[0][i].max(-2.0);
+        qp.ubu[0][i] = qp.ubu[0][i].min(2.0);
+        if qp.lbu[0][i] > qp.ubu[0][i] {
+            qp.lbu[0][i] = -2.0;
+            qp.ubu[0][i] = 2.0;
+        }
+    }
+    qp
+}
+
+fn heavy_shape() -> impl Strategy<Value = (Shape, f64, f64, bool)> {
+    (
+        1usize..=12,
+        1usize..=8,
+        1usize..=4,
+        0usize..=2,
+        any::<u64>(),
+        2.0f64..=5.0,
+        0.5f64..=5.0,
+        any::<bool>(),
+    )
+        .prop_map(|(n, nx, nu, ng, seed, log_z1, gap, warm)| {
+            let sh = Shape {
+                n,
+                nx,
+                nu,
+                ng,
+                soft: true,
+                kind: Kind::Regular,
+                seed,
+            };
+            (sh, log_z1, gap, warm)
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 120, ..ProptestConfig::default() })]
+    #[test]
+    fn large_l1_penalties_agree_with_clarabel((sh, log_z1, gap, warm) in heavy_shape()) {
+        let qp = soft_heavy(&sh, log_z1, gap);
+        let reference = clarabel_reference(&qp);
+        let settings = IpmSettings {
+            tol_stationarity: 1e-9,
+            tol_equality: 1e-10,
+            tol_inequality: 1e-10,
+            tol_complementarity: 1e-10,
+            ..IpmSettings::default()
+        };
+        let mut ipm = RiccatiIpm::new(&qp.dims, settings).unwrap();
+        // The warm variant starts from the reference moved off the optimum.
+        let mut sol = QpSolution::new(&qp.dims);
+        if warm {
+            sol = reference.clone();
+            for x in sol.x.iter_mut().chain(sol.u.iter_mut()) {
+                x.iter_mut().for_each(|e| *e = 0.9 * *e + 0.05);
+            }
+        }
+        let info = ipm.solve(&qp, &mut sol, warm);
+        prop_assert_eq!(info.status, QpStatus::Solved, "{:?} z1 1e{} gap {} warm {}: {:?}", sh, log_z1, gap, warm, info);
+        let obj_ref = qp.objective(&reference);
+        prop_assert!(
+            (info.objective - obj_ref).abs() <= 1e-6 * obj_ref.abs().max(1.0),
+            "objective {} vs clarabel {} on {:?}", info.objective, obj_ref, sh
+        );
+        let kkt = kkt_residuals(&qp, &sol);
+        prop_assert!(kkt.primal < 1e-8 && kkt.dual < 1e-6, "{:?} on {:?}", kkt, sh);
+        prop_assert!(sol.max_slack() > 0.1, "the soft bound of x_1 needs slack");
+    }
+}
