@@ -161,7 +161,26 @@ fn random_tray_shaped() -> OcpQp {
     qp
 }
 
+/// With `QP_BENCH_PROFILE=A` (or `B`): only the warm-started riccati sequence of that
+/// tray QP, `PASSES` times, then exit (a short run for `valgrind --tool=callgrind`).
+fn profile_only() -> bool {
+    let Ok(which) = std::env::var("QP_BENCH_PROFILE") else {
+        return false;
+    };
+    let t = tray::load(&format!("qp_tray_{which}.json"));
+    let mut ipm = RiccatiIpm::new(&t.qp.dims, IpmSettings::default()).expect("valid dims");
+    report(
+        &format!("{which} riccati warm"),
+        sequence_stats(&mut ipm, &t, true, PASSES),
+        t.x0seq.len(),
+    );
+    true
+}
+
 fn benches(c: &mut Criterion) {
+    if profile_only() {
+        return;
+    }
     let mut group = c.benchmark_group("qp");
     group.sample_size(10);
     group.warm_up_time(std::time::Duration::from_secs(1));

@@ -231,16 +231,19 @@ fn heavy_shape() -> impl Strategy<Value = (Shape, f64, f64, bool)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 120, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
     #[test]
     fn large_l1_penalties_agree_with_clarabel((sh, log_z1, gap, warm) in heavy_shape()) {
         let qp = soft_heavy(&sh, log_z1, gap);
         let reference = clarabel_reference(&qp);
+        // Tighter than the defaults, but not 1e-10 on the products: with multipliers
+        // near z1 = 1e5 that asks for slacks of 1e-15, where the condensed weight
+        // nu / sig ~ 1e20 leaves no digits for the stationarity (it then stalls ~1e-6).
         let settings = IpmSettings {
-            tol_stationarity: 1e-9,
+            tol_stationarity: 1e-8,
             tol_equality: 1e-10,
             tol_inequality: 1e-10,
-            tol_complementarity: 1e-10,
+            tol_complementarity: 1e-8,
             ..IpmSettings::default()
         };
         let mut ipm = RiccatiIpm::new(&qp.dims, settings).unwrap();

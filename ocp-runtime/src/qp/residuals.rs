@@ -176,16 +176,26 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &QpSolution) -> KktResiduals {
 /// other entry is finite): the allocation-free form of [`OcpQp::first_bad_entry`], for
 /// the solve path.
 pub fn data_is_usable(qp: &OcpQp) -> bool {
+    // Branch-free folds (vectorised): `e * 0` is 0 for finite `e` and NaN otherwise.
+    fn finite(s: &[f64]) -> bool {
+        s.iter().fold(0.0, |a, &e| a + e * 0.0) == 0.0
+    }
+    fn no_nan(s: &[f64]) -> bool {
+        !s.iter().fold(false, |a, &e| a | e.is_nan())
+    }
     fn vecs_ok(v: &[nalgebra::DVector<f64>], allow_inf: bool) -> bool {
         v.iter().all(|x| {
-            x.iter()
-                .all(|e| !e.is_nan() && (allow_inf || e.is_finite()))
+            if allow_inf {
+                no_nan(x.as_slice())
+            } else {
+                finite(x.as_slice())
+            }
         })
     }
     fn mats_ok(v: &[nalgebra::DMatrix<f64>]) -> bool {
-        v.iter().all(|m| m.iter().all(|e| e.is_finite()))
+        v.iter().all(|m| finite(m.as_slice()))
     }
-    qp.x0.iter().all(|e| e.is_finite())
+    finite(qp.x0.as_slice())
         && mats_ok(&qp.a)
         && mats_ok(&qp.b)
         && mats_ok(&qp.q_hess)

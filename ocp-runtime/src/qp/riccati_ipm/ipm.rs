@@ -20,6 +20,7 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
+use super::kernels::axpy;
 use super::refinement;
 use super::residuals::{self, ResNorms};
 use super::riccati;
@@ -190,28 +191,29 @@ fn assemble_hessians(ws: &mut Workspace, reg: f64) {
         side_weights(&mut st.lo, &st.soft_of_row, &st.zl2);
         side_weights(&mut st.up, &st.soft_of_row, &st.zu2);
         let nv = st.nv;
-        st.h.copy_from_slice(&st.rsq);
-        for i in 0..nv {
-            st.h[i * nv + i] += reg;
+        // Only the lower triangle is read by the factorisation (the strict upper one
+        // is its scratch and cleared there).
+        for j in 0..nv {
+            let c = j * nv;
+            st.h[c + j..c + nv].copy_from_slice(&st.rsq[c + j..c + nv]);
+            st.h[c + j] += reg;
         }
-        for i in 0..st.nc {
+        // Box rows: diagonal updates.
+        for i in 0..st.nv.min(st.nc) {
+            st.h[i * nv + i] += st.lo.d_eff[i] + st.up.d_eff[i];
+        }
+        // General rows: H += a d a', one contiguous axpy per column of the lower triangle.
+        for i in nv..st.nc {
             let d = st.lo.d_eff[i] + st.up.d_eff[i];
             if d == 0.0 {
                 continue;
             }
-            if i < nv {
-                st.h[i * nv + i] += d;
-            } else {
-                let r = i - nv;
-                let row = &st.dc[r * nv..(r + 1) * nv];
-                for j in 0..nv {
-                    let c = d * row[j];
-                    if c == 0.0 {
-                        continue;
-                    }
-                    for l in j..nv {
-                        st.h[j * nv + l] += c * row[l];
-                    }
+            let r = i - nv;
+            let row = &st.dc[r * nv..(r + 1) * nv];
+            for j in 0..nv {
+                let c = d * row[j];
+                if c != 0.0 {
+                    axpy(c, &row[j..], &mut st.h[j * nv + j..(j + 1) * nv]);
                 }
             }
         }

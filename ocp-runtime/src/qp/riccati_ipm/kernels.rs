@@ -138,14 +138,13 @@ impl SparseCols {
                 axpy(v, &wt[r * nc..r * nc + j1 + 1], col);
             }
         }
-        // Fold the strict upper triangle into the lower one and clear it.
-        for j1 in 0..cols {
-            for j2 in 0..j1 {
-                let v = h[j1 * ldh + j2];
-                if v != 0.0 {
-                    h[j2 * ldh + j1] += v;
-                    h[j1 * ldh + j2] = 0.0;
-                }
+        // Fold the strict upper triangle into the lower one and clear it (branch-free).
+        for j1 in 1..cols {
+            let (left, right) = h.split_at_mut(j1 * ldh);
+            let upper = &mut right[..j1];
+            for (j2, u) in upper.iter_mut().enumerate() {
+                left[j2 * ldh + j1] += *u;
+                *u = 0.0;
             }
         }
     }
@@ -167,9 +166,21 @@ pub(crate) fn symv_lower_add(h: &[f64], n: usize, v: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `y += H v` for a stage Hessian stored as its lower triangle (n x n, leading
+/// dimension `n`), `O(n)` when it is known to be diagonal.
+pub(crate) fn hess_mul_add(h: &[f64], n: usize, diagonal: bool, v: &[f64], y: &mut [f64]) {
+    if diagonal {
+        for i in 0..n {
+            y[i] += h[i * n + i] * v[i];
+        }
+    } else {
+        symv_lower_add(h, n, v, y);
+    }
+}
+
 /// `dst += alpha * src` over equal-length slices (the compiler vectorises this form).
 #[inline]
-fn axpy(alpha: f64, src: &[f64], dst: &mut [f64]) {
+pub(crate) fn axpy(alpha: f64, src: &[f64], dst: &mut [f64]) {
     for (d, &x) in dst.iter_mut().zip(src) {
         *d += alpha * x;
     }

@@ -22,7 +22,7 @@
 // Index loops mirror the equations above.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::symv_lower_add;
+use super::kernels::hess_mul_add;
 use super::workspace::{SideWs, StageWs, Workspace, HARD};
 
 /// Saves the direction and right-hand side of every stage, then overwrites the
@@ -39,7 +39,7 @@ pub(crate) fn residual_of_direction(ws: &mut Workspace) -> f64 {
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // Stationarity row: r_z + H dv + [B A]' dpi - [0; dpi_{k-1}] + sum a (dlam_u - dlam_l).
         let e = &mut st.r_z;
-        symv_lower_add(&st.rsq, nv, &st.dv, e);
+        hess_mul_add(&st.rsq, nv, st.rsq_diag, &st.dv, e);
         if k < n {
             st.ba.gemv_t_add(&st.dpi, e);
         }

@@ -28,7 +28,7 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::symv_lower_add;
+use super::kernels::hess_mul_add;
 use super::workspace::{Workspace, HARD};
 
 /// Norms of the residuals of one iterate.
@@ -89,7 +89,7 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // Stationarity.
         st.r_z.fill(0.0);
-        symv_lower_add(&st.rsq, nv, &st.v, &mut st.r_z);
+        hess_mul_add(&st.rsq, nv, st.rsq_diag, &st.v, &mut st.r_z);
         for j in 0..nv {
             st.r_z[j] += st.grad[j];
         }

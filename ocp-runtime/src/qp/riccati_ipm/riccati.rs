@@ -26,7 +26,7 @@
 #[cfg(doc)]
 use super::kernels::SparseCols;
 use super::kernels::{
-    cholesky_lower, gemv_sym_full, schur_lower, symmetrize_block, trsv_lower, trsv_lower_t,
+    axpy, cholesky_lower, gemv_sym_full, schur_lower, symmetrize_block, trsv_lower, trsv_lower_t,
 };
 use super::workspace::Workspace;
 
@@ -73,12 +73,11 @@ pub(crate) fn solve(ws: &mut Workspace) {
         st.ba.gemv_t_add(&ws.tmp, &mut st.g);
         trsv_lower(&st.h, nv, nu, &mut st.g[..nu]);
         if k > 0 {
-            for i in 0..nx {
-                let mut s = st.g[nu + i];
-                for j in 0..nu {
-                    s -= st.h[j * nv + nu + i] * st.g[j];
-                }
-                st.p_vec[i] = s;
+            // p_k = g_bar_x - L_xu l_k, by columns of L_xu.
+            let (l, gx) = st.g.split_at(nu);
+            st.p_vec.copy_from_slice(gx);
+            for j in 0..nu {
+                axpy(-l[j], &st.h[j * nv + nu..(j + 1) * nv], &mut st.p_vec);
             }
         }
     }

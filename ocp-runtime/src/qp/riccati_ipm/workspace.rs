@@ -86,6 +86,9 @@ pub(crate) struct StageWs {
     pub(crate) nc: usize,
     /// Lower triangle of the stage Hessian `[R S; S' Q]` in `[u; x]` order (nv x nv).
     pub(crate) rsq: Vec<f64>,
+    /// Whether `rsq` is diagonal (set by `load`; the tray's costs are): products with it
+    /// are then `O(nv)`.
+    pub(crate) rsq_diag: bool,
     /// Stage gradient `[r; q]` (nv).
     pub(crate) grad: Vec<f64>,
     /// Nonzeros of `[B A]` (only `k < N`).
@@ -176,6 +179,7 @@ impl StageWs {
             ng,
             nc,
             rsq: z(nv * nv),
+            rsq_diag: false,
             grad: z(nv),
             ba: SparseCols::new(if has_dyn { nx } else { 0 }, if has_dyn { nv } else { 0 }),
             b_off: z(if has_dyn { nx } else { 0 }),
@@ -259,6 +263,13 @@ impl StageWs {
         if k == 0 {
             self.v[nu..].copy_from_slice(qp.x0.as_slice());
         }
+        let mut off_diag = false;
+        for j in 0..nv {
+            off_diag |= self.rsq[j * nv + j + 1..(j + 1) * nv]
+                .iter()
+                .fold(false, |a, &e| a | (e != 0.0));
+        }
+        self.rsq_diag = !off_diag;
     }
 
     /// Value of constraint row `i` at the vector `v` (`[u; x]` layout).
