@@ -467,7 +467,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         // Predictor (affine scaling).
         set_complementarity_rhs(ws, 0.0, false);
         assemble_rhs(ws);
-        riccati::solve(ws);
+        riccati::solve(ws, false);
         directions(ws);
         let alpha_aff = max_step(ws).min(1.0);
         let mu_aff = mu_after(ws, alpha_aff);
@@ -485,7 +485,8 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         let target = (sigma * res.mu).max(0.1 * s.tol_complementarity);
         set_complementarity_rhs(ws, target, alpha_aff >= 0.1);
         assemble_rhs(ws);
-        riccati::solve(ws);
+        // Same factorisation and dynamics right-hand side: only g~ changed.
+        riccati::solve(ws, true);
         directions(ws);
         // Inexact Newton: the direction only needs to be accurate relative to the current
         // residuals, and to a tenth of the tolerance at the end.
@@ -498,7 +499,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
                 break;
             }
             assemble_rhs(ws);
-            riccati::solve(ws);
+            riccati::solve(ws, false);
             directions(ws);
             refinement::restore(ws, true);
         }

@@ -39,12 +39,13 @@ impl SparseCols {
     pub(crate) fn fill_from(&mut self, b: &DMatrix<f64>, a: &DMatrix<f64>) {
         let nu = b.ncols();
         let mut nnz = 0;
+        let n = self.nrows;
         for j in 0..self.ncols {
             self.colptr[j] = nnz;
             let col = if j < nu {
-                b.column(j)
+                &b.as_slice()[j * n..(j + 1) * n]
             } else {
-                a.column(j - nu)
+                &a.as_slice()[(j - nu) * n..(j - nu + 1) * n]
             };
             for (i, &v) in col.iter().enumerate() {
                 if v != 0.0 {
@@ -301,17 +302,24 @@ pub(crate) fn symmetrize_block(h: &[f64], ld: usize, o: usize, n: usize, p: &mut
     }
 }
 
+/// `y = P x` for a full `n x n` `P` (leading dimension `n`).
+pub(crate) fn gemv_full(p: &[f64], n: usize, x: &[f64], y: &mut [f64]) {
+    y[..n].fill(0.0);
+    for j in 0..n {
+        let xj = x[j];
+        if xj != 0.0 {
+            axpy(xj, &p[j * n..(j + 1) * n], &mut y[..n]);
+        }
+    }
+}
+
 /// `y = P x + c` for a full `n x n` `P` (leading dimension `n`).
 pub(crate) fn gemv_sym_full(p: &[f64], n: usize, x: &[f64], c: &[f64], y: &mut [f64]) {
     y[..n].copy_from_slice(&c[..n]);
     for j in 0..n {
         let xj = x[j];
-        if xj == 0.0 {
-            continue;
-        }
-        let pj = &p[j * n..(j + 1) * n];
-        for i in 0..n {
-            y[i] += pj[i] * xj;
+        if xj != 0.0 {
+            axpy(xj, &p[j * n..(j + 1) * n], &mut y[..n]);
         }
     }
 }

@@ -26,7 +26,8 @@
 #[cfg(doc)]
 use super::kernels::SparseCols;
 use super::kernels::{
-    axpy, cholesky_lower, gemv_sym_full, schur_lower, symmetrize_block, trsv_lower, trsv_lower_t,
+    axpy, cholesky_lower, gemv_full, gemv_sym_full, schur_lower, symmetrize_block, trsv_lower,
+    trsv_lower_t,
 };
 use super::workspace::Workspace;
 
@@ -57,8 +58,10 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
 }
 
 /// Solves the Newton system for the right-hand side in `stages[k].g` (`g~_k`) and
-/// `stages[k].r_pi`, writing `dv_k` and `dpi_k`. `g` is overwritten.
-pub(crate) fn solve(ws: &mut Workspace) {
+/// `stages[k].r_pi`, writing `dv_k` and `dpi_k`. `g` is overwritten. With `same_r_pi`
+/// the dynamics right-hand side is that of the previous call (predictor -> corrector)
+/// and its products `P_{k+1} r_pi_k` are reused.
+pub(crate) fn solve(ws: &mut Workspace, same_r_pi: bool) {
     let n = ws.stages.len() - 1;
     {
         let st = &mut ws.stages[n];
@@ -69,7 +72,12 @@ pub(crate) fn solve(ws: &mut Workspace) {
         let st = &mut head[k];
         let next = &tail[0];
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
-        gemv_sym_full(&next.p_full, nx, &st.r_pi, &next.p_vec, &mut ws.tmp);
+        if !same_r_pi {
+            gemv_full(&next.p_full, nx, &st.r_pi, &mut st.p_rpi);
+        }
+        for i in 0..nx {
+            ws.tmp[i] = st.p_rpi[i] + next.p_vec[i];
+        }
         st.ba.gemv_t_add(&ws.tmp, &mut st.g);
         trsv_lower(&st.h, nv, nu, &mut st.g[..nu]);
         if k > 0 {
@@ -156,7 +164,7 @@ mod tests {
         let gs: Vec<Vec<f64>> = ws.stages.iter().map(|s| s.g.clone()).collect();
         let rpis: Vec<Vec<f64>> = ws.stages.iter().map(|s| s.r_pi.clone()).collect();
         factorize(&mut ws, 1e-13).unwrap();
-        solve(&mut ws);
+        solve(&mut ws, false);
 
         // Dense KKT: z = [du_0, dx_1, du_1, ..., dx_N], multipliers pi_0..pi_{N-1}.
         let nz = n * nv;

@@ -123,6 +123,9 @@ pub(crate) struct StageWs {
     pub(crate) g: Vec<f64>,
     /// Value-function gradient `p_k` (nx).
     pub(crate) p_vec: Vec<f64>,
+    /// `P_{k+1} r_pi_k` of the last solve with a new dynamics right-hand side (nx): the
+    /// corrector has the predictor's `r_pi` and reuses it.
+    pub(crate) p_rpi: Vec<f64>,
     /// Row values `g_i(v)` and their directions (nc).
     pub(crate) row: Vec<f64>,
     pub(crate) drow: Vec<f64>,
@@ -200,6 +203,7 @@ impl StageWs {
             r_pi: z(nx),
             g: z(nv),
             p_vec: z(nx),
+            p_rpi: z(nx),
             row: z(nc),
             drow: z(nc),
             lo: SideWs::new(nc, ns),
@@ -227,13 +231,15 @@ impl StageWs {
             }
             self.grad[j] = qp.r_grad[k][j];
         }
+        let q = qp.q_hess[k].as_slice(); // column-major nx x nx
         for j in 0..nx {
-            for i in j..nx {
-                self.rsq[(nu + j) * nv + nu + i] =
-                    0.5 * (qp.q_hess[k][(i, j)] + qp.q_hess[k][(j, i)]);
+            let col = &mut self.rsq[(nu + j) * nv + nu + j..(nu + j + 1) * nv];
+            for (m, c) in col.iter_mut().enumerate() {
+                let i = j + m;
+                *c = 0.5 * (q[j * nx + i] + q[i * nx + j]);
             }
-            self.grad[nu + j] = qp.q_grad[k][j];
         }
+        self.grad[nu..].copy_from_slice(qp.q_grad[k].as_slice());
         if k < n {
             self.ba.fill_from(&qp.b[k], &qp.a[k]);
             self.b_off.copy_from_slice(qp.b_offset[k].as_slice());
