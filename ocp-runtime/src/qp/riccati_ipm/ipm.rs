@@ -191,8 +191,7 @@ fn assemble_hessians(ws: &mut Workspace, reg: f64) {
         side_weights(&mut st.lo, &st.soft_of_row, &st.zl2);
         side_weights(&mut st.up, &st.soft_of_row, &st.zu2);
         let nv = st.nv;
-        // Only the lower triangle is read by the factorisation (the strict upper one
-        // is its scratch and cleared there).
+        // The factorisation reads and writes only the lower triangle.
         for j in 0..nv {
             let c = j * nv;
             st.h[c + j..c + nv].copy_from_slice(&st.rsq[c + j..c + nv]);

@@ -108,44 +108,27 @@ impl SparseCols {
     }
 
     /// Lower triangle of `H += M' W` (H: ncols x ncols, leading dimension `ldh`), where
-    /// `W = P M` is nrows x ncols with leading dimension `nrows`; `wt` (ncols x nrows
-    /// scratch) receives `W'` so that every update is a contiguous axpy: row `j1` of the
-    /// lower triangle is accumulated in column `j1` of the strict upper triangle (used as
-    /// scratch, left zero), then folded down.
+    /// `W = P M` is nrows x ncols with leading dimension `nrows`: column `j2` of `H` gets
+    /// the sparse dots `H[j1, j2] += M[:, j1]' W[:, j2]`, `j1 >= j2`, so every write is
+    /// contiguous and nothing needs transposing or folding. The strict upper triangle
+    /// of `H` is not touched.
     ///
     /// Only the leading `cols x cols` block is formed (`cols <= ncols`; `w` needs its
     /// first `cols` columns).
-    pub(crate) fn add_mt_w_lower(
-        &self,
-        w: &[f64],
-        wt: &mut [f64],
-        h: &mut [f64],
-        ldh: usize,
-        cols: usize,
-    ) {
-        let (n, nc) = (self.nrows, self.ncols);
-        let cols = cols.min(nc);
-        for j in 0..cols {
-            for i in 0..n {
-                wt[i * nc + j] = w[j * n + i];
-            }
-        }
-        for j1 in 0..cols {
-            let col = &mut h[j1 * ldh..j1 * ldh + j1 + 1];
-            // Only the lower triangle of H holds data: the strict upper part is scratch.
-            col[..j1].fill(0.0);
-            for q in self.colptr[j1]..self.colptr[j1 + 1] {
-                let (r, v) = (self.rowidx[q], self.vals[q]);
-                axpy(v, &wt[r * nc..r * nc + j1 + 1], col);
-            }
-        }
-        // Fold the strict upper triangle into the lower one and clear it (branch-free).
-        for j1 in 1..cols {
-            let (left, right) = h.split_at_mut(j1 * ldh);
-            let upper = &mut right[..j1];
-            for (j2, u) in upper.iter_mut().enumerate() {
-                left[j2 * ldh + j1] += *u;
-                *u = 0.0;
+    pub(crate) fn add_mt_w_lower(&self, w: &[f64], h: &mut [f64], ldh: usize, cols: usize) {
+        let n = self.nrows;
+        let cols = cols.min(self.ncols);
+        for j2 in 0..cols {
+            let wcol = &w[j2 * n..(j2 + 1) * n];
+            let hcol = &mut h[j2 * ldh + j2..j2 * ldh + cols];
+            for (m, hv) in hcol.iter_mut().enumerate() {
+                let j1 = j2 + m;
+                let (p0, p1) = (self.colptr[j1], self.colptr[j1 + 1]);
+                let mut s = 0.0;
+                for (&r, &v) in self.rowidx[p0..p1].iter().zip(&self.vals[p0..p1]) {
+                    s += v * wcol[r];
+                }
+                *hv += s;
             }
         }
     }
@@ -392,8 +375,7 @@ mod tests {
         let wd = &p * &ba;
         assert!(w.iter().zip(wd.iter()).all(|(x, y)| (x - y).abs() < 1e-12));
         let mut h = vec![0.0; 25];
-        let mut wt = vec![0.0; 15];
-        s.add_mt_w_lower(&w, &mut wt, &mut h, 5, 5);
+        s.add_mt_w_lower(&w, &mut h, 5, 5);
         let hd = ba.transpose() * &wd;
         for j in 0..5 {
             for i in j..5 {

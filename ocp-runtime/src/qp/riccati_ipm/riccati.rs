@@ -47,7 +47,7 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
         // At stage 0 x_0 is fixed: only H_bar_uu (the B columns) is needed.
         let cols = if k == 0 { nu } else { nv };
         st.ba.left_mul(&next.p_full, nx, &mut ws.w, cols);
-        st.ba.add_mt_w_lower(&ws.w, &mut ws.wt, &mut st.h, nv, cols);
+        st.ba.add_mt_w_lower(&ws.w, &mut st.h, nv, cols);
         cholesky_lower(&mut st.h, nv, nu, pivot_tol).map_err(|_| k)?;
         if k > 0 {
             schur_lower(&mut st.h, nv, nu, nx);

@@ -296,8 +296,6 @@ pub(crate) struct Workspace {
     pub(crate) stages: Vec<StageWs>,
     /// `W = P_{k+1} [B A]` (nx x (nu + nx)).
     pub(crate) w: Vec<f64>,
-    /// `W'` ((nu + nx) x nx).
-    pub(crate) wt: Vec<f64>,
     /// Scratch vector (nx).
     pub(crate) tmp: Vec<f64>,
     /// Number of complementarity pairs (active sides plus soft slacks).
@@ -311,7 +309,6 @@ impl Workspace {
         Self {
             stages: (0..=dims.n).map(|k| StageWs::new(dims, k)).collect(),
             w: vec![0.0; nx * nv],
-            wt: vec![0.0; nx * nv],
             tmp: vec![0.0; nx],
             n_pairs: 0,
         }
