@@ -492,11 +492,10 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         let refine_tol = (0.1 * s.tol_stationarity)
             .max(1e-3 * res.stationarity.max(res.equality).max(res.inequality));
         for _ in 0..s.refinement_steps {
-            let e = refinement::residual_of_direction(ws);
-            if e <= refine_tol {
-                refinement::restore(ws, false);
+            if refinement::direction_error(ws) <= refine_tol {
                 break;
             }
+            refinement::residual_of_direction(ws);
             assemble_rhs(ws);
             riccati::solve(ws, false);
             directions(ws);

@@ -99,8 +99,17 @@ impl SparseCols {
         let n = self.nrows;
         for j in 0..cols.min(self.ncols) {
             let wj = &mut w[j * n..(j + 1) * n];
-            wj.fill(0.0);
-            for q in self.colptr[j]..self.colptr[j + 1] {
+            let (p0, p1) = (self.colptr[j], self.colptr[j + 1]);
+            if p0 == p1 {
+                wj.fill(0.0);
+                continue;
+            }
+            // The first nonzero initialises the column (no separate zeroing pass).
+            let (r, v) = (self.rowidx[p0], self.vals[p0]);
+            for (d, &x) in wj.iter_mut().zip(&p[r * ldp..r * ldp + n]) {
+                *d = v * x;
+            }
+            for q in p0 + 1..p1 {
                 let (r, v) = (self.rowidx[q], self.vals[q]);
                 axpy(v, &p[r * ldp..r * ldp + n], wj);
             }

@@ -24,6 +24,12 @@
 //! infinite non-bound entry (nothing is solved; [`OcpQp::first_bad_entry`] names it); otherwise [`QpStatus::MaxIterations`].
 //! Unbounded (dual infeasible) QPs are not detected: they end in `MaxIterations` or
 //! `NumericalFailure`.
+//!
+//! Accuracy limit with large L1 slack penalties `z`: a soft slack at its bound has
+//! `nu ~ z` and, at complementarity `mu`, `sig ~ mu / z`; the condensed weight
+//! `nu / sig ~ z^2 / mu` exceeds 1e17 for `z = 1e4, mu = 1e-9`, and the stationarity then
+//! stalls near `1e-10 z`. Ask for `tol_stationarity >= 1e-9 z` (or complementarity no
+//! tighter than ~1e-8) on such problems; the defaults (1e-6) are fine up to `z = 1e5`.
 
 mod ipm;
 mod kernels;

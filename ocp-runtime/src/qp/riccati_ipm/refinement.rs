@@ -25,16 +25,74 @@
 use super::kernels::hess_mul_add;
 use super::workspace::{SideWs, StageWs, Workspace, HARD};
 
-/// Saves the direction and right-hand side of every stage, then overwrites the
-/// right-hand side with the residual `e = J d + r`. Returns `|e|_inf` of the first two
-/// block rows and the slack stationarity (the ones the Riccati solve can violate).
-pub(crate) fn residual_of_direction(ws: &mut Workspace) -> f64 {
+/// `|e|_inf` of `e = J d + r` on the stationarity rows and the slack stationarity (the
+/// ones the Riccati solve can violate; the dynamics rows hold by construction), without
+/// changing anything but the scratch `g` of every stage (rebuilt before every solve).
+/// The common case, a direction accurate enough, costs this one read-only pass.
+pub(crate) fn direction_error(ws: &mut Workspace) -> f64 {
     let n = ws.stages.len() - 1;
     let mut norm = 0.0_f64;
     for k in 0..=n {
         let (head, tail) = ws.stages.split_at_mut(k);
-        let (cur, after) = tail.split_at_mut(1);
-        let st = &mut cur[0];
+        let st = &mut tail[0];
+        let (nu, nx, nv) = (st.nu, st.nx, st.nv);
+        let e = &mut st.g;
+        e.copy_from_slice(&st.r_z);
+        hess_mul_add(&st.rsq, nv, st.rsq_diag, &st.dv, e);
+        if k < n {
+            st.ba.gemv_t_add(&st.dpi, e);
+        }
+        if k > 0 {
+            for i in 0..nx {
+                e[nu + i] -= head[k - 1].dpi[i];
+            }
+        }
+        add_row_gradients(nv, &st.dc, &st.lo.dlam, &st.up.dlam, e);
+        if k == 0 {
+            e[nu..].fill(0.0);
+        }
+        for &v in e.iter() {
+            norm = norm.max(v.abs());
+        }
+        for j in 0..st.soft_rows.len() {
+            let i = st.soft_rows[j];
+            for (side, z2) in [(&st.lo, &st.zl2), (&st.up, &st.zu2)] {
+                let dlam = if side.active[i] { side.dlam[i] } else { 0.0 };
+                let r = side.r_s[j] + z2[j] * side.dsig[j] - dlam - side.dnu[j];
+                norm = norm.max(r.abs());
+            }
+        }
+    }
+    norm
+}
+
+/// `out += sum_i a_i (dlam_u,i - dlam_l,i)` over the constraint rows (`dc` holds the
+/// general rows `[D C]` row-major).
+fn add_row_gradients(nv: usize, dc: &[f64], dlam_l: &[f64], dlam_u: &[f64], out: &mut [f64]) {
+    for i in 0..dlam_l.len() {
+        let m = dlam_u[i] - dlam_l[i];
+        if m == 0.0 {
+            continue;
+        }
+        if i < nv {
+            out[i] += m;
+        } else {
+            let r = i - nv;
+            for (o, &a) in out.iter_mut().zip(&dc[r * nv..(r + 1) * nv]) {
+                *o += a * m;
+            }
+        }
+    }
+}
+
+/// Saves the direction and right-hand side of every stage, then overwrites the
+/// right-hand side with the residual `e = J d + r` (the dynamics part is zero, see
+/// [`direction_error`]).
+pub(crate) fn residual_of_direction(ws: &mut Workspace) {
+    let n = ws.stages.len() - 1;
+    for k in 0..=n {
+        let (head, tail) = ws.stages.split_at_mut(k);
+        let st = &mut tail[0];
         save(st);
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // Stationarity row: r_z + H dv + [B A]' dpi - [0; dpi_{k-1}] + sum a (dlam_u - dlam_l).
@@ -48,47 +106,21 @@ pub(crate) fn residual_of_direction(ws: &mut Workspace) -> f64 {
                 e[nu + i] -= head[k - 1].dpi[i];
             }
         }
-        for i in 0..st.nc {
-            let m = st.up.dlam[i] - st.lo.dlam[i];
-            if m == 0.0 {
-                continue;
-            }
-            if i < nv {
-                e[i] += m;
-            } else {
-                let r = i - nv;
-                for j in 0..nv {
-                    e[j] += st.dc[r * nv + j] * m;
-                }
-            }
-        }
+        add_row_gradients(nv, &st.dc, &st.lo.dlam, &st.up.dlam, e);
         if k == 0 {
             e[nu..].fill(0.0);
         }
-        for &v in e.iter() {
-            norm = norm.max(v.abs());
-        }
-        // Dynamics row.
-        if k < n {
-            let next = &after[0];
-            let nnu = next.nu;
-            for i in 0..nx {
-                st.r_pi[i] -= next.dv[nnu + i];
-            }
-            st.ba.gemv_add(&st.dv, &mut st.r_pi);
-            for &v in &st.r_pi {
-                norm = norm.max(v.abs());
-            }
-        }
+        // Dynamics row: the forward sweep sets `dx_{k+1} = r_pi + [B A] dv_k` itself, so
+        // (also for a sum of a direction and its corrections) this row holds to rounding.
+        st.r_pi.fill(0.0);
         // Constraint rows: row directions of the current (possibly refined) dv.
         for i in 0..st.nc {
             st.drow[i] = st.row_value(i, &st.dv);
         }
         let (sr, rows) = (&st.soft_of_row, &st.soft_rows);
-        norm = norm.max(side_residual(&mut st.lo, sr, rows, &st.drow, 1.0, &st.zl2));
-        norm = norm.max(side_residual(&mut st.up, sr, rows, &st.drow, -1.0, &st.zu2));
+        side_residual(&mut st.lo, sr, rows, &st.drow, 1.0, &st.zl2);
+        side_residual(&mut st.up, sr, rows, &st.drow, -1.0, &st.zu2);
     }
-    norm
 }
 
 fn side_residual(
@@ -98,8 +130,7 @@ fn side_residual(
     drow: &[f64],
     sign: f64,
     z2: &[f64],
-) -> f64 {
-    let mut norm = 0.0_f64;
+) {
     for i in 0..side.active.len() {
         let js = soft_of_row[i];
         if side.active[i] {
@@ -116,9 +147,7 @@ fn side_residual(
         let dlam = if side.active[i] { side.dlam[i] } else { 0.0 };
         side.r_s[j] += z2[j] * side.dsig[j] - dlam - side.dnu[j];
         side.r_mn[j] += side.sig[j] * side.dnu[j] + side.nu[j] * side.dsig[j];
-        norm = norm.max(side.r_s[j].abs());
     }
-    norm
 }
 
 fn save(st: &mut StageWs) {
