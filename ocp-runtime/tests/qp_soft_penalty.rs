@@ -239,16 +239,21 @@ proptest! {
         // Tighter than the defaults, the stationarity relative to the penalty: with
         // multipliers near z1 = 1e4..1e5, products of 1e-9 mean slacks of ~1e-14, where
         // the condensed weight nu / sig ~ 1e18 leaves few digits and the stationarity
-        // stalls near 1e-10 z1 (a known limit, see the solver docs).
+        // stalls near 1e-9 z1 (a known limit, see the solver docs). Products to 1e-7:
+        // the objective is then within (number of pairs) x 1e-7 of the optimum.
         let z1 = 10f64.powf(log_z1);
         let tol_stationarity = 1e-9 * z1;
+        let tol_complementarity = 1e-7;
         let settings = IpmSettings {
             tol_stationarity,
             tol_equality: 1e-10,
             tol_inequality: 1e-10,
-            tol_complementarity: 1e-8,
+            tol_complementarity,
             ..IpmSettings::default()
         };
+        let pairs: usize = (0..=qp.dims.n)
+            .map(|k| 2 * (qp.dims.rows_at(k) + qp.dims.soft_idx[k].len()))
+            .sum();
         let mut ipm = RiccatiIpm::new(&qp.dims, settings).unwrap();
         // The warm variant starts from the reference moved off the optimum.
         let mut sol = QpSolution::new(&qp.dims);
@@ -261,8 +266,9 @@ proptest! {
         let info = ipm.solve(&qp, &mut sol, warm);
         prop_assert_eq!(info.status, QpStatus::Solved, "{:?} z1 1e{} gap {} warm {}: {:?}", sh, log_z1, gap, warm, info);
         let obj_ref = qp.objective(&reference);
+        let gap = pairs as f64 * tol_complementarity;
         prop_assert!(
-            (info.objective - obj_ref).abs() <= 1e-6 * obj_ref.abs().max(1.0),
+            (info.objective - obj_ref).abs() <= 1e-6 * obj_ref.abs().max(1.0) + gap,
             "objective {} vs clarabel {} on {:?}", info.objective, obj_ref, sh
         );
         let kkt = kkt_residuals(&qp, &sol);

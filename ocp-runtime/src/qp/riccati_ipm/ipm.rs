@@ -258,9 +258,7 @@ fn assemble_rhs(ws: &mut Workspace) {
                 st.g[i] += m;
             } else {
                 let r = i - nv;
-                for j in 0..nv {
-                    st.g[j] += st.dc[r * nv + j] * m;
-                }
+                axpy(m, &st.dc[r * nv..(r + 1) * nv], &mut st.g);
             }
         }
     }
@@ -501,7 +499,22 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
             directions(ws);
             refinement::restore(ws, true);
         }
-        let alpha = (s.fraction_to_boundary * max_step(ws)).min(1.0);
+        let mut alpha = (s.fraction_to_boundary * max_step(ws)).min(1.0);
+        // Mehrotra's step can raise the complementarity through its second-order term
+        // (a^2 mean(dt dlam)) and then cycle (seen on warm starts whose multipliers sit
+        // at a large L1 penalty on rows the start moved off). Once only the
+        // complementarity is left (the other residuals meet their tolerances), the step
+        // is shortened until the mean product does not grow.
+        let only_complementarity_left = res.stationarity <= s.tol_stationarity
+            && res.equality <= s.tol_equality
+            && res.inequality <= s.tol_inequality;
+        let halvings = if only_complementarity_left { 4 } else { 0 };
+        for _ in 0..halvings {
+            if mu_after(ws, alpha) <= res.mu {
+                break;
+            }
+            alpha *= 0.5;
+        }
         take_step(ws, alpha);
         res = residuals::compute(ws);
     }

@@ -22,7 +22,7 @@
 // Index loops mirror the equations above.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::hess_mul_add;
+use super::kernels::{axpy, hess_mul_add};
 use super::workspace::{SideWs, StageWs, Workspace, HARD};
 
 /// `|e|_inf` of `e = J d + r` on the stationarity rows and the slack stationarity (the
@@ -78,9 +78,7 @@ fn add_row_gradients(nv: usize, dc: &[f64], dlam_l: &[f64], dlam_u: &[f64], out:
             out[i] += m;
         } else {
             let r = i - nv;
-            for (o, &a) in out.iter_mut().zip(&dc[r * nv..(r + 1) * nv]) {
-                *o += a * m;
-            }
+            axpy(m, &dc[r * nv..(r + 1) * nv], out);
         }
     }
 }

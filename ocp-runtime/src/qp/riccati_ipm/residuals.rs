@@ -28,7 +28,7 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::hess_mul_add;
+use super::kernels::{axpy, hess_mul_add};
 use super::workspace::{Workspace, HARD};
 
 /// Norms of the residuals of one iterate.
@@ -66,9 +66,7 @@ fn add_constraint_gradient(nv: usize, dc: &[f64], lam_l: &[f64], lam_u: &[f64], 
         } else {
             let r = i - nv;
             let row = &dc[r * nv..(r + 1) * nv];
-            for j in 0..nv {
-                out[j] += row[j] * m;
-            }
+            axpy(m, row, out);
         }
     }
 }
