@@ -71,7 +71,20 @@ fn compare(sh: &Shape) -> Result<(), TestCaseError> {
     let mut ipm = RiccatiIpm::new(&qp.dims, tight(sh.kind)).unwrap();
     let mut sc = QpSolution::new(&qp.dims);
     let mut sr = QpSolution::new(&qp.dims);
-    let ic = clarabel.solve(&qp, &mut sc, false);
+    let mut ic = clarabel.solve(&qp, &mut sc, false);
+    if ic.status == QpStatus::MaxIterations && sh.kind != Kind::Infeasible {
+        // At 1e-12 Clarabel occasionally stalls on a large case (seen: N 27, nx 36,
+        // every residual ~1e-14 but its own gap test not met after 200 iterations);
+        // the reference is then taken at 1e-10 with "almost solved" accepted.
+        let fallback = ClarabelSettings {
+            tol_gap: 1e-10,
+            tol_feas: 1e-10,
+            accept_almost_solved: true,
+            ..ClarabelSettings::default()
+        };
+        clarabel = ClarabelQp::new(&qp.dims, fallback).unwrap();
+        ic = clarabel.solve(&qp, &mut sc, false);
+    }
     let ir = ipm.solve(&qp, &mut sr, false);
     if sh.kind == Kind::Infeasible {
         prop_assert_eq!(

@@ -201,20 +201,56 @@ fn assemble_hessians(ws: &mut Workspace, reg: f64) {
         for i in 0..st.nv.min(st.nc) {
             st.h[i * nv + i] += st.lo.d_eff[i] + st.up.d_eff[i];
         }
-        // General rows: H += a d a', one contiguous axpy per column of the lower triangle.
+        // General rows: H += sum a d a', four rows at a time (one pass over each
+        // column of the lower triangle per four rows).
+        let mut group = [0usize; 4];
+        let mut weights = [0.0f64; 4];
+        let mut len = 0;
         for i in nv..st.nc {
             let d = st.lo.d_eff[i] + st.up.d_eff[i];
             if d == 0.0 {
                 continue;
             }
-            let r = i - nv;
-            let row = &st.dc[r * nv..(r + 1) * nv];
-            for j in 0..nv {
-                let c = d * row[j];
-                if c != 0.0 {
-                    axpy(c, &row[j..], &mut st.h[j * nv + j..(j + 1) * nv]);
-                }
+            group[len] = i - nv;
+            weights[len] = d;
+            len += 1;
+            if len == 4 {
+                add_rank4_lower(&st.dc, nv, &group, &weights, &mut st.h);
+                len = 0;
             }
+        }
+        if len > 0 {
+            // The rest as one group, the unused slots with weight 0.
+            for q in len..4 {
+                group[q] = group[0];
+                weights[q] = 0.0;
+            }
+            add_rank4_lower(&st.dc, nv, &group, &weights, &mut st.h);
+        }
+    }
+}
+
+/// Lower triangle of `H += sum_q w_q a_q a_q'` for the four general rows `a_q = dc[rows[q]]`
+/// (row-major, length `nv`); `H` is nv x nv column-major.
+fn add_rank4_lower(dc: &[f64], nv: usize, rows: &[usize; 4], w: &[f64; 4], h: &mut [f64]) {
+    let r0 = &dc[rows[0] * nv..(rows[0] + 1) * nv];
+    let r1 = &dc[rows[1] * nv..(rows[1] + 1) * nv];
+    let r2 = &dc[rows[2] * nv..(rows[2] + 1) * nv];
+    let r3 = &dc[rows[3] * nv..(rows[3] + 1) * nv];
+    for j in 0..nv {
+        let c = [w[0] * r0[j], w[1] * r1[j], w[2] * r2[j], w[3] * r3[j]];
+        if c == [0.0; 4] {
+            continue;
+        }
+        let col = &mut h[j * nv + j..(j + 1) * nv];
+        let it = col
+            .iter_mut()
+            .zip(&r0[j..])
+            .zip(&r1[j..])
+            .zip(&r2[j..])
+            .zip(&r3[j..]);
+        for ((((hv, &a0), &a1), &a2), &a3) in it {
+            *hv += c[0] * a0 + c[1] * a1 + c[2] * a2 + c[3] * a3;
         }
     }
 }
