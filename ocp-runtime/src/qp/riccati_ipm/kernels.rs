@@ -104,12 +104,32 @@ impl SparseCols {
                 wj.fill(0.0);
                 continue;
             }
-            // The first nonzero initialises the column (no separate zeroing pass).
+            // The first nonzero initialises the column (no separate zeroing pass), the
+            // others are added four at a time (one pass over the column per four).
             let (r, v) = (self.rowidx[p0], self.vals[p0]);
             for (d, &x) in wj.iter_mut().zip(&p[r * ldp..r * ldp + n]) {
                 *d = v * x;
             }
-            for q in p0 + 1..p1 {
+            let mut q = p0 + 1;
+            while q + 4 <= p1 {
+                let col = |m: usize| {
+                    let r = self.rowidx[q + m];
+                    &p[r * ldp..r * ldp + n]
+                };
+                let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
+                let (v0, v1, v2, v3) = (
+                    self.vals[q],
+                    self.vals[q + 1],
+                    self.vals[q + 2],
+                    self.vals[q + 3],
+                );
+                let it = wj.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3);
+                for ((((d, &a0), &a1), &a2), &a3) in it {
+                    *d += v0 * a0 + v1 * a1 + v2 * a2 + v3 * a3;
+                }
+                q += 4;
+            }
+            for q in q..p1 {
                 let (r, v) = (self.rowidx[q], self.vals[q]);
                 axpy(v, &p[r * ldp..r * ldp + n], wj);
             }
