@@ -20,6 +20,7 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
+use super::kernels::axpy;
 use super::refinement;
 use super::residuals::{self, ResNorms};
 use super::riccati;
@@ -36,9 +37,15 @@ pub(crate) struct LoopResult {
 }
 
 /// Starting point. Cold: `v = 0` (`x_0` fixed), `pi = 0`, `t = max(c(v) + sig, t_min)`,
-/// `lam = mu0 / t`, soft slacks `sig = max(t_min, -c(v) + t_min)`, `nu = mu0 / sig`.
+/// `lam = mu0 / t`, soft slacks `sig = max(t_min, -c(v) + t_min)`.
 /// Warm: `v, pi, lam, sig` from `sol`, then pushed into the interior: every slack at
-/// least `sqrt(mu_warm)` and every multiplier at least `mu_warm / slack`.
+/// least `sqrt(mu_warm)` (a soft slack at least `-c(v) + sqrt(mu_warm)`, so that it
+/// absorbs a violation of the start) and every multiplier at least `mu_warm / slack`.
+/// Both: the soft multiplier `nu = max(Z2 sig + z - lam, mu / sig)` satisfies the slack
+/// stationarity `Z2 sig + z - lam - nu = 0` whenever it can; `nu` is not part of
+/// [`QpSolution`], and with `nu = mu / sig` the whole L1 penalty `z` (1e3..1e5 on the
+/// tray's soft `Lambda >= 0`) was residual, a start so far off the central path that
+/// Mehrotra's steps stalled at lengths of 1e-3.
 pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &IpmSettings) {
     let n = ws.stages.len() - 1;
     let (t_floor, mu) = if warm {
@@ -68,7 +75,11 @@ pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &I
             st.row[i] = st.row_value(i, &st.v);
         }
         for upper in [false, true] {
-            let side = if upper { &mut st.up } else { &mut st.lo };
+            let (side, z1, z2) = if upper {
+                (&mut st.up, &st.zu, &st.zu2)
+            } else {
+                (&mut st.lo, &st.zl, &st.zl2)
+            };
             let lam_prev = if upper {
                 &sol.lam_upper[k]
             } else {
@@ -83,13 +94,18 @@ pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &I
                     st.row[i] - side.bound[i]
                 };
                 if js != HARD {
-                    let sig = if warm && sig_prev[js].is_finite() {
-                        sig_prev[js].max(t_floor)
-                    } else if side.active[i] {
-                        t_floor.max(t_floor - c)
+                    // The slack absorbs a violation of the start (what it is for).
+                    let given = if warm && sig_prev[js].is_finite() {
+                        sig_prev[js]
                     } else {
-                        t_floor
+                        0.0
                     };
+                    let sig = if side.active[i] {
+                        given.max(t_floor - c)
+                    } else {
+                        given
+                    }
+                    .max(t_floor);
                     side.sig[js] = sig;
                     side.nu[js] = mu / sig;
                 }
@@ -108,8 +124,44 @@ pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &I
                     lam0
                 };
             }
+            // Soft slacks: `nu` from the slack stationarity `Z2 sig + z - lam - nu = 0`
+            // (exact at a previous solution, whose `nu` is not stored), at least
+            // `mu / sig`. Without this the L1 penalty `z` is all residual: with
+            // `z = 1e3` the start is far off the central path and the steps stall.
+            for j in 0..st.soft_rows.len() {
+                let i = st.soft_rows[j];
+                let lam = if side.active[i] { side.lam[i] } else { 0.0 };
+                let sig = side.sig[j];
+                side.nu[j] = (z2[j] * sig + z1[j] - lam).max(mu / sig);
+            }
         }
     }
+}
+
+/// Largest dynamics defect `|B_k u_k + A_k x_k + b_k - x_{k+1}|_inf` of the primal
+/// iterate `v` (with `cold`: of the cold start, `v = 0` except `x_0`). Uses `r_pi` as
+/// scratch (it is recomputed with the residuals).
+pub(crate) fn dynamics_defect(ws: &mut Workspace, cold: bool) -> f64 {
+    let n = ws.stages.len() - 1;
+    let mut defect = 0.0_f64;
+    for k in 0..n {
+        let (head, tail) = ws.stages.split_at_mut(k + 1);
+        let (st, next) = (&mut head[k], &tail[0]);
+        let nnu = next.nu;
+        for i in 0..st.nx {
+            st.r_pi[i] = st.b_off[i] - if cold { 0.0 } else { next.v[nnu + i] };
+        }
+        if !cold {
+            st.ba.gemv_add(&st.v, &mut st.r_pi);
+        } else if k == 0 {
+            // v_0 = [0; x_0]: only the columns of A_0 contribute.
+            st.ba.gemv_cols_add(st.nu, &st.v, &mut st.r_pi);
+        }
+        for &r in &st.r_pi {
+            defect = defect.max(r.abs());
+        }
+    }
+    defect
 }
 
 /// Condensed Hessian terms of one side (sets `d_eff` and the soft `w`).
@@ -139,30 +191,66 @@ fn assemble_hessians(ws: &mut Workspace, reg: f64) {
         side_weights(&mut st.lo, &st.soft_of_row, &st.zl2);
         side_weights(&mut st.up, &st.soft_of_row, &st.zu2);
         let nv = st.nv;
-        st.h.copy_from_slice(&st.rsq);
-        for i in 0..nv {
-            st.h[i * nv + i] += reg;
+        // The factorisation reads and writes only the lower triangle.
+        for j in 0..nv {
+            let c = j * nv;
+            st.h[c + j..c + nv].copy_from_slice(&st.rsq[c + j..c + nv]);
+            st.h[c + j] += reg;
         }
-        for i in 0..st.nc {
+        // Box rows: diagonal updates.
+        for i in 0..st.nv.min(st.nc) {
+            st.h[i * nv + i] += st.lo.d_eff[i] + st.up.d_eff[i];
+        }
+        // General rows: H += sum a d a', four rows at a time (one pass over each
+        // column of the lower triangle per four rows).
+        let mut group = [0usize; 4];
+        let mut weights = [0.0f64; 4];
+        let mut len = 0;
+        for i in nv..st.nc {
             let d = st.lo.d_eff[i] + st.up.d_eff[i];
             if d == 0.0 {
                 continue;
             }
-            if i < nv {
-                st.h[i * nv + i] += d;
-            } else {
-                let r = i - nv;
-                let row = &st.dc[r * nv..(r + 1) * nv];
-                for j in 0..nv {
-                    let c = d * row[j];
-                    if c == 0.0 {
-                        continue;
-                    }
-                    for l in j..nv {
-                        st.h[j * nv + l] += c * row[l];
-                    }
-                }
+            group[len] = i - nv;
+            weights[len] = d;
+            len += 1;
+            if len == 4 {
+                add_rank4_lower(&st.dc, nv, &group, &weights, &mut st.h);
+                len = 0;
             }
+        }
+        if len > 0 {
+            // The rest as one group, the unused slots with weight 0.
+            for q in len..4 {
+                group[q] = group[0];
+                weights[q] = 0.0;
+            }
+            add_rank4_lower(&st.dc, nv, &group, &weights, &mut st.h);
+        }
+    }
+}
+
+/// Lower triangle of `H += sum_q w_q a_q a_q'` for the four general rows `a_q = dc[rows[q]]`
+/// (row-major, length `nv`); `H` is nv x nv column-major.
+fn add_rank4_lower(dc: &[f64], nv: usize, rows: &[usize; 4], w: &[f64; 4], h: &mut [f64]) {
+    let r0 = &dc[rows[0] * nv..(rows[0] + 1) * nv];
+    let r1 = &dc[rows[1] * nv..(rows[1] + 1) * nv];
+    let r2 = &dc[rows[2] * nv..(rows[2] + 1) * nv];
+    let r3 = &dc[rows[3] * nv..(rows[3] + 1) * nv];
+    for j in 0..nv {
+        let c = [w[0] * r0[j], w[1] * r1[j], w[2] * r2[j], w[3] * r3[j]];
+        if c == [0.0; 4] {
+            continue;
+        }
+        let col = &mut h[j * nv + j..(j + 1) * nv];
+        let it = col
+            .iter_mut()
+            .zip(&r0[j..])
+            .zip(&r1[j..])
+            .zip(&r2[j..])
+            .zip(&r3[j..]);
+        for ((((hv, &a0), &a1), &a2), &a3) in it {
+            *hv += c[0] * a0 + c[1] * a1 + c[2] * a2 + c[3] * a3;
         }
     }
 }
@@ -206,9 +294,7 @@ fn assemble_rhs(ws: &mut Workspace) {
                 st.g[i] += m;
             } else {
                 let r = i - nv;
-                for j in 0..nv {
-                    st.g[j] += st.dc[r * nv + j] * m;
-                }
+                axpy(m, &st.dc[r * nv..(r + 1) * nv], &mut st.g);
             }
         }
     }
@@ -414,7 +500,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         // Predictor (affine scaling).
         set_complementarity_rhs(ws, 0.0, false);
         assemble_rhs(ws);
-        riccati::solve(ws);
+        riccati::solve(ws, false);
         directions(ws);
         let alpha_aff = max_step(ws).min(1.0);
         let mu_aff = mu_after(ws, alpha_aff);
@@ -432,24 +518,39 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
         let target = (sigma * res.mu).max(0.1 * s.tol_complementarity);
         set_complementarity_rhs(ws, target, alpha_aff >= 0.1);
         assemble_rhs(ws);
-        riccati::solve(ws);
+        // Same factorisation and dynamics right-hand side: only g~ changed.
+        riccati::solve(ws, true);
         directions(ws);
         // Inexact Newton: the direction only needs to be accurate relative to the current
         // residuals, and to a tenth of the tolerance at the end.
         let refine_tol = (0.1 * s.tol_stationarity)
             .max(1e-3 * res.stationarity.max(res.equality).max(res.inequality));
         for _ in 0..s.refinement_steps {
-            let e = refinement::residual_of_direction(ws);
-            if e <= refine_tol {
-                refinement::restore(ws, false);
+            if refinement::direction_error(ws) <= refine_tol {
                 break;
             }
+            refinement::residual_of_direction(ws);
             assemble_rhs(ws);
-            riccati::solve(ws);
+            riccati::solve(ws, false);
             directions(ws);
             refinement::restore(ws, true);
         }
-        let alpha = (s.fraction_to_boundary * max_step(ws)).min(1.0);
+        let mut alpha = (s.fraction_to_boundary * max_step(ws)).min(1.0);
+        // Mehrotra's step can raise the complementarity through its second-order term
+        // (a^2 mean(dt dlam)) and then cycle (seen on warm starts whose multipliers sit
+        // at a large L1 penalty on rows the start moved off). Once only the
+        // complementarity is left (the other residuals meet their tolerances), the step
+        // is shortened until the mean product does not grow.
+        let only_complementarity_left = res.stationarity <= s.tol_stationarity
+            && res.equality <= s.tol_equality
+            && res.inequality <= s.tol_inequality;
+        let halvings = if only_complementarity_left { 4 } else { 0 };
+        for _ in 0..halvings {
+            if mu_after(ws, alpha) <= res.mu {
+                break;
+            }
+            alpha *= 0.5;
+        }
         take_step(ws, alpha);
         res = residuals::compute(ws);
     }

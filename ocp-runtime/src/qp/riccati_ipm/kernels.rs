@@ -39,12 +39,13 @@ impl SparseCols {
     pub(crate) fn fill_from(&mut self, b: &DMatrix<f64>, a: &DMatrix<f64>) {
         let nu = b.ncols();
         let mut nnz = 0;
+        let n = self.nrows;
         for j in 0..self.ncols {
             self.colptr[j] = nnz;
             let col = if j < nu {
-                b.column(j)
+                &b.as_slice()[j * n..(j + 1) * n]
             } else {
-                a.column(j - nu)
+                &a.as_slice()[(j - nu) * n..(j - nu + 1) * n]
             };
             for (i, &v) in col.iter().enumerate() {
                 if v != 0.0 {
@@ -65,7 +66,12 @@ impl SparseCols {
 
     /// `y += M x` (y: nrows, x: ncols).
     pub(crate) fn gemv_add(&self, x: &[f64], y: &mut [f64]) {
-        for j in 0..self.ncols {
+        self.gemv_cols_add(0, x, y);
+    }
+
+    /// `y += M[:, first..] x[first..]`: the product with the columns from `first` on.
+    pub(crate) fn gemv_cols_add(&self, first: usize, x: &[f64], y: &mut [f64]) {
+        for j in first..self.ncols {
             let xj = x[j];
             if xj == 0.0 {
                 continue;
@@ -93,8 +99,37 @@ impl SparseCols {
         let n = self.nrows;
         for j in 0..cols.min(self.ncols) {
             let wj = &mut w[j * n..(j + 1) * n];
-            wj.fill(0.0);
-            for q in self.colptr[j]..self.colptr[j + 1] {
+            let (p0, p1) = (self.colptr[j], self.colptr[j + 1]);
+            if p0 == p1 {
+                wj.fill(0.0);
+                continue;
+            }
+            // The first nonzero initialises the column (no separate zeroing pass), the
+            // others are added four at a time (one pass over the column per four).
+            let (r, v) = (self.rowidx[p0], self.vals[p0]);
+            for (d, &x) in wj.iter_mut().zip(&p[r * ldp..r * ldp + n]) {
+                *d = v * x;
+            }
+            let mut q = p0 + 1;
+            while q + 4 <= p1 {
+                let col = |m: usize| {
+                    let r = self.rowidx[q + m];
+                    &p[r * ldp..r * ldp + n]
+                };
+                let (c0, c1, c2, c3) = (col(0), col(1), col(2), col(3));
+                let (v0, v1, v2, v3) = (
+                    self.vals[q],
+                    self.vals[q + 1],
+                    self.vals[q + 2],
+                    self.vals[q + 3],
+                );
+                let it = wj.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3);
+                for ((((d, &a0), &a1), &a2), &a3) in it {
+                    *d += v0 * a0 + v1 * a1 + v2 * a2 + v3 * a3;
+                }
+                q += 4;
+            }
+            for q in q..p1 {
                 let (r, v) = (self.rowidx[q], self.vals[q]);
                 axpy(v, &p[r * ldp..r * ldp + n], wj);
             }
@@ -102,45 +137,27 @@ impl SparseCols {
     }
 
     /// Lower triangle of `H += M' W` (H: ncols x ncols, leading dimension `ldh`), where
-    /// `W = P M` is nrows x ncols with leading dimension `nrows`; `wt` (ncols x nrows
-    /// scratch) receives `W'` so that every update is a contiguous axpy: row `j1` of the
-    /// lower triangle is accumulated in column `j1` of the strict upper triangle (used as
-    /// scratch, left zero), then folded down.
+    /// `W = P M` is nrows x ncols with leading dimension `nrows`: column `j2` of `H` gets
+    /// the sparse dots `H[j1, j2] += M[:, j1]' W[:, j2]`, `j1 >= j2`, so every write is
+    /// contiguous and nothing needs transposing or folding. The strict upper triangle
+    /// of `H` is not touched.
     ///
     /// Only the leading `cols x cols` block is formed (`cols <= ncols`; `w` needs its
     /// first `cols` columns).
-    pub(crate) fn add_mt_w_lower(
-        &self,
-        w: &[f64],
-        wt: &mut [f64],
-        h: &mut [f64],
-        ldh: usize,
-        cols: usize,
-    ) {
-        let (n, nc) = (self.nrows, self.ncols);
-        let cols = cols.min(nc);
-        for j in 0..cols {
-            for i in 0..n {
-                wt[i * nc + j] = w[j * n + i];
-            }
-        }
-        for j1 in 0..cols {
-            let col = &mut h[j1 * ldh..j1 * ldh + j1 + 1];
-            // Only the lower triangle of H holds data: the strict upper part is scratch.
-            col[..j1].fill(0.0);
-            for q in self.colptr[j1]..self.colptr[j1 + 1] {
-                let (r, v) = (self.rowidx[q], self.vals[q]);
-                axpy(v, &wt[r * nc..r * nc + j1 + 1], col);
-            }
-        }
-        // Fold the strict upper triangle into the lower one and clear it.
-        for j1 in 0..cols {
-            for j2 in 0..j1 {
-                let v = h[j1 * ldh + j2];
-                if v != 0.0 {
-                    h[j2 * ldh + j1] += v;
-                    h[j1 * ldh + j2] = 0.0;
+    pub(crate) fn add_mt_w_lower(&self, w: &[f64], h: &mut [f64], ldh: usize, cols: usize) {
+        let n = self.nrows;
+        let cols = cols.min(self.ncols);
+        for j2 in 0..cols {
+            let wcol = &w[j2 * n..(j2 + 1) * n];
+            let hcol = &mut h[j2 * ldh + j2..j2 * ldh + cols];
+            for (m, hv) in hcol.iter_mut().enumerate() {
+                let j1 = j2 + m;
+                let (p0, p1) = (self.colptr[j1], self.colptr[j1 + 1]);
+                let mut s = 0.0;
+                for (&r, &v) in self.rowidx[p0..p1].iter().zip(&self.vals[p0..p1]) {
+                    s += v * wcol[r];
                 }
+                *hv += s;
             }
         }
     }
@@ -162,9 +179,21 @@ pub(crate) fn symv_lower_add(h: &[f64], n: usize, v: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `y += H v` for a stage Hessian stored as its lower triangle (n x n, leading
+/// dimension `n`), `O(n)` when it is known to be diagonal.
+pub(crate) fn hess_mul_add(h: &[f64], n: usize, diagonal: bool, v: &[f64], y: &mut [f64]) {
+    if diagonal {
+        for i in 0..n {
+            y[i] += h[i * n + i] * v[i];
+        }
+    } else {
+        symv_lower_add(h, n, v, y);
+    }
+}
+
 /// `dst += alpha * src` over equal-length slices (the compiler vectorises this form).
 #[inline]
-fn axpy(alpha: f64, src: &[f64], dst: &mut [f64]) {
+pub(crate) fn axpy(alpha: f64, src: &[f64], dst: &mut [f64]) {
     for (d, &x) in dst.iter_mut().zip(src) {
         *d += alpha * x;
     }
@@ -285,17 +314,24 @@ pub(crate) fn symmetrize_block(h: &[f64], ld: usize, o: usize, n: usize, p: &mut
     }
 }
 
+/// `y = P x` for a full `n x n` `P` (leading dimension `n`).
+pub(crate) fn gemv_full(p: &[f64], n: usize, x: &[f64], y: &mut [f64]) {
+    y[..n].fill(0.0);
+    for j in 0..n {
+        let xj = x[j];
+        if xj != 0.0 {
+            axpy(xj, &p[j * n..(j + 1) * n], &mut y[..n]);
+        }
+    }
+}
+
 /// `y = P x + c` for a full `n x n` `P` (leading dimension `n`).
 pub(crate) fn gemv_sym_full(p: &[f64], n: usize, x: &[f64], c: &[f64], y: &mut [f64]) {
     y[..n].copy_from_slice(&c[..n]);
     for j in 0..n {
         let xj = x[j];
-        if xj == 0.0 {
-            continue;
-        }
-        let pj = &p[j * n..(j + 1) * n];
-        for i in 0..n {
-            y[i] += pj[i] * xj;
+        if xj != 0.0 {
+            axpy(xj, &p[j * n..(j + 1) * n], &mut y[..n]);
         }
     }
 }
@@ -368,8 +404,7 @@ mod tests {
         let wd = &p * &ba;
         assert!(w.iter().zip(wd.iter()).all(|(x, y)| (x - y).abs() < 1e-12));
         let mut h = vec![0.0; 25];
-        let mut wt = vec![0.0; 15];
-        s.add_mt_w_lower(&w, &mut wt, &mut h, 5, 5);
+        s.add_mt_w_lower(&w, &mut h, 5, 5);
         let hd = ba.transpose() * &wd;
         for j in 0..5 {
             for i in j..5 {

@@ -86,6 +86,9 @@ pub(crate) struct StageWs {
     pub(crate) nc: usize,
     /// Lower triangle of the stage Hessian `[R S; S' Q]` in `[u; x]` order (nv x nv).
     pub(crate) rsq: Vec<f64>,
+    /// Whether `rsq` is diagonal (set by `load`; the tray's costs are): products with it
+    /// are then `O(nv)`.
+    pub(crate) rsq_diag: bool,
     /// Stage gradient `[r; q]` (nv).
     pub(crate) grad: Vec<f64>,
     /// Nonzeros of `[B A]` (only `k < N`).
@@ -120,6 +123,9 @@ pub(crate) struct StageWs {
     pub(crate) g: Vec<f64>,
     /// Value-function gradient `p_k` (nx).
     pub(crate) p_vec: Vec<f64>,
+    /// `P_{k+1} r_pi_k` of the last solve with a new dynamics right-hand side (nx): the
+    /// corrector has the predictor's `r_pi` and reuses it.
+    pub(crate) p_rpi: Vec<f64>,
     /// Row values `g_i(v)` and their directions (nc).
     pub(crate) row: Vec<f64>,
     pub(crate) drow: Vec<f64>,
@@ -176,6 +182,7 @@ impl StageWs {
             ng,
             nc,
             rsq: z(nv * nv),
+            rsq_diag: false,
             grad: z(nv),
             ba: SparseCols::new(if has_dyn { nx } else { 0 }, if has_dyn { nv } else { 0 }),
             b_off: z(if has_dyn { nx } else { 0 }),
@@ -196,6 +203,7 @@ impl StageWs {
             r_pi: z(nx),
             g: z(nv),
             p_vec: z(nx),
+            p_rpi: z(nx),
             row: z(nc),
             drow: z(nc),
             lo: SideWs::new(nc, ns),
@@ -223,13 +231,15 @@ impl StageWs {
             }
             self.grad[j] = qp.r_grad[k][j];
         }
+        let q = qp.q_hess[k].as_slice(); // column-major nx x nx
         for j in 0..nx {
-            for i in j..nx {
-                self.rsq[(nu + j) * nv + nu + i] =
-                    0.5 * (qp.q_hess[k][(i, j)] + qp.q_hess[k][(j, i)]);
+            let col = &mut self.rsq[(nu + j) * nv + nu + j..(nu + j + 1) * nv];
+            for (m, c) in col.iter_mut().enumerate() {
+                let i = j + m;
+                *c = 0.5 * (q[j * nx + i] + q[i * nx + j]);
             }
-            self.grad[nu + j] = qp.q_grad[k][j];
         }
+        self.grad[nu..].copy_from_slice(qp.q_grad[k].as_slice());
         if k < n {
             self.ba.fill_from(&qp.b[k], &qp.a[k]);
             self.b_off.copy_from_slice(qp.b_offset[k].as_slice());
@@ -259,6 +269,13 @@ impl StageWs {
         if k == 0 {
             self.v[nu..].copy_from_slice(qp.x0.as_slice());
         }
+        let mut off_diag = false;
+        for j in 0..nv {
+            off_diag |= self.rsq[j * nv + j + 1..(j + 1) * nv]
+                .iter()
+                .fold(false, |a, &e| a | (e != 0.0));
+        }
+        self.rsq_diag = !off_diag;
     }
 
     /// Value of constraint row `i` at the vector `v` (`[u; x]` layout).
@@ -279,8 +296,6 @@ pub(crate) struct Workspace {
     pub(crate) stages: Vec<StageWs>,
     /// `W = P_{k+1} [B A]` (nx x (nu + nx)).
     pub(crate) w: Vec<f64>,
-    /// `W'` ((nu + nx) x nx).
-    pub(crate) wt: Vec<f64>,
     /// Scratch vector (nx).
     pub(crate) tmp: Vec<f64>,
     /// Number of complementarity pairs (active sides plus soft slacks).
@@ -294,7 +309,6 @@ impl Workspace {
         Self {
             stages: (0..=dims.n).map(|k| StageWs::new(dims, k)).collect(),
             w: vec![0.0; nx * nv],
-            wt: vec![0.0; nx * nv],
             tmp: vec![0.0; nx],
             n_pairs: 0,
         }
