@@ -4,7 +4,7 @@
 
 use std::f64::consts::PI;
 
-use ocp_runtime::qp::{ClarabelQp, ClarabelSettings};
+use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
 use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
 use ocp_runtime::{DiscreteDynamics, Erk, SqpRti, SqpSettings};
 
@@ -53,8 +53,8 @@ pub mod cartpole {
 
 /// Runs the swing-up with the cart position softly limited to `track` (infinite: no
 /// limit); returns the pole angles, the largest cart excursion and the largest slack
-/// the solver reported. Clarabel backend: the Riccati IPM (qp a3ff91b) stalls at its
-/// iteration cap on L1 penalties this large (see the ignored test in sqp_faults.rs).
+/// the solver reported, with the Riccati IPM backend (large L1 penalty: the exact-penalty
+/// regime the tray MPC relies on).
 fn swing_up(track: f64) -> (Vec<f64>, f64, f64) {
     const DT: f64 = 0.05;
     let params = cartpole::Params {
@@ -71,7 +71,7 @@ fn swing_up(track: f64) -> (Vec<f64>, f64, f64) {
         20,
         &soft,
         SqpSettings::default(),
-        |qp| ClarabelQp::new(&qp.dims, ClarabelSettings::default()),
+        |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()),
     )
     .unwrap();
     mpc.set_params_all(&params).unwrap();

@@ -232,7 +232,6 @@ fn soft_state_bound_riccati_agrees_with_clarabel_at_moderate_penalty() {
 }
 
 #[test]
-#[ignore = "RiccatiIpm (qp a3d3b7a..a3ff91b) stops at MaxIterations with an L1 slack penalty of 1e3 (100 works; 92553e8 solved it, agreeing with Clarabel to 1e-5); reported to the qp engineer"]
 fn soft_state_bound_riccati_agrees_with_clarabel() {
     let soft = [SoftConstraint::new(ConstraintRow::State(1), 1e3, 10.0)];
     let s_c = soft_bound_reports_slack(pendulum_omega_bound(&soft, clarabel));
