@@ -11,6 +11,7 @@
 //! caller bug and may panic.
 #![deny(missing_docs)]
 
+pub mod alloc_count;
 pub mod check;
 pub mod error;
 pub mod integrator;

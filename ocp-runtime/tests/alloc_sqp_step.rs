@@ -5,8 +5,7 @@
 #[path = "sqp_models/mod.rs"]
 mod sqp_models;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use ocp_runtime::alloc_count::{allocations, CountingAllocator};
 use std::f64::consts::PI;
 
 use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
@@ -14,47 +13,8 @@ use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
 use ocp_runtime::{DiscreteDynamics, Erk, Error, SqpRti, SqpSettings};
 use sqp_models::{CartPole, Pendulum, CARTPOLE_PARAMS};
 
-struct CountingAlloc;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count() {
-    // `try_with`: the slot may be gone while the thread is torn down.
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-// SAFETY: forwards every call unchanged to the system allocator; the counter is a
-// thread-local `Cell` with const initialisation, which itself never allocates.
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn thousand_cartpole_steps_allocate_nothing() {

@@ -2,9 +2,7 @@
 //! (2)/(8), references, SQP-RTI with the Riccati IPM) along the rectangle, held and
 //! stage-varying parameters, counted by a global allocator with a thread-local counter.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
+use ocp_runtime::alloc_count::{allocations, CountingAllocator};
 use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
 use tray_transport::controller::{
     ControllerSettings, ParameterBuilder, ParameterMode, StateReference, TrayMpc, TraySystem,
@@ -13,46 +11,8 @@ use tray_transport::ik::{joint_reference, level_start_configuration, IkSettings}
 use tray_transport::object::Cuboid;
 use tray_transport::sim::{desired_trajectory, TrajectoryKind};
 
-struct CountingAlloc;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count() {
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-// SAFETY: forwards every call unchanged to the system allocator; the counter is a
-// thread-local `Cell` with const initialisation, which itself never allocates.
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        count();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: CountingAlloc = CountingAlloc;
-
-fn allocations() -> usize {
-    ALLOCATIONS.with(|c| c.get())
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn steps_allocate_nothing(mode: ParameterMode) {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();

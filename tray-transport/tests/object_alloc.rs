@@ -3,48 +3,15 @@
 //! allocator. The slip check's Clarabel solve is counted too, and only bounded (Clarabel's
 //! own solve is not guaranteed allocation-free), so a regression to per-call setup shows.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use nalgebra::{Isometry3, Matrix3, SMatrix, SVector, Vector3, Vector6};
+use ocp_runtime::alloc_count::{allocations_during as allocations_in, CountingAllocator};
 use tray_transport::object::{
     standard_gravity, CombinedDynamics, Cuboid, FtMeasurement, ObjectFrameKinematics, ObjectMotion,
     PaperContactModel, RobotDynamics, SlipCheck, TrayInertia, TrayMotion,
 };
 
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards every call unchanged to the system allocator; the counter is a
-// thread-local Cell with a const initialiser, which never allocates.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_in(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.with(|c| c.get());
-    f();
-    ALLOCATIONS.with(|c| c.get()) - before
-}
+static GLOBAL: CountingAllocator = CountingAllocator;
 
 #[test]
 fn contacts_and_dynamics_do_not_allocate() {
