@@ -16,6 +16,11 @@
 //! differentiation), not an approximation of the derivative of the exact flow. The
 //! products with `f_x`, `f_u` skip their structural zeros (the model's sparsity consts).
 //!
+//! [`AffineErk`] wraps an [`Erk`] for models whose dynamics are affine in `(x, u)` at
+//! fixed parameters: their map's Jacobians depend on `p` alone and are reused while `p`
+//! stays the same (one sensitivity integration per SQP step when `p` is held over the
+//! horizon).
+//!
 //! A user-supplied discrete map implements [`DiscreteDynamics`] directly.
 //!
 //! Matrices are row-major slices, `jac[i * ncols + j] = d F_i / d in_j`. All buffers are
@@ -315,5 +320,130 @@ impl<M: OcpModel> DiscreteDynamics<M> for Erk<M> {
             jac_x[r * nx..(r + 1) * nx].copy_from_slice(&self.s[r * nv..r * nv + nx]);
             jac_u[r * nu..(r + 1) * nu].copy_from_slice(&self.s[r * nv + nx..(r + 1) * nv]);
         }
+    }
+}
+
+/// An explicit Runge-Kutta discretisation for dynamics that are affine in `(x, u)` at
+/// fixed parameters, `f(x, u, p) = A_c(p) x + B_c(p) u + c(p)`: its sensitivities depend
+/// on `p` only, so they are computed once per distinct parameter vector and reused.
+///
+/// For such a model the Jacobians of the ERK map `F` are the same at every `(x, u)`
+/// (Runge-Kutta methods are linear in `f`), so the cached ones are exact, not an
+/// approximation: with the paper's parameters held over the horizon every stage of an
+/// SQP linearisation shares one `p`, and the forward sensitivities (the bulk of the
+/// integration cost) run once per step instead of once per stage. `F` itself is always
+/// integrated (a few `f` evaluations). A model that is not affine gets stale Jacobians:
+/// check it once with [`Self::affinity_defect`].
+///
+/// Allocates its workspace and the cache (NP + NX (NX + NU) doubles) at construction;
+/// integrating allocates nothing.
+#[derive(Debug, Clone)]
+pub struct AffineErk<M: OcpModel> {
+    erk: Erk<M>,
+    /// Parameters the cached Jacobians belong to (NP).
+    p_cached: Vec<f64>,
+    /// `dF/dx` at `p_cached` (NX x NX, row-major).
+    jac_x: Vec<f64>,
+    /// `dF/du` at `p_cached` (NX x NU, row-major).
+    jac_u: Vec<f64>,
+    /// Whether the cache holds the Jacobians of some `p`.
+    valid: bool,
+    /// Sensitivity integrations run (cache misses) since construction.
+    misses: usize,
+}
+
+impl<M: OcpModel> AffineErk<M> {
+    /// Wraps `erk` (its method, interval and substeps) with the Jacobian cache.
+    pub fn new(erk: Erk<M>) -> Self {
+        Self {
+            erk,
+            p_cached: vec![0.0; M::NP],
+            jac_x: vec![0.0; M::NX * M::NX],
+            jac_u: vec![0.0; M::NX * M::NU],
+            valid: false,
+            misses: 0,
+        }
+    }
+
+    /// The wrapped integrator.
+    pub fn erk(&self) -> &Erk<M> {
+        &self.erk
+    }
+
+    /// Number of sensitivity integrations run so far (calls whose `p` differed,
+    /// bitwise, from the previous call's).
+    pub fn sensitivity_evaluations(&self) -> usize {
+        self.misses
+    }
+
+    /// Largest entry-wise difference between the map's Jacobians at `(x1, u1)` and at
+    /// `(x2, u2)` for the same `p`, relative to `1 + |entry|`: zero up to rounding exactly
+    /// when the model is affine in `(x, u)` there. Allocates (a check, not for the loop).
+    #[allow(clippy::too_many_arguments)]
+    pub fn affinity_defect(
+        &mut self,
+        model: &M,
+        x1: &[f64],
+        u1: &[f64],
+        x2: &[f64],
+        u2: &[f64],
+        p: &[f64],
+    ) -> f64 {
+        let (nx, nu) = (M::NX, M::NU);
+        let mut f = vec![0.0; nx];
+        let (mut ax1, mut bu1) = (vec![0.0; nx * nx], vec![0.0; nx * nu]);
+        let (mut ax2, mut bu2) = (vec![0.0; nx * nx], vec![0.0; nx * nu]);
+        self.erk
+            .simulate_with_sensitivities(model, x1, u1, p, &mut f, &mut ax1, &mut bu1);
+        self.erk
+            .simulate_with_sensitivities(model, x2, u2, p, &mut f, &mut ax2, &mut bu2);
+        ax1.iter()
+            .zip(&ax2)
+            .chain(bu1.iter().zip(&bu2))
+            .map(|(a, b)| (a - b).abs() / (1.0 + a.abs()))
+            .fold(0.0, f64::max)
+    }
+}
+
+impl<M: OcpModel> DiscreteDynamics<M> for AffineErk<M> {
+    fn simulate(&mut self, model: &M, x: &[f64], u: &[f64], p: &[f64], x_next: &mut [f64]) {
+        self.erk.simulate(model, x, u, p, x_next);
+    }
+
+    fn simulate_with_sensitivities(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        x_next: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    ) {
+        // Bitwise comparison: the same parameters, not merely close ones.
+        let hit = self.valid
+            && self
+                .p_cached
+                .iter()
+                .zip(p)
+                .all(|(a, b)| a.to_bits() == b.to_bits());
+        if hit {
+            self.erk.simulate(model, x, u, p, x_next);
+        } else {
+            self.erk.simulate_with_sensitivities(
+                model,
+                x,
+                u,
+                p,
+                x_next,
+                &mut self.jac_x,
+                &mut self.jac_u,
+            );
+            self.p_cached.copy_from_slice(p);
+            self.valid = true;
+            self.misses += 1;
+        }
+        jac_x.copy_from_slice(&self.jac_x);
+        jac_u.copy_from_slice(&self.jac_u);
     }
 }

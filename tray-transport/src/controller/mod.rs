@@ -14,7 +14,7 @@ pub mod reference;
 pub mod settings;
 pub mod system;
 
-pub use mpc::{MpcError, MpcStep, TrayModel, TrayMpc};
+pub use mpc::{MpcError, MpcStep, TrayDynamics, TrayModel, TrayMpc};
 pub use params::ParameterBuilder;
 pub use reference::StateReference;
 pub use settings::{ContactRates, ControllerSettings, ParameterMode, SettingsError, Weights};

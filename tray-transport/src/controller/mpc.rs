@@ -1,6 +1,7 @@
 //! The tray MPC: SQP-RTI on the `#[ocp]` model with the paper's parameters, references,
 //! bounds and the soft non-sliding constraint.
 
+use ocp_runtime::integrator::AffineErk;
 use ocp_runtime::qp::{OcpQp, QpSolver};
 use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
 use ocp_runtime::{Erk, SqpRti, SqpSettings, SqpStatus};
@@ -16,6 +17,11 @@ use crate::robot::Workspace;
 
 /// The generated model of the tray OCP.
 pub type TrayModel = tray::Model;
+
+/// The tray OCP's discretisation: RK4 with the Jacobian cache of [`AffineErk`]. The
+/// dynamics (7) are affine in `(x, u)` for frozen parameters, so with the paper's
+/// parameters held over the horizon one sensitivity integration serves all N stages.
+pub type TrayDynamics = AffineErk<TrayModel>;
 
 /// Why the MPC could not be built or could not run a step.
 #[derive(Debug, thiserror::Error)]
@@ -52,7 +58,7 @@ pub struct MpcStep {
 /// allocates nothing itself (the QP backend aside: the Riccati IPM does not allocate,
 /// Clarabel does).
 pub struct TrayMpc<QS: QpSolver> {
-    sqp: SqpRti<TrayModel, Erk<TrayModel>, QS>,
+    sqp: SqpRti<TrayModel, TrayDynamics, QS>,
     settings: ControllerSettings,
     system: TraySystem,
     params: ParameterBuilder,
@@ -90,7 +96,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
         } else {
             Vec::new()
         };
-        let erk = Erk::rk4(settings.dt, settings.integrator_steps)?;
+        let erk = AffineErk::new(Erk::rk4(settings.dt, settings.integrator_steps)?);
         let mut sqp = SqpRti::new(
             tray::Model,
             erk,
@@ -174,7 +180,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
     }
 
     /// The underlying SQP-RTI solver (plan, stats).
-    pub fn solver(&self) -> &SqpRti<TrayModel, Erk<TrayModel>, QS> {
+    pub fn solver(&self) -> &SqpRti<TrayModel, TrayDynamics, QS> {
         &self.sqp
     }
 
@@ -250,5 +256,89 @@ impl<QS: QpSolver> TrayMpc<QS> {
             qp_iterations: stats.qp_iterations,
             slack: stats.max_slack,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use ocp_runtime::DiscreteDynamics;
+
+    use super::super::ocp::{NP, NU, NX, Q, QD, TAU};
+    use super::*;
+    use crate::object::Cuboid;
+
+    /// The tray dynamics are affine in (x, u) at frozen parameters, so the cached RK4
+    /// Jacobians of [`TrayDynamics`] equal the plain RK4 ones at any other (x, u), and the
+    /// cache runs one sensitivity integration for a repeated p and one more for a new p.
+    #[test]
+    fn cached_sensitivities_equal_plain_rk4_for_the_tray_model() {
+        let sys = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+        let settings = ControllerSettings::default();
+        let b = ParameterBuilder::new(&sys, &settings).unwrap();
+        let mut ws = sys.workspace();
+        let q = JointVector::from_column_slice(&crate::ik::START_CONFIGURATION);
+        let qd = JointVector::from_fn(|i, _| 0.3 * (i as f64 + 1.0).sin());
+        let st = sys.evaluate(&mut ws, &q, &qd).unwrap();
+        let mut p = [0.0; NP];
+        b.fill(&st, &qd, &mut p);
+        let point = |s: f64| {
+            let mut x = [0.0; NX];
+            for i in 0..NQ {
+                x[TAU + i] = st.combined.gravity_vector[i] + s * (i as f64).cos();
+                x[Q + i] = q[i] + 0.1 * s;
+                x[QD + i] = qd[i] * (1.0 - s);
+            }
+            for (i, l) in x[LAMBDA..].iter_mut().enumerate() {
+                *l = 2.0 + s * i as f64;
+            }
+            let u: [f64; NU] = std::array::from_fn(|i| 50.0 * s * (i as f64 + 0.5).sin());
+            (x, u)
+        };
+        let ((x1, u1), (x2, u2)) = (point(0.0), point(1.0));
+        let erk = Erk::<TrayModel>::rk4(settings.dt, 1).unwrap();
+        let mut cached = AffineErk::new(erk.clone());
+        let defect = cached.affinity_defect(&tray::Model, &x1, &u1, &x2, &u2, &p);
+        assert!(
+            defect < 1e-12,
+            "tray dynamics not affine in (x, u): {defect:e}"
+        );
+
+        let mut plain = erk;
+        let (mut f_ref, mut ax_ref, mut bu_ref) = ([0.0; NX], [0.0; NX * NX], [0.0; NX * NU]);
+        let (mut f, mut ax, mut bu) = ([0.0; NX], [0.0; NX * NX], [0.0; NX * NU]);
+        cached.simulate_with_sensitivities(&tray::Model, &x1, &u1, &p, &mut f, &mut ax, &mut bu);
+        cached.simulate_with_sensitivities(&tray::Model, &x2, &u2, &p, &mut f, &mut ax, &mut bu);
+        assert_eq!(cached.sensitivity_evaluations(), 1);
+        plain.simulate_with_sensitivities(
+            &tray::Model,
+            &x2,
+            &u2,
+            &p,
+            &mut f_ref,
+            &mut ax_ref,
+            &mut bu_ref,
+        );
+        assert_eq!(f, f_ref, "F is always integrated, never extrapolated");
+        let rel = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs() / (1.0 + y.abs()))
+                .fold(0.0, f64::max)
+        };
+        assert!(rel(&ax, &ax_ref) < 1e-12 && rel(&bu, &bu_ref) < 1e-12);
+        p[0] *= 1.5;
+        cached.simulate_with_sensitivities(&tray::Model, &x2, &u2, &p, &mut f, &mut ax, &mut bu);
+        assert_eq!(cached.sensitivity_evaluations(), 2, "a new p recomputes");
+        plain.simulate_with_sensitivities(
+            &tray::Model,
+            &x2,
+            &u2,
+            &p,
+            &mut f_ref,
+            &mut ax_ref,
+            &mut bu_ref,
+        );
+        assert_eq!(ax, ax_ref);
+        assert_eq!(bu, bu_ref);
     }
 }
