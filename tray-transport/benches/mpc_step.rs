@@ -11,7 +11,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use ocp_runtime::qp::RiccatiIpm;
 use tray_transport::controller::{
     ControllerSettings, JointVector, ParameterBuilder, ParameterMode, StateReference, TrayMpc,
     TraySystem,
@@ -35,7 +35,7 @@ fn setup(mode: ParameterMode) -> (TrayMpc<RiccatiIpm>, StateReference) {
     let params = ParameterBuilder::new(&system, &settings).unwrap();
     let reference = StateReference::new(&system, &joints, &params).unwrap();
     let mpc = TrayMpc::new(system, params, reference.clone(), settings, |qp| {
-        RiccatiIpm::new(&qp.dims, IpmSettings::default())
+        RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
     })
     .unwrap();
     (mpc, reference)

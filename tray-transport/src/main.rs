@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, IpmSettings, QpSolver, RiccatiIpm};
+use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm};
 
 use tray_transport::controller::{ContactRates, ControllerSettings, ParameterMode, TraySystem};
 use tray_transport::ik::level_start_configuration;
@@ -227,7 +227,7 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             &controller,
             &sim,
             progress,
-            |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()),
+            |qp| RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings()),
         )?,
         Backend::Clarabel => run_with(
             &system,

@@ -3,7 +3,7 @@
 //! stage-varying parameters, counted by a global allocator with a thread-local counter.
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
-use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use ocp_runtime::qp::RiccatiIpm;
 use tray_transport::controller::{
     ControllerSettings, ParameterBuilder, ParameterMode, StateReference, TrayMpc, TraySystem,
 };
@@ -29,7 +29,7 @@ fn steps_allocate_nothing(mode: ParameterMode) {
     let params = ParameterBuilder::new(&system, &settings).unwrap();
     let reference = StateReference::new(&system, &joints, &params).unwrap();
     let mut mpc = TrayMpc::new(system, params, reference.clone(), settings, |qp| {
-        RiccatiIpm::new(&qp.dims, IpmSettings::default())
+        RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
     })
     .unwrap();
     mpc.initialize(reference.at(0), 0).unwrap();

@@ -17,5 +17,7 @@ pub mod system;
 pub use mpc::{MpcError, MpcStep, TrayDynamics, TrayModel, TrayMpc};
 pub use params::ParameterBuilder;
 pub use reference::StateReference;
-pub use settings::{ContactRates, ControllerSettings, ParameterMode, SettingsError, Weights};
+pub use settings::{
+    rti_qp_settings, ContactRates, ControllerSettings, ParameterMode, SettingsError, Weights,
+};
 pub use system::{JointMatrix, JointVector, SystemError, SystemState, TraySystem, NQ};

@@ -3,7 +3,7 @@
 
 #![allow(dead_code)]
 
-use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use ocp_runtime::qp::RiccatiIpm;
 use tray_transport::controller::{ControllerSettings, JointVector, TraySystem};
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -33,7 +33,7 @@ pub fn simulate(
         &q0,
         &controller,
         &sim,
-        |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()),
+        |qp| RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings()),
         |_, _| {},
     )
     .unwrap();
