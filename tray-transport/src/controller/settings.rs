@@ -182,6 +182,21 @@ impl ControllerSettings {
     }
 }
 
+/// Riccati interior-point settings for the tray MPC's real-time iterations.
+///
+/// The defaults, except that a warm start is kept when its dynamics defect is no worse
+/// than a cold start's (`warm_start_defect_ratio = 1`): each RTI step hands the QP a zero
+/// primal step with the shifted multipliers and slacks, whose defect equals the cold
+/// start's after the jump of x0; the default ratio 0.5 would start every step cold and
+/// cost about 50 % more iterations on the paper's trajectories (17.1 vs 11.5 on the
+/// rectangle).
+pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
+    ocp_runtime::qp::IpmSettings {
+        warm_start_defect_ratio: 1.0,
+        ..Default::default()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -199,20 +214,5 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(bad.validate().unwrap_err().name, "dt");
-    }
-}
-
-/// Riccati interior-point settings for the tray MPC's real-time iterations.
-///
-/// The defaults, except that a warm start is kept when its dynamics defect is no worse
-/// than a cold start's (`warm_start_defect_ratio = 1`): each RTI step hands the QP a zero
-/// primal step with the shifted multipliers and slacks, whose defect equals the cold
-/// start's after the jump of x0; the default ratio 0.5 would start every step cold and
-/// cost about 50 % more iterations on the paper's trajectories (17.1 vs 11.5 on the
-/// rectangle).
-pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
-    ocp_runtime::qp::IpmSettings {
-        warm_start_defect_ratio: 1.0,
-        ..Default::default()
     }
 }
