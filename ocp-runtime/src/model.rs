@@ -30,6 +30,16 @@ pub struct Sparsity {
 }
 
 impl Sparsity {
+    /// A pattern of `rows x cols` with the given structural non-zeros (`(row, col)`,
+    /// row-major order), for hand-written models.
+    pub const fn new(rows: usize, cols: usize, nonzeros: &'static [(usize, usize)]) -> Self {
+        Self {
+            rows,
+            cols,
+            nonzeros,
+        }
+    }
+
     /// Number of structural non-zeros.
     pub const fn nnz(&self) -> usize {
         self.nonzeros.len()

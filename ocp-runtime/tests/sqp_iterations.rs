@@ -254,41 +254,13 @@ impl OcpModel for DoubleIntegrator {
     const NY: usize = 3;
     const NYN: usize = 2;
     const NH: usize = 0;
-    const DYNAMICS_JAC_X: Sparsity = Sparsity {
-        rows: 2,
-        cols: 2,
-        nonzeros: &[(0, 1)],
-    };
-    const DYNAMICS_JAC_U: Sparsity = Sparsity {
-        rows: 2,
-        cols: 1,
-        nonzeros: &[(1, 0)],
-    };
-    const STAGE_RESIDUAL_JAC_X: Sparsity = Sparsity {
-        rows: 3,
-        cols: 2,
-        nonzeros: &[(0, 0), (1, 1)],
-    };
-    const STAGE_RESIDUAL_JAC_U: Sparsity = Sparsity {
-        rows: 3,
-        cols: 1,
-        nonzeros: &[(2, 0)],
-    };
-    const TERMINAL_RESIDUAL_JAC_X: Sparsity = Sparsity {
-        rows: 2,
-        cols: 2,
-        nonzeros: &[(0, 0), (1, 1)],
-    };
-    const CONSTRAINTS_JAC_X: Sparsity = Sparsity {
-        rows: 0,
-        cols: 2,
-        nonzeros: &[],
-    };
-    const CONSTRAINTS_JAC_U: Sparsity = Sparsity {
-        rows: 0,
-        cols: 1,
-        nonzeros: &[],
-    };
+    const DYNAMICS_JAC_X: Sparsity = Sparsity::new(2, 2, &[(0, 1)]);
+    const DYNAMICS_JAC_U: Sparsity = Sparsity::new(2, 1, &[(1, 0)]);
+    const STAGE_RESIDUAL_JAC_X: Sparsity = Sparsity::new(3, 2, &[(0, 0), (1, 1)]);
+    const STAGE_RESIDUAL_JAC_U: Sparsity = Sparsity::new(3, 1, &[(2, 0)]);
+    const TERMINAL_RESIDUAL_JAC_X: Sparsity = Sparsity::new(2, 2, &[(0, 0), (1, 1)]);
+    const CONSTRAINTS_JAC_X: Sparsity = Sparsity::new(0, 2, &[]);
+    const CONSTRAINTS_JAC_U: Sparsity = Sparsity::new(0, 1, &[]);
     fn dynamics(&self, x: &[f64], u: &[f64], _p: &[f64], f: &mut [f64]) {
         f.copy_from_slice(&[x[1], u[0]]);
     }

@@ -23,41 +23,13 @@ impl OcpModel for Pendulum {
     const NY: usize = 3;
     const NYN: usize = 2;
     const NH: usize = 1;
-    const DYNAMICS_JAC_X: Sparsity = Sparsity {
-        rows: 2,
-        cols: 2,
-        nonzeros: &[(0, 1), (1, 0), (1, 1)],
-    };
-    const DYNAMICS_JAC_U: Sparsity = Sparsity {
-        rows: 2,
-        cols: 1,
-        nonzeros: &[(1, 0)],
-    };
-    const STAGE_RESIDUAL_JAC_X: Sparsity = Sparsity {
-        rows: 3,
-        cols: 2,
-        nonzeros: &[(0, 0), (1, 1)],
-    };
-    const STAGE_RESIDUAL_JAC_U: Sparsity = Sparsity {
-        rows: 3,
-        cols: 1,
-        nonzeros: &[(2, 0)],
-    };
-    const TERMINAL_RESIDUAL_JAC_X: Sparsity = Sparsity {
-        rows: 2,
-        cols: 2,
-        nonzeros: &[(0, 0), (1, 1)],
-    };
-    const CONSTRAINTS_JAC_X: Sparsity = Sparsity {
-        rows: 1,
-        cols: 2,
-        nonzeros: &[(0, 1)],
-    };
-    const CONSTRAINTS_JAC_U: Sparsity = Sparsity {
-        rows: 1,
-        cols: 1,
-        nonzeros: &[(0, 0)],
-    };
+    const DYNAMICS_JAC_X: Sparsity = Sparsity::new(2, 2, &[(0, 1), (1, 0), (1, 1)]);
+    const DYNAMICS_JAC_U: Sparsity = Sparsity::new(2, 1, &[(1, 0)]);
+    const STAGE_RESIDUAL_JAC_X: Sparsity = Sparsity::new(3, 2, &[(0, 0), (1, 1)]);
+    const STAGE_RESIDUAL_JAC_U: Sparsity = Sparsity::new(3, 1, &[(2, 0)]);
+    const TERMINAL_RESIDUAL_JAC_X: Sparsity = Sparsity::new(2, 2, &[(0, 0), (1, 1)]);
+    const CONSTRAINTS_JAC_X: Sparsity = Sparsity::new(1, 2, &[(0, 1)]);
+    const CONSTRAINTS_JAC_U: Sparsity = Sparsity::new(1, 1, &[(0, 0)]);
 
     fn dynamics(&self, x: &[f64], u: &[f64], _p: &[f64], f: &mut [f64]) {
         f[0] = x[1];
@@ -142,41 +114,22 @@ impl OcpModel for CartPole {
     const NY: usize = 5;
     const NYN: usize = 4;
     const NH: usize = 0;
-    const DYNAMICS_JAC_X: Sparsity = Sparsity {
-        rows: 4,
-        cols: 4,
-        nonzeros: &[(0, 2), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3)],
-    };
-    const DYNAMICS_JAC_U: Sparsity = Sparsity {
-        rows: 4,
-        cols: 1,
-        nonzeros: &[(2, 0), (3, 0)],
-    };
+    const DYNAMICS_JAC_X: Sparsity =
+        Sparsity::new(4, 4, &[(0, 2), (1, 3), (2, 1), (2, 3), (3, 1), (3, 3)]);
+    const DYNAMICS_JAC_U: Sparsity = Sparsity::new(4, 1, &[(2, 0), (3, 0)]);
     const STAGE_RESIDUAL_JAC_X: Sparsity = Sparsity {
         rows: 5,
         cols: 4,
         nonzeros: EYE4_NZ,
     };
-    const STAGE_RESIDUAL_JAC_U: Sparsity = Sparsity {
-        rows: 5,
-        cols: 1,
-        nonzeros: &[(4, 0)],
-    };
+    const STAGE_RESIDUAL_JAC_U: Sparsity = Sparsity::new(5, 1, &[(4, 0)]);
     const TERMINAL_RESIDUAL_JAC_X: Sparsity = Sparsity {
         rows: 4,
         cols: 4,
         nonzeros: EYE4_NZ,
     };
-    const CONSTRAINTS_JAC_X: Sparsity = Sparsity {
-        rows: 0,
-        cols: 4,
-        nonzeros: &[],
-    };
-    const CONSTRAINTS_JAC_U: Sparsity = Sparsity {
-        rows: 0,
-        cols: 1,
-        nonzeros: &[],
-    };
+    const CONSTRAINTS_JAC_X: Sparsity = Sparsity::new(0, 4, &[]);
+    const CONSTRAINTS_JAC_U: Sparsity = Sparsity::new(0, 1, &[]);
 
     fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64]) {
         let (mc, mp, l, g) = (p[0], p[1], p[2], p[3]);
