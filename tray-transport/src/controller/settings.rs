@@ -193,6 +193,7 @@ impl ControllerSettings {
 pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
     ocp_runtime::qp::IpmSettings {
         warm_start_defect_ratio: 1.0,
+        mu_warm: 1e-8,
         ..Default::default()
     }
 }

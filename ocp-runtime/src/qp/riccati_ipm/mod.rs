@@ -4,7 +4,11 @@
 //!
 //! - [`settings`]: tolerances, iteration cap, starting-point parameters (documented defaults).
 //! - `workspace`: every buffer, sized once in [`RiccatiIpm::new`].
-//! - `kernels`: small dense and column-sparse kernels on those buffers.
+//! - `dense`: register-blocked dense products, compiled for baseline x86-64 and for
+//!   AVX2 + FMA, chosen at run time.
+//! - `dynamics`: `[B A]` stored by column class (zero, unit `e_r`, dense), so integrator
+//!   chains cost nothing in the Riccati products.
+//! - `kernels`: Cholesky, triangular solves and the other small kernels.
 //! - `riccati`: factorisation and solve of the Newton system over the stages.
 //! - `ipm`: starting point, predictor-corrector loop, condensing of the bound, general and
 //!   soft constraints into the stage Hessians.
@@ -31,6 +35,8 @@
 //! stalls near `1e-10 z`. Ask for `tol_stationarity >= 1e-9 z` (or complementarity no
 //! tighter than ~1e-8) on such problems; the defaults (1e-6) are fine up to `z = 1e5`.
 
+mod dense;
+mod dynamics;
 mod ipm;
 mod kernels;
 mod refinement;

@@ -38,7 +38,7 @@ pub(crate) fn direction_error(ws: &mut Workspace) -> f64 {
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         let e = &mut st.g;
         e.copy_from_slice(&st.r_z);
-        hess_mul_add(&st.rsq, nv, st.rsq_diag, &st.dv, e);
+        hess_mul_add(&st.rsq, nv, &st.rsq_last, &st.dv, e);
         if k < n {
             st.ba.gemv_t_add(&st.dpi, e);
         }
@@ -95,7 +95,7 @@ pub(crate) fn residual_of_direction(ws: &mut Workspace) {
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // Stationarity row: r_z + H dv + [B A]' dpi - [0; dpi_{k-1}] + sum a (dlam_u - dlam_l).
         let e = &mut st.r_z;
-        hess_mul_add(&st.rsq, nv, st.rsq_diag, &st.dv, e);
+        hess_mul_add(&st.rsq, nv, &st.rsq_last, &st.dv, e);
         if k < n {
             st.ba.gemv_t_add(&st.dpi, e);
         }

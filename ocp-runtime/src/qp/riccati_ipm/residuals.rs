@@ -87,7 +87,7 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // Stationarity.
         st.r_z.fill(0.0);
-        hess_mul_add(&st.rsq, nv, st.rsq_diag, &st.v, &mut st.r_z);
+        hess_mul_add(&st.rsq, nv, &st.rsq_last, &st.v, &mut st.r_z);
         for j in 0..nv {
             st.r_z[j] += st.grad[j];
         }

@@ -17,24 +17,24 @@
 //!
 //! (HPIPM's Cholesky-based backward Riccati recursion.) `factorize` needs only the
 //! Hessians; `solve` only the right-hand side, so the predictor and the corrector share one
-//! factorisation. Products with `[B A]` run over its nonzeros ([`SparseCols`]).
-//! Nothing allocates.
+//! factorisation. Products with `[B A]` run over its dense columns only, unit columns
+//! being index picks ([`StageDynamics`]); `P_k = H_bar_xx - L_xu L_xu'` and the products
+//! with `P` are register-blocked dense kernels. Nothing allocates.
 
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
+use super::dense;
 #[cfg(doc)]
-use super::kernels::SparseCols;
-use super::kernels::{
-    axpy, cholesky_lower, gemv_full, gemv_sym_full, schur_lower, symmetrize_block, trsv_lower,
-    trsv_lower_t,
-};
+use super::dynamics::StageDynamics;
+use super::kernels::{axpy, cholesky_lower, solve_lxu, symmetrize_block, trsv_lower, trsv_lower_t};
 use super::workspace::Workspace;
 
 /// Factorises the Newton matrix; `stages[k].h` must hold the lower triangle of `H~_k`.
 /// Fails with the stage whose `H_bar_uu` is not positive definite.
 pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize> {
     let n = ws.stages.len() - 1;
+    let isa = ws.isa;
     {
         let st = &mut ws.stages[n];
         symmetrize_block(&st.h, st.nv, 0, st.nx, &mut st.p_full);
@@ -46,12 +46,34 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         // At stage 0 x_0 is fixed: only H_bar_uu (the B columns) is needed.
         let cols = if k == 0 { nu } else { nv };
-        st.ba.left_mul(&next.p_full, nx, &mut ws.w, cols);
-        st.ba.add_mt_w_lower(&ws.w, &mut st.h, nv, cols);
+        st.ba
+            .add_quadratic_lower(&next.p_full, &mut ws.w, &mut ws.hdd, &mut st.h, nv, cols);
         cholesky_lower(&mut st.h, nv, nu, pivot_tol).map_err(|_| k)?;
         if k > 0 {
-            schur_lower(&mut st.h, nv, nu, nx);
+            // L_xu = H_xu L^-T, then P_k = H_bar_xx - L_xu L_xu' as a full matrix.
+            solve_lxu(&mut st.h, nv, nu, nx);
             symmetrize_block(&st.h, nv, nu, nx, &mut st.p_full);
+            // L_xu' (nu x nx) packed for the product's B operand.
+            for c in 0..nu {
+                for j in 0..nx {
+                    ws.lxu_t[j * nu + c] = st.h[c * nv + nu + j];
+                }
+            }
+            dense::gemm(
+                isa,
+                false,
+                nx,
+                nx,
+                nu,
+                -1.0,
+                &st.h[nu..],
+                nv,
+                &ws.lxu_t,
+                nu,
+                true,
+                &mut st.p_full,
+                nx,
+            );
         }
     }
     Ok(())
@@ -63,6 +85,7 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
 /// and its products `P_{k+1} r_pi_k` are reused.
 pub(crate) fn solve(ws: &mut Workspace, same_r_pi: bool) {
     let n = ws.stages.len() - 1;
+    let isa = ws.isa;
     {
         let st = &mut ws.stages[n];
         st.p_vec.copy_from_slice(&st.g[..st.nx]);
@@ -73,7 +96,8 @@ pub(crate) fn solve(ws: &mut Workspace, same_r_pi: bool) {
         let next = &tail[0];
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
         if !same_r_pi {
-            gemv_full(&next.p_full, nx, &st.r_pi, &mut st.p_rpi);
+            st.p_rpi.fill(0.0);
+            dense::gemv_add(isa, nx, nx, &next.p_full, nx, &st.r_pi, &mut st.p_rpi);
         }
         for i in 0..nx {
             ws.tmp[i] = st.p_rpi[i] + next.p_vec[i];
@@ -96,13 +120,10 @@ pub(crate) fn solve(ws: &mut Workspace, same_r_pi: bool) {
         let st = &mut head[k];
         let next = &mut tail[0];
         let (nu, nx, nv) = (st.nu, st.nx, st.nv);
-        for j in 0..nu {
-            let mut s = st.g[j];
-            for i in 0..nx {
-                s += st.h[j * nv + nu + i] * st.dv[nu + i];
-            }
-            st.dv[j] = s;
-        }
+        // du = g_bar_u-part + L_xu' dx.
+        let (du, dx) = st.dv.split_at_mut(nu);
+        du.copy_from_slice(&st.g[..nu]);
+        dense::gemv_t_add(isa, nx, nu, &st.h[nu..], nv, dx, du);
         trsv_lower_t(&st.h, nv, nu, &mut st.dv[..nu]);
         for j in 0..nu {
             st.dv[j] = -st.dv[j];
@@ -111,7 +132,8 @@ pub(crate) fn solve(ws: &mut Workspace, same_r_pi: bool) {
         let dx_next = &mut next.dv[nnu..nnu + nx];
         dx_next.copy_from_slice(&st.r_pi);
         st.ba.gemv_add(&st.dv, dx_next);
-        gemv_sym_full(&next.p_full, nx, dx_next, &next.p_vec, &mut st.dpi);
+        st.dpi.copy_from_slice(&next.p_vec);
+        dense::gemv_add(isa, nx, nx, &next.p_full, nx, dx_next, &mut st.dpi);
     }
 }
 

@@ -9,7 +9,8 @@
 // Index loops mirror the stage/row notation.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::SparseCols;
+use super::dense::{self, Isa};
+use super::dynamics::StageDynamics;
 use crate::qp::{OcpQp, QpDims};
 
 /// Sentinel of `soft_of_row` for a hard row.
@@ -86,13 +87,13 @@ pub(crate) struct StageWs {
     pub(crate) nc: usize,
     /// Lower triangle of the stage Hessian `[R S; S' Q]` in `[u; x]` order (nv x nv).
     pub(crate) rsq: Vec<f64>,
-    /// Whether `rsq` is diagonal (set by `load`; the tray's costs are): products with it
-    /// are then `O(nv)`.
-    pub(crate) rsq_diag: bool,
+    /// Profile of `rsq`: the last row with a nonzero in each column (set by `load`), so
+    /// products with a diagonal or block-diagonal Hessian (the tray's) cost `O(nnz)`.
+    pub(crate) rsq_last: Vec<usize>,
     /// Stage gradient `[r; q]` (nv).
     pub(crate) grad: Vec<f64>,
-    /// Nonzeros of `[B A]` (only `k < N`).
-    pub(crate) ba: SparseCols,
+    /// `[B A]` by column class (only `k < N`).
+    pub(crate) ba: StageDynamics,
     /// `b_k` (nx, only `k < N`).
     pub(crate) b_off: Vec<f64>,
     /// General rows `[D C]`, row-major (ng x nv).
@@ -182,9 +183,9 @@ impl StageWs {
             ng,
             nc,
             rsq: z(nv * nv),
-            rsq_diag: false,
+            rsq_last: (0..nv).collect(),
             grad: z(nv),
-            ba: SparseCols::new(if has_dyn { nx } else { 0 }, if has_dyn { nv } else { 0 }),
+            ba: StageDynamics::new(if has_dyn { nx } else { 0 }, if has_dyn { nv } else { 0 }),
             b_off: z(if has_dyn { nx } else { 0 }),
             dc: z(ng * nv),
             soft_of_row,
@@ -269,13 +270,10 @@ impl StageWs {
         if k == 0 {
             self.v[nu..].copy_from_slice(qp.x0.as_slice());
         }
-        let mut off_diag = false;
         for j in 0..nv {
-            off_diag |= self.rsq[j * nv + j + 1..(j + 1) * nv]
-                .iter()
-                .fold(false, |a, &e| a | (e != 0.0));
+            let col = &self.rsq[j * nv + j..(j + 1) * nv];
+            self.rsq_last[j] = j + col.iter().rposition(|&e| e != 0.0).unwrap_or(0);
         }
-        self.rsq_diag = !off_diag;
     }
 
     /// Value of constraint row `i` at the vector `v` (`[u; x]` layout).
@@ -293,11 +291,17 @@ impl StageWs {
 /// All memory of the solver.
 #[derive(Debug, Clone)]
 pub(crate) struct Workspace {
+    /// Kernel variant of the dense products (detected once at construction).
+    pub(crate) isa: Isa,
     pub(crate) stages: Vec<StageWs>,
-    /// `W = P_{k+1} [B A]` (nx x (nu + nx)).
+    /// `W = P_{k+1} [B A]_dense` (nx x (nu + nx) capacity).
     pub(crate) w: Vec<f64>,
     /// Scratch vector (nx).
     pub(crate) tmp: Vec<f64>,
+    /// `[B A]_dense' W` of the stage being factorised (nv x nv capacity).
+    pub(crate) hdd: Vec<f64>,
+    /// `L_xu'` of the stage being factorised (nu x nx).
+    pub(crate) lxu_t: Vec<f64>,
     /// Number of complementarity pairs (active sides plus soft slacks).
     pub(crate) n_pairs: usize,
 }
@@ -307,9 +311,12 @@ impl Workspace {
         let nx = dims.nx;
         let nv = nx + dims.nu;
         Self {
+            isa: dense::isa(),
             stages: (0..=dims.n).map(|k| StageWs::new(dims, k)).collect(),
             w: vec![0.0; nx * nv],
             tmp: vec![0.0; nx],
+            hdd: vec![0.0; nv * nv],
+            lxu_t: vec![0.0; nx * dims.nu],
             n_pairs: 0,
         }
     }

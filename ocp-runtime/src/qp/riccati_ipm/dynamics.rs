@@ -1,0 +1,323 @@
+//! The stage dynamics matrix `[B_k A_k]`, stored by the structure of its columns.
+//!
+//! Optimal-control models are full of integrator chains: a state that the next stage
+//! carries over unchanged plus terms from other states (`q+ = q + dt q-dot + ...`,
+//! `tau+ = tau + dt u`, the tray's `Lambda+ = Lambda + ...`). Its column of `A` is then the
+//! unit vector `e_r` (the entries `dt` sit in *other* columns). In the tray MPC's QP, 23 of
+//! the 44 columns of `[B A]` are unit columns. Each column is classified once per solve:
+//!
+//! - **zero**: skipped everywhere;
+//! - **unit** `e_r`: products reduce to picking row `r` (`P [B A]` for that column is
+//!   column `r` of `P`, the Hessian block between two unit columns is `P[r1, r2]`);
+//! - **dense**: copied into a packed `nx x nd` column-major block, on which the
+//!   register-blocked kernels of [`super::dense`] run.
+//!
+//! The backward Riccati product `[B A]' P [B A]` then costs `nx^2 nd + nx nd^2 / 2`
+//! multiply-adds instead of `nx^2 (nu + nx) + nx (nu + nx)^2 / 2`. Capacity is the dense
+//! size, allocated once.
+
+// Index loops mirror the column classes.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::DMatrix;
+
+use super::dense::{self, Isa};
+
+/// How column `j` of `[B A]` is stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Column {
+    /// All zeros.
+    Zero,
+    /// The unit vector `e_r`.
+    Unit(usize),
+    /// Column `d` of the packed dense block.
+    Dense(usize),
+}
+
+/// `[B_k A_k]` (nx x (nu + nx)) by column class.
+#[derive(Debug, Clone)]
+pub(crate) struct StageDynamics {
+    /// Kernel variant (detected once at construction).
+    pub(crate) isa: Isa,
+    pub(crate) nrows: usize,
+    pub(crate) ncols: usize,
+    /// Class of every column.
+    pub(crate) class: Vec<Column>,
+    /// Indices of the dense columns, increasing.
+    pub(crate) dense_idx: Vec<usize>,
+    /// Packed dense columns (nx x nd, column-major, leading dimension nx).
+    pub(crate) dense: Vec<f64>,
+    /// Their transpose (nd x nx, column-major, leading dimension ncols).
+    pub(crate) dense_t: Vec<f64>,
+    /// Indices of the unit columns, increasing, and the row of their one.
+    pub(crate) unit_idx: Vec<usize>,
+    pub(crate) unit_row: Vec<usize>,
+}
+
+impl StageDynamics {
+    /// Allocates room for an `nrows x ncols` matrix of any structure.
+    pub(crate) fn new(nrows: usize, ncols: usize) -> Self {
+        Self {
+            isa: dense::isa(),
+            nrows,
+            ncols,
+            class: vec![Column::Zero; ncols],
+            dense_idx: Vec::with_capacity(ncols),
+            dense: vec![0.0; nrows * ncols],
+            dense_t: vec![0.0; nrows * ncols],
+            unit_idx: Vec::with_capacity(ncols),
+            unit_row: Vec::with_capacity(ncols),
+        }
+    }
+
+    /// Number of dense columns.
+    pub(crate) fn nd(&self) -> usize {
+        self.dense_idx.len()
+    }
+
+    /// Classifies and stores the columns of `[b a]` (exact zeros and exact ones decide;
+    /// within capacity, so nothing allocates).
+    pub(crate) fn fill_from(&mut self, b: &DMatrix<f64>, a: &DMatrix<f64>) {
+        let nu = b.ncols();
+        let n = self.nrows;
+        self.dense_idx.clear();
+        self.unit_idx.clear();
+        self.unit_row.clear();
+        for j in 0..self.ncols {
+            let col = if j < nu {
+                &b.as_slice()[j * n..(j + 1) * n]
+            } else {
+                &a.as_slice()[(j - nu) * n..(j - nu + 1) * n]
+            };
+            let mut nnz = 0;
+            let mut last = 0;
+            for (i, &v) in col.iter().enumerate() {
+                if v != 0.0 {
+                    nnz += 1;
+                    last = i;
+                }
+            }
+            self.class[j] = if nnz == 0 {
+                Column::Zero
+            } else if nnz == 1 && col[last] == 1.0 {
+                self.unit_idx.push(j);
+                self.unit_row.push(last);
+                Column::Unit(last)
+            } else {
+                let d = self.dense_idx.len();
+                self.dense_idx.push(j);
+                self.dense[d * n..(d + 1) * n].copy_from_slice(col);
+                for (i, &v) in col.iter().enumerate() {
+                    self.dense_t[i * self.ncols + d] = v;
+                }
+                Column::Dense(d)
+            };
+        }
+    }
+
+    /// `y += M x` (y: nrows, x: ncols).
+    pub(crate) fn gemv_add(&self, x: &[f64], y: &mut [f64]) {
+        self.gemv_cols_add(0, x, y);
+    }
+
+    /// `y += M[:, first..] x[first..]`: the product with the columns from `first` on.
+    pub(crate) fn gemv_cols_add(&self, first: usize, x: &[f64], y: &mut [f64]) {
+        let (n, isa) = (self.nrows, self.isa);
+        // The dense columns from `first` on are a tail of the packed block; each run of
+        // consecutive column indices is one gemv.
+        let d0 = self.dense_idx.partition_point(|&j| j < first);
+        let nd = self.nd();
+        let mut d = d0;
+        while d < nd {
+            // Longest run of consecutive column indices: one gemv call over it.
+            let mut e = d + 1;
+            while e < nd && self.dense_idx[e] == self.dense_idx[e - 1] + 1 {
+                e += 1;
+            }
+            let j = self.dense_idx[d];
+            dense::gemv_add(isa, n, e - d, &self.dense[d * n..], n, &x[j..], y);
+            d = e;
+        }
+        let u0 = self.unit_idx.partition_point(|&j| j < first);
+        for (&j, &r) in self.unit_idx[u0..].iter().zip(&self.unit_row[u0..]) {
+            y[r] += x[j];
+        }
+    }
+
+    /// `y += M' x` (y: ncols, x: nrows).
+    pub(crate) fn gemv_t_add(&self, x: &[f64], y: &mut [f64]) {
+        let (n, isa) = (self.nrows, self.isa);
+        let nd = self.nd();
+        let mut d = 0;
+        while d < nd {
+            let mut e = d + 1;
+            while e < nd && self.dense_idx[e] == self.dense_idx[e - 1] + 1 {
+                e += 1;
+            }
+            let j = self.dense_idx[d];
+            dense::gemv_t_add(isa, n, e - d, &self.dense[d * n..], n, x, &mut y[j..]);
+            d = e;
+        }
+        for (&j, &r) in self.unit_idx.iter().zip(&self.unit_row) {
+            y[j] += x[r];
+        }
+    }
+
+    /// Lower triangle of `H += M' P M` over the leading `cols x cols` block, `P` full
+    /// symmetric (nrows x nrows, leading dimension nrows), `H` with leading dimension
+    /// `ldh`; `w` (nrows x nd) and `hdd` (nd x nd) are scratch of at least the dense size.
+    /// The strict upper triangle of `H` is not touched.
+    pub(crate) fn add_quadratic_lower(
+        &self,
+        p: &[f64],
+        w: &mut [f64],
+        hdd: &mut [f64],
+        h: &mut [f64],
+        ldh: usize,
+        cols: usize,
+    ) {
+        let (n, isa) = (self.nrows, self.isa);
+        let cols = cols.min(self.ncols);
+        let nd = self.dense_idx.partition_point(|&j| j < cols);
+        let nun = self.unit_idx.partition_point(|&j| j < cols);
+        // W = P M_dense.
+        dense::gemm(isa, false, n, nd, n, 1.0, p, n, &self.dense, n, false, w, n);
+        // Dense x dense: H[D1, D2] += M_D1' W_D2 (lower triangle, then scattered).
+        let ldt = self.ncols;
+        dense::gemm(
+            isa,
+            true,
+            nd,
+            nd,
+            n,
+            1.0,
+            &self.dense_t,
+            ldt,
+            w,
+            n,
+            false,
+            hdd,
+            nd,
+        );
+        for d2 in 0..nd {
+            let hc = &mut h[self.dense_idx[d2] * ldh..];
+            for d1 in d2..nd {
+                hc[self.dense_idx[d1]] += hdd[d2 * nd + d1];
+            }
+        }
+        // Unit x dense: M_U' W_D = W[r_U, D] (and its transpose by the symmetry of P). The
+        // unit columns before a dense column fill its row, those after it its column.
+        for d in 0..nd {
+            let jd = self.dense_idx[d];
+            let wcol = &w[d * n..(d + 1) * n];
+            let split = self.unit_idx[..nun].partition_point(|&j| j < jd);
+            for u in 0..split {
+                let (ju, r) = (self.unit_idx[u], self.unit_row[u]);
+                h[ju * ldh + jd] += wcol[r];
+            }
+            let hc = &mut h[jd * ldh..(jd + 1) * ldh];
+            for u in split..nun {
+                hc[self.unit_idx[u]] += wcol[self.unit_row[u]];
+            }
+        }
+        // Unit x unit: P[r1, r2].
+        for u2 in 0..nun {
+            let (j2, r2) = (self.unit_idx[u2], self.unit_row[u2]);
+            let pcol = &p[r2 * n..(r2 + 1) * n];
+            for u1 in u2..nun {
+                let (j1, r1) = (self.unit_idx[u1], self.unit_row[u1]);
+                h[j2 * ldh + j1] += pcol[r1];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// A tray-like `[B A]`: dense, unit (in and out of order), zero and one-entry
+    /// non-unit columns; every product against the dense matrix.
+    #[test]
+    fn products_match_dense() {
+        let (nx, nu) = (6, 2);
+        let mut seed = 5;
+        let b = DMatrix::from_fn(nx, nu, |_, _| lcg(&mut seed));
+        let mut a = DMatrix::zeros(nx, nx);
+        for i in 0..nx {
+            a[(i, 0)] = lcg(&mut seed); // dense
+        }
+        a[(1, 1)] = 1.0; // unit, diagonal
+        a[(4, 2)] = 1.0; // unit, off the diagonal
+        a[(3, 3)] = 2.0; // one entry but not a one: dense
+                         // column 4 zero
+        a[(5, 5)] = 1.0;
+        a[(0, 5)] = 0.5; // two entries: dense
+        let mut m = StageDynamics::new(nx, nx + nu);
+        m.fill_from(&b, &a);
+        assert_eq!(m.class[nu + 1], Column::Unit(1));
+        assert_eq!(m.class[nu + 2], Column::Unit(4));
+        assert_eq!(m.class[nu + 4], Column::Zero);
+        assert!(matches!(m.class[nu + 3], Column::Dense(_)));
+        assert_eq!(m.nd(), nu + 3);
+        let ba = DMatrix::from_fn(
+            nx,
+            nx + nu,
+            |i, j| if j < nu { b[(i, j)] } else { a[(i, j - nu)] },
+        );
+        let g = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
+        let p = &g * g.transpose();
+        for isa in [Isa::Base, dense::isa()] {
+            m.isa = isa;
+            for cols in [nu, nx + nu] {
+                let nv = nx + nu;
+                let mut h = vec![0.25; nv * nv];
+                let mut w = vec![0.0; nx * nv];
+                let mut hdd = vec![0.0; nv * nv];
+                m.add_quadratic_lower(p.as_slice(), &mut w, &mut hdd, &mut h, nv, cols);
+                let want = ba.transpose() * &p * &ba;
+                for j in 0..nv {
+                    for i in 0..nv {
+                        let expect = if i >= j && i < cols && j < cols {
+                            0.25 + want[(i, j)]
+                        } else {
+                            0.25
+                        };
+                        assert!((h[j * nv + i] - expect).abs() < 1e-12, "{isa:?} ({i},{j})");
+                    }
+                }
+            }
+            let x: Vec<f64> = (0..nx + nu).map(|i| 1.0 + i as f64).collect();
+            let mut y = vec![0.5; nx];
+            m.gemv_add(&x, &mut y);
+            let want = (&ba * nalgebra::DVector::from_column_slice(&x)).add_scalar(0.5);
+            assert!(y
+                .iter()
+                .zip(want.iter())
+                .all(|(a, b)| (a - b).abs() < 1e-12));
+            let mut y = vec![0.0; nx];
+            m.gemv_cols_add(nu + 1, &x, &mut y);
+            let want =
+                ba.columns(nu + 1, nx - 1) * nalgebra::DVector::from_column_slice(&x[nu + 1..]);
+            assert!(y
+                .iter()
+                .zip(want.iter())
+                .all(|(a, b)| (a - b).abs() < 1e-12));
+            let z: Vec<f64> = (0..nx).map(|i| (i as f64).sin()).collect();
+            let mut y = vec![0.0; nx + nu];
+            m.gemv_t_add(&z, &mut y);
+            let want = ba.transpose() * nalgebra::DVector::from_column_slice(&z);
+            assert!(y
+                .iter()
+                .zip(want.iter())
+                .all(|(a, b)| (a - b).abs() < 1e-12));
+        }
+    }
+}
