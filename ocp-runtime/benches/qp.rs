@@ -7,7 +7,8 @@
 //!    compared with the stored HPIPM solution (must be within 1e-6 relative, else the
 //!    bench panics); the deviation at the plain 1e-6 tolerances is printed too;
 //! 2. statistics: the 200 initial states solved in sequence (warm: each from the previous
-//!    solution; cold: from scratch), tolerance 1e-6, 5 passes (Clarabel: 1): median and
+//!    solution; cold: from scratch), tolerance 1e-6 (and, warm, with the complementarity
+//!    at 1e-7, the setting that matches HPIPM's solution to 1e-6), 5 passes (Clarabel: 1): median and
 //!    p99 of the per-solve wall time over all solves and of the best-of-passes time per
 //!    state (robust to preemption on a shared machine), and the iterations per solve;
 //! 3. criterion: one pass over the 200 states per iteration (time per solve = / 200).
@@ -37,6 +38,16 @@ fn accurate() -> IpmSettings {
         tol_equality: 1e-8,
         tol_inequality: 1e-8,
         tol_complementarity: 1e-8,
+        ..IpmSettings::default()
+    }
+}
+
+/// The 1e-6 tolerances with the complementarity at 1e-7: the loosest setting whose
+/// solution of the first state is within 1e-6 of HPIPM's stored one (at 1e-6 everywhere
+/// it is 3e-5 off on A, 2e-5 on B; one more iteration closes it).
+fn matching() -> IpmSettings {
+    IpmSettings {
+        tol_complementarity: 1e-7,
         ..IpmSettings::default()
     }
 }
@@ -90,7 +101,7 @@ fn report(label: &str, (times, iters, failures): (Vec<f64>, Vec<usize>, usize), 
     all.sort_by(f64::total_cmp);
     best.sort_by(f64::total_cmp);
     println!(
-        "{label:<28} wall: median {:>7.3} ms p99 {:>7.3} ms | best of {passes}: median {:>7.3} ms p99 {:>7.3} ms | iterations mean {:>4.1} max {:>3} | not solved {}",
+        "{label:<30} wall: median {:>7.3} ms p99 {:>7.3} ms | best of {passes}: median {:>7.3} ms p99 {:>7.3} ms | iterations mean {:>4.1} max {:>3} | not solved {}",
         1e3 * percentile(&all, 0.5),
         1e3 * percentile(&all, 0.99),
         1e3 * percentile(&best, 0.5),
@@ -123,6 +134,17 @@ fn accuracy(name: &str, t: &tray::TrayQp) {
         info6.status,
         info6.iterations,
         tray::deviation_from_hpipm(t, &sol)
+    );
+    let mut ipm7 = RiccatiIpm::new(dims, matching()).expect("valid dims");
+    let info7 = ipm7.solve(&t.qp, &mut sol, false);
+    let dev7 = tray::deviation_from_hpipm(t, &sol);
+    println!(
+        "{name}: riccati (tol 1e-6, complementarity 1e-7) {:?} in {} iterations, deviation from HPIPM {dev7:.2e}",
+        info7.status, info7.iterations
+    );
+    assert!(
+        dev7 < 1e-6,
+        "{name}: riccati at complementarity 1e-7 does not match HPIPM"
     );
     let mut cl = ClarabelQp::new(dims, ClarabelSettings::default()).expect("valid dims");
     let ic = cl.solve(&t.qp, &mut sol, false);
@@ -199,6 +221,12 @@ fn benches(c: &mut Criterion) {
         report(
             &format!("{name} riccati cold"),
             sequence_stats(&mut ipm, &t, false, PASSES),
+            t.x0seq.len(),
+        );
+        let mut ipm7 = RiccatiIpm::new(&dims, matching()).expect("valid dims");
+        report(
+            &format!("{name} riccati warm comp 1e-7"),
+            sequence_stats(&mut ipm7, &t, true, PASSES),
             t.x0seq.len(),
         );
         report(

@@ -163,7 +163,11 @@ impl SqpWorkspace {
             jac_hx: vec![0.0; nh * nx],
             jac_hu: vec![0.0; nh * nu],
             nz_y,
-            nz_yn: nz_yn.to_vec(),
+            nz_yn: {
+                let mut v = nz_yn.to_vec();
+                v.sort_unstable();
+                v
+            },
         }
     }
 
@@ -172,6 +176,13 @@ impl SqpWorkspace {
     /// only at its structural non-zeros `nz`, `W` (`ny x ny`, row-major, symmetric) and
     /// `r` in `res`. Returns `1/2 r' W r`. Cost `O(nnz (ny + nv) + ny^2)`, no allocation.
     pub fn gauss_newton(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
+        let diagonal = w[..ny * ny]
+            .iter()
+            .enumerate()
+            .all(|(e, &v)| v == 0.0 || e % (ny + 1) == 0);
+        if diagonal {
+            return self.gauss_newton_diagonal(ny, nv, w, terminal);
+        }
         let nz = if terminal { &self.nz_yn } else { &self.nz_y };
         let (jac, wj, res, w_res) = (&self.jac_y, &mut self.wj, &self.res, &mut self.w_res);
         // w_res = W r
@@ -200,6 +211,42 @@ impl SqpWorkspace {
                 *h += j * s;
             }
             self.grad[a] += j * w_res[r];
+        }
+        cost
+    }
+
+    /// [`Self::gauss_newton`] for a diagonal `W` (the common least-squares weighting):
+    /// `hess = sum_r w_r J_r' J_r` over the non-zeros of each row, `O(sum_r nnz_r^2)`.
+    fn gauss_newton_diagonal(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
+        let nz = if terminal { &self.nz_yn } else { &self.nz_y };
+        let (jac, res, w_res) = (&self.jac_y, &self.res, &mut self.w_res);
+        let mut cost = 0.0;
+        for i in 0..ny {
+            let v = w[i * ny + i] * res[i];
+            w_res[i] = v;
+            cost += 0.5 * res[i] * v;
+        }
+        self.hess[..nv * nv].fill(0.0);
+        self.grad[..nv].fill(0.0);
+        // `nz` is sorted by row: one group of non-zeros per residual row.
+        let mut start = 0;
+        while start < nz.len() {
+            let r = nz[start].0;
+            let mut end = start + 1;
+            while end < nz.len() && nz[end].0 == r {
+                end += 1;
+            }
+            let wr = w[r * ny + r];
+            for &(_, a) in &nz[start..end] {
+                let ja = jac[r * nv + a];
+                self.grad[a] += ja * w_res[r];
+                let wja = wr * ja;
+                let hrow = &mut self.hess[a * nv..(a + 1) * nv];
+                for &(_, b) in &nz[start..end] {
+                    hrow[b] += wja * jac[r * nv + b];
+                }
+            }
+            start = end;
         }
         cost
     }
@@ -241,5 +288,19 @@ mod tests {
         }
         let expect = 0.5 * (0.5 * (2.0 * 0.5 - 0.5) - (0.5 * 0.5 - 1.0));
         assert!((cost - expect).abs() < 1e-14);
+        // A diagonal W takes the row-wise path: the same as the general products with
+        // an off-diagonal entry of 1e-300 (which forces the general path).
+        let diag = [2.0, 0.0, 0.0, 0.5];
+        let cost_d = ws.gauss_newton(ny, 3, &diag, false);
+        let (hess_d, grad_d) = (ws.hess[..9].to_vec(), ws.grad[..3].to_vec());
+        let nearly = [2.0, 1e-300, 1e-300, 0.5];
+        let cost_g = ws.gauss_newton(ny, 3, &nearly, false);
+        assert!((cost_d - cost_g).abs() < 1e-14);
+        for (e, (a, b)) in hess_d.iter().zip(&ws.hess[..9]).enumerate() {
+            assert!((a - b).abs() < 1e-14, "hess {e}");
+        }
+        for (e, (a, b)) in grad_d.iter().zip(&ws.grad[..3]).enumerate() {
+            assert!((a - b).abs() < 1e-14, "grad {e}");
+        }
     }
 }

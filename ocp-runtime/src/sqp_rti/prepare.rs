@@ -75,14 +75,11 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                 &mut ws.jac_fu,
             );
             let x_next = &mem.x[(k + 1) * nx..(k + 2) * nx];
+            // Row-major sensitivities into the column-major QP matrices.
             let (a, b, b_off) = (&mut qp.a[k], &mut qp.b[k], &mut qp.b_offset[k]);
+            transpose_into(&ws.jac_fx[..nx * nx], nx, nx, a.as_mut_slice());
+            transpose_into(&ws.jac_fu[..nx * nu], nx, nu, b.as_mut_slice());
             for i in 0..nx {
-                for j in 0..nx {
-                    a[(i, j)] = ws.jac_fx[i * nx + j];
-                }
-                for j in 0..nu {
-                    b[(i, j)] = ws.jac_fu[i * nu + j];
-                }
                 let d = ws.f[i] - x_next[i];
                 b_off[i] = d;
                 defect = defect.max(d.abs());
@@ -108,23 +105,27 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                 ws.jac_y[r * nv + nx + c] = ws.jac_yu[r * nu + c];
             }
             cost += ws.gauss_newton(ny, nv, &mem.w[k * ny * ny..(k + 1) * ny * ny], false);
+            // The Gauss-Newton Hessian (row-major [x; u] blocks) into the QP's column-major
+            // Q, S (nu x nx) and R.
             let (qh, rh, sc) = (&mut qp.q_hess[k], &mut qp.r_hess[k], &mut qp.s_cross[k]);
+            let hess = &ws.hess[..nv * nv];
             for i in 0..nx {
-                for j in 0..nx {
-                    qh[(i, j)] = ws.hess[i * nv + j];
-                }
+                let row = &hess[i * nv..(i + 1) * nv];
+                // Column i of Q is row i of the symmetric Hessian; column i of S is the u-part.
+                qh.as_mut_slice()[i * nx..(i + 1) * nx].copy_from_slice(&row[..nx]);
                 qh[(i, i)] += lm;
                 qp.q_grad[k][i] = ws.grad[i];
             }
             for i in 0..nu {
-                for j in 0..nx {
-                    sc[(i, j)] = ws.hess[(nx + i) * nv + j];
-                }
-                for j in 0..nu {
-                    rh[(i, j)] = ws.hess[(nx + i) * nv + nx + j];
-                }
+                let row = &hess[(nx + i) * nv..(nx + i + 1) * nv];
+                rh.as_mut_slice()[i * nu..(i + 1) * nu].copy_from_slice(&row[nx..]);
                 rh[(i, i)] += lm;
                 qp.r_grad[k][i] = ws.grad[nx + i];
+            }
+            for j in 0..nx {
+                // S[:, j] = hess[j, nx..] (the x-row j, u-columns).
+                sc.as_mut_slice()[j * nu..(j + 1) * nu]
+                    .copy_from_slice(&hess[j * nv + nx..(j + 1) * nv]);
             }
 
             // Bounds in step variables.
@@ -171,9 +172,8 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         cost += ws.gauss_newton(nyn, nx, &mem.w_n, true);
         let qh = &mut qp.q_hess[n];
         for i in 0..nx {
-            for j in 0..nx {
-                qh[(i, j)] = ws.hess[i * nx + j];
-            }
+            // Column i of Q_N is row i of the symmetric Hessian.
+            qh.as_mut_slice()[i * nx..(i + 1) * nx].copy_from_slice(&ws.hess[i * nx..(i + 1) * nx]);
             qh[(i, i)] += lm;
             qp.q_grad[n][i] = ws.grad[i];
             qp.lbx[n][i] = mem.lbx[n * nx + i] - x[i];
@@ -184,5 +184,14 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         self.stats.dynamics_defect = defect;
         self.mem.prepared = true;
         self.stats.time_linearization += t0.elapsed().as_secs_f64();
+    }
+}
+
+/// Copies the row-major `rows x cols` matrix `src` into the column-major `dst`.
+fn transpose_into(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
+    for (i, row) in src.chunks_exact(cols).take(rows).enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            dst[j * rows + i] = v;
+        }
     }
 }

@@ -62,13 +62,20 @@ fn tile<const R: usize, const C: usize, const FMA: bool>(
     bcols: [&[f64]; C],
 ) -> [[f64; R]; C] {
     let mut acc = [[0.0; R]; C];
-    let a = &a[i..];
+    if k == 0 {
+        return acc;
+    }
+    // Bounds once per tile, not per multiply-add (the index arithmetic and checks cost
+    // as many instructions as the arithmetic otherwise).
+    assert!(i + (k - 1) * lda + R <= a.len(), "tile of A out of bounds");
+    assert!(bcols.iter().all(|b| b.len() >= k), "column of B too short");
+    let ap0 = a[i..].as_ptr();
     for p in 0..k {
-        let ap: &[f64; R] = a[p * lda..p * lda + R]
-            .try_into()
-            .expect("tile rows are in bounds");
+        // SAFETY: p < k, so i + p lda + R <= a.len() (asserted above).
+        let ap: &[f64; R] = unsafe { &*(ap0.add(p * lda) as *const [f64; R]) };
         for jj in 0..C {
-            let bv = bcols[jj][p];
+            // SAFETY: p < k <= bcols[jj].len() (asserted above).
+            let bv = unsafe { *bcols[jj].get_unchecked(p) };
             for ii in 0..R {
                 acc[jj][ii] = madd::<FMA>(ap[ii], bv, acc[jj][ii]);
             }
