@@ -113,6 +113,10 @@ struct SimulateArgs {
     /// L2 penalty of the soft Lambda >= 0.
     #[arg(long)]
     slack_l2: Option<f64>,
+    /// Margin of the non-sliding constraint: plan with Lambda >= this (N); default the
+    /// controller's documented default.
+    #[arg(long)]
+    lambda_margin: Option<f64>,
     /// Horizon N.
     #[arg(long, default_value_t = 10)]
     horizon: usize,
@@ -173,6 +177,7 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         weights,
         lambda_slack_l1: args.slack_l1.unwrap_or(defaults.lambda_slack_l1),
         lambda_slack_l2: args.slack_l2.unwrap_or(defaults.lambda_slack_l2),
+        lambda_margin: args.lambda_margin.unwrap_or(defaults.lambda_margin),
         horizon: args.horizon,
         non_sliding: !args.no_nonsliding,
         parameter_mode: if args.stage_varying {

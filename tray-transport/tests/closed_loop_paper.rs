@@ -30,6 +30,13 @@ fn rectangle_keeps_the_object_in_place_and_tracks() {
     let end = r.rows.last().unwrap();
     assert!(end.e_p < 1e-3, "end error {} m", end.e_p);
     assert!(s.slack_max < 1e-6, "slack {}", s.slack_max);
+    // Lambda of the measured wrench in the true pyramids (the plant's Lambda): the
+    // controller's Lambda margin absorbs its one-step prediction error at the corners.
+    assert!(
+        r.lambda_min_measured >= -1e-6,
+        "plant Lambda {}",
+        r.lambda_min_measured
+    );
 }
 
 #[test]

@@ -74,7 +74,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// `reference`, with `make_qp` building the QP backend for the solver's QP.
     ///
     /// Sets the weights, the bounds (q, q-dot, tau from the URDF, tau-dot from
-    /// `settings.torque_rate_time`, Lambda >= 0 soft when `settings.non_sliding`).
+    /// `settings.torque_rate_time`, Lambda >= `settings.lambda_margin` soft when
+    /// `settings.non_sliding`).
     pub fn new<E: std::fmt::Display>(
         system: TraySystem,
         params: ParameterBuilder,
@@ -140,7 +141,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
         }
         for i in 0..N_LAMBDA {
             lb[LAMBDA + i] = if settings.non_sliding {
-                0.0
+                settings.lambda_margin
             } else {
                 f64::NEG_INFINITY
             };

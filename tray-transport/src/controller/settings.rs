@@ -73,6 +73,16 @@ pub struct ControllerSettings {
     pub lambda_slack_l1: f64,
     /// L2 penalty on the slack of the soft Lambda >= 0 (per N^2). Default 1e5.
     pub lambda_slack_l2: f64,
+    /// Margin of the non-sliding constraint: the MPC plans with Lambda >= lambda_margin (N)
+    /// instead of (5)'s Lambda >= 0 (soft, with the slack penalties above). Default 0.005 N
+    /// (3 % of the resting object's 0.147 N per edge). Why: the Lambda row of (7) with the
+    /// matrices frozen over the interval omits the rates of J_o, J_o-dot, C_o and n-tilde
+    /// along the motion; replaying the rectangle, its one-step prediction of Lambda misses
+    /// the plant's by up to 0.004-0.008 N at the corners (the Lambda of the predicted
+    /// (q, q-dot, tau) misses by 0.0005 N), so a plan that keeps Lambda >= 0 exactly lets
+    /// the plant's Lambda dip to -0.004 N. With 0.005 N the plant's smallest Lambda is
+    /// >= 0 on both paper trajectories.
+    pub lambda_margin: f64,
     /// Friction safety factor: the controller plans with mu_ctrl = factor * mu. Default 1.
     pub friction_factor: f64,
     /// Where the matrices of (2)/(8) come from along the horizon. Default held.
@@ -99,6 +109,7 @@ impl Default for ControllerSettings {
             non_sliding: true,
             lambda_slack_l1: 1e3,
             lambda_slack_l2: 1e5,
+            lambda_margin: 0.005,
             friction_factor: 1.0,
             parameter_mode: ParameterMode::HeldOverHorizon,
             contact_rates: ContactRates::Derived,
@@ -160,6 +171,7 @@ impl ControllerSettings {
             ("weights.terminal_factor", w.terminal_factor),
             ("lambda_slack_l1", self.lambda_slack_l1),
             ("lambda_slack_l2", self.lambda_slack_l2),
+            ("lambda_margin", self.lambda_margin),
         ] {
             nonneg(name, v)?;
         }
@@ -214,5 +226,10 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(bad.validate().unwrap_err().name, "dt");
+        let bad = ControllerSettings {
+            lambda_margin: -0.01,
+            ..Default::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().name, "lambda_margin");
     }
 }
