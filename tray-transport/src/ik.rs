@@ -20,24 +20,36 @@
 //! Velocity limits are deliberately not enforced here: where the desired path asks for more
 //! than the joints can give, the MPC's bounds bind and the tracking error grows (Figs. 4, 5).
 //!
-//! # Start pose
-//! [`START_CONFIGURATION`] (rad): `q = (0, 0.4, 0, -1.3, 0, -1.7, 0)`. Joints 2, 4 and 6
-//! turn about parallel axes in the arm's vertical plane and the tray normal tilts by
-//! `q_2 - q_4 + q_6`, so `q_6 = q_4 - q_2` makes the tray level (flange axis up): the
-//! upper arm leans 0.4 rad forward, the forearm points forward almost horizontally and the
-//! wrist bends back up. The object's centre of mass then sits at (0.560, 0, 0.907) m in the
-//! base frame with the identity orientation (tray level, object axes along the world's);
-//! every joint keeps at least 0.39 rad to its limit and the arm is far
-//! from the stretched and folded singularities. [`level_start_configuration`] removes the
-//! residual tilt of the rounded guess with the IK.
+//! # Start poses
+//! Joints 2, 4 and 6 turn about parallel axes in the arm's vertical plane and the tray
+//! normal tilts by `q_2 - q_4 + q_6`, so `q_6 = q_4 - q_2` makes the tray level (flange axis
+//! up). [`level_configuration`] removes the residual tilt of a rounded guess with the IK.
+//!
+//! - [`START_CONFIGURATION`] (rad) `q = (0, 0.8, 0, -0.6, 0, -1.4, 0)`, the rectangle's
+//!   (and a CSV path's) start: the upper arm leans 0.8 rad forward, the elbow is bent only
+//!   0.6 rad and the wrist bends back up, the object's centre of mass at
+//!   (0.695, 0, 0.933) m in the base frame with the identity orientation. The arm reaches
+//!   forward nearly stretched, so moving the tray towards the base asks joint 4 (the
+//!   elbow, 1.31 rad/s) for about 1.3 times its limit at the rectangle's cruise speed: the
+//!   velocity bound binds (see [`crate::sim::scenario`]). Every joint keeps at least
+//!   0.69 rad to its limit.
+//! - [`LEMNISCATE_START_CONFIGURATION`] (rad) `q = (0, 0.4, 0, -1.3, 0, -1.7, 0)`, the
+//!   lemniscate's start and centre: the upper arm leans 0.4 rad forward, the forearm points
+//!   forward almost horizontally, the object at (0.560, 0, 0.907) m; every joint keeps at
+//!   least 0.39 rad to its limit and the arm is far from the stretched and folded
+//!   singularities.
 
 use nalgebra::{Isometry3, Matrix6, UnitQuaternion, Vector3, Vector6};
 
 use crate::controller::system::{JointMatrix, JointVector, TraySystem, NQ};
 use crate::trajectory::Trajectory;
 
-/// The documented start configuration (rad), see the module docs.
-pub const START_CONFIGURATION: [f64; NQ] = [0.0, 0.4, 0.0, -1.3, 0.0, -1.7, 0.0];
+/// The documented start configuration (rad) of the rectangle and of CSV paths, see the
+/// module docs.
+pub const START_CONFIGURATION: [f64; NQ] = [0.0, 0.8, 0.0, -0.6, 0.0, -1.4, 0.0];
+
+/// The documented start configuration (rad) of the lemniscate, see the module docs.
+pub const LEMNISCATE_START_CONFIGURATION: [f64; NQ] = [0.0, 0.4, 0.0, -1.3, 0.0, -1.7, 0.0];
 
 /// Settings of the IK routine, each with its default.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -225,19 +237,30 @@ fn null_space_projector(j: &nalgebra::SMatrix<f64, 6, NQ>) -> JointMatrix {
     JointMatrix::identity() - damped_pinv(j, 1e-9) * j
 }
 
-/// Tray level start configuration: the IK of the documented guess [`START_CONFIGURATION`]
-/// with the target orientation level (tray normal up, yaw kept) at the guess's position.
+/// Tray level start configuration: [`level_configuration`] of the documented guess
+/// [`START_CONFIGURATION`].
 pub fn level_start_configuration(system: &TraySystem) -> Result<JointVector, IkError> {
+    level_configuration(
+        system,
+        &JointVector::from_column_slice(&START_CONFIGURATION),
+    )
+}
+
+/// The IK of `guess` with the target orientation level (tray normal up, yaw kept) at the
+/// guess's object position: the tray-level configuration next to a rounded guess.
+pub fn level_configuration(
+    system: &TraySystem,
+    guess: &JointVector,
+) -> Result<JointVector, IkError> {
     let mut ws = system.workspace();
-    let q0 = JointVector::from_column_slice(&START_CONFIGURATION);
-    let pose = system.object_pose(&mut ws, &q0);
+    let pose = system.object_pose(&mut ws, guess);
     let (_, _, yaw) = pose.rotation.euler_angles();
     let target = Isometry3::from_parts(
         pose.translation,
         UnitQuaternion::from_euler_angles(0.0, 0.0, yaw),
     );
     let settings = IkSettings::default();
-    let (q, err, iterations) = solve_pose(system, &mut ws, &target, &q0, None, &settings);
+    let (q, err, iterations) = solve_pose(system, &mut ws, &target, guess, None, &settings);
     if err > 1e-8 {
         return Err(IkError::NotConverged {
             time: 0.0,
@@ -335,19 +358,37 @@ mod tests {
     }
 
     #[test]
-    fn start_configuration_is_level_and_in_front() {
+    fn start_configurations_are_level_and_in_front() {
         let sys = system();
-        let q = level_start_configuration(&sys).unwrap();
-        let mut ws = sys.workspace();
-        let pose = sys.object_pose(&mut ws, &q);
-        assert!((tray_normal(&pose) - Vector3::z()).norm() < 1e-8);
-        let p = pose.translation.vector;
-        assert!(p.x > 0.35 && p.x < 0.7, "object x = {}", p.x);
-        assert!(p.y.abs() < 1e-6 && p.z > 0.7 && p.z < 1.2, "{p:?}");
-        let guess = JointVector::from_column_slice(&START_CONFIGURATION);
-        assert!(
-            (q - guess).amax() < 0.1,
-            "level pose far from the documented guess: {q:?}"
+        let lemniscate = JointVector::from_column_slice(&LEMNISCATE_START_CONFIGURATION);
+        for (guess, x_range) in [
+            (
+                JointVector::from_column_slice(&START_CONFIGURATION),
+                (0.65, 0.75),
+            ),
+            (lemniscate, (0.5, 0.6)),
+        ] {
+            let q = level_configuration(&sys, &guess).unwrap();
+            let mut ws = sys.workspace();
+            let pose = sys.object_pose(&mut ws, &q);
+            assert!((tray_normal(&pose) - Vector3::z()).norm() < 1e-8);
+            let p = pose.translation.vector;
+            assert!(p.x > x_range.0 && p.x < x_range.1, "object x = {}", p.x);
+            assert!(p.y.abs() < 1e-6 && p.z > 0.7 && p.z < 1.2, "{p:?}");
+            assert!(
+                (q - guess).amax() < 0.1,
+                "level pose far from the documented guess: {q:?}"
+            );
+            let (lo, hi) = (
+                sys.chain().position_lower_limits(),
+                sys.chain().position_upper_limits(),
+            );
+            assert!((0..NQ).all(|j| q[j] - lo[j] > 0.35 && hi[j] - q[j] > 0.35));
+        }
+        assert_eq!(
+            level_start_configuration(&sys).unwrap(),
+            level_configuration(&sys, &JointVector::from_column_slice(&START_CONFIGURATION))
+                .unwrap()
         );
     }
 
@@ -360,6 +401,8 @@ mod tests {
         let rect = Rectangle::new(RectangleParams {
             start,
             yaw: std::f64::consts::FRAC_PI_2,
+            side_a: crate::sim::scenario::RECTANGLE_SIDE_A,
+            side_b: crate::sim::scenario::RECTANGLE_SIDE_B,
             ..RectangleParams::default()
         })
         .unwrap();

@@ -10,12 +10,11 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm};
 
 use tray_transport::controller::{ContactRates, ControllerSettings, ParameterMode, TraySystem};
-use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
 use tray_transport::report::{plot_path, plot_tracking, LogWriter, PlotConfig};
 use tray_transport::sim::{
-    desired_trajectory, run, ActuationMode, RunResult, SimulationSettings, TrajectoryKind,
-    WrenchNoise,
+    desired_trajectory, run, start_configuration, ActuationMode, RunResult, SimulationSettings,
+    TrajectoryKind, WrenchNoise,
 };
 use tray_transport::trajectory::Trajectory;
 
@@ -117,6 +116,10 @@ struct SimulateArgs {
     /// controller's documented default.
     #[arg(long)]
     lambda_margin: Option<f64>,
+    /// First shooting node whose q-dot is bounded (1 = every node; default the
+    /// controller's documented default).
+    #[arg(long)]
+    velocity_bound_first_stage: Option<usize>,
     /// Horizon N.
     #[arg(long, default_value_t = 10)]
     horizon: usize,
@@ -154,7 +157,7 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         path => TrajectoryKind::Csv(PathBuf::from(path)),
     };
     let system = TraySystem::iiwa14(Cuboid::paper())?;
-    let q0 = level_start_configuration(&system)?;
+    let q0 = start_configuration(&system, &kind)?;
     let mut ws = system.workspace();
     let start = system.object_pose(&mut ws, &q0);
     let trajectory = desired_trajectory(&kind, &start, args.speed)?;
@@ -178,6 +181,9 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         lambda_slack_l1: args.slack_l1.unwrap_or(defaults.lambda_slack_l1),
         lambda_slack_l2: args.slack_l2.unwrap_or(defaults.lambda_slack_l2),
         lambda_margin: args.lambda_margin.unwrap_or(defaults.lambda_margin),
+        velocity_bound_first_stage: args
+            .velocity_bound_first_stage
+            .unwrap_or(defaults.velocity_bound_first_stage),
         horizon: args.horizon,
         non_sliding: !args.no_nonsliding,
         parameter_mode: if args.stage_varying {

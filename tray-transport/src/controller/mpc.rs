@@ -73,7 +73,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// The MPC for `system` (the controller's model of robot and object) tracking
     /// `reference`, with `make_qp` building the QP backend for the solver's QP.
     ///
-    /// Sets the weights, the bounds (q, q-dot, tau from the URDF, tau-dot from
+    /// Sets the weights, the bounds (q, tau from the URDF, q-dot from node
+    /// `settings.velocity_bound_first_stage` on, tau-dot from
     /// `settings.torque_rate_time`, Lambda >= `settings.lambda_margin` soft when
     /// `settings.non_sliding`).
     pub fn new<E: std::fmt::Display>(
@@ -148,6 +149,14 @@ impl<QS: QpSolver> TrayMpc<QS> {
             ub[LAMBDA + i] = f64::INFINITY;
         }
         sqp.set_state_bounds_all(&lb, &ub)?;
+        // q-dot free before `velocity_bound_first_stage` (see its docs).
+        for i in 0..NQ {
+            lb[QD + i] = f64::NEG_INFINITY;
+            ub[QD + i] = f64::INFINITY;
+        }
+        for k in 1..settings.velocity_bound_first_stage {
+            sqp.set_state_bounds(k, &lb, &ub)?;
+        }
         let rate: [f64; NU] = std::array::from_fn(|i| eff[i] / settings.torque_rate_time);
         let neg: [f64; NU] = rate.map(|r| -r);
         sqp.set_input_bounds_all(&neg, &rate)?;

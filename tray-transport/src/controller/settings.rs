@@ -33,7 +33,13 @@ pub struct Weights {
     pub qd: f64,
     /// On Lambda - Lambda* (1 / N^2). Default 1e-2.
     pub lambda: f64,
-    /// On tau-dot, the input effort R (1 / (N m/s)^2). Default 1e-7.
+    /// On tau-dot, the input effort R (1 / (N m/s)^2). Default 2e-5. With q-dot free at
+    /// node 1 (see `ControllerSettings::velocity_bound_first_stage`) a near-free jerk lets
+    /// the plan defer the braking at a velocity bound to u_1 step after step: at 1e-7 the
+    /// plant's q-dot crept 10 % past joint 4's limit on the lemniscate. Measured (lemniscate
+    /// overshoot of the planned bound / rectangle error 0.3 s after the end): 1e-5
+    /// 0.9 % / 0.24 mm, 2e-5 0.8 % / 0.65 mm, 3e-5 0.7 % / 1.1 mm (the cost tracks
+    /// tau-dot against 0, so a larger R lags the reference's own torque rate).
     pub tau_dot: f64,
     /// On the tray's tilt error J_tilt (q - q*) (1 / rad^2). Default 2e5.
     pub tilt: f64,
@@ -48,7 +54,7 @@ impl Default for Weights {
             q: 2e4,
             qd: 50.0,
             lambda: 1e-2,
-            tau_dot: 1e-7,
+            tau_dot: 2e-5,
             tilt: 2e5,
             terminal_factor: 10.0,
         }
@@ -95,8 +101,22 @@ pub struct ControllerSettings {
     /// Torque-rate bound as the time (s) to ramp a joint through its full effort limit:
     /// |tau-dot_i| <= effort_i / time. Default 0.05 s.
     pub torque_rate_time: f64,
-    /// Fraction of the URDF velocity limits used as the MPC's q-dot bound. Default 1.
+    /// Fraction of the URDF velocity limits used as the MPC's q-dot bound. Default 0.995:
+    /// node 1 is not bounded (see `velocity_bound_first_stage`) and the plant overshoots
+    /// the planned bound by up to 1 % while it arrives at it; the back-off keeps the
+    /// plant's q-dot within 0.5 % of the URDF limit.
     pub velocity_limit_fraction: f64,
+    /// First shooting node whose q-dot is bounded (1..=N; the nodes before it leave q-dot
+    /// free). Default 2, the relative degree of q-dot with respect to the jerk input
+    /// (u -> tau -> q-ddot -> q-dot). Why: q-dot_1 is the measured q-dot_0 + dt q-ddot_0 plus
+    /// only dt^2/2 M-tilde^-1 u_0, so a bound active at node 1 fixes u_0 by that one row,
+    /// an output-deadbeat law that cancels the sampled double integrator's zero at z = -1:
+    /// with q-dot held at its bound at nodes 1, 2, ... q-ddot must flip sign every step
+    /// (q-ddot_{k+1} = -q-ddot_k), and tau-dot and Lambda chatter with period 2 dt (seen on
+    /// the lemniscate: tau-dot_4 alternating +25 / -55 N m/s). From node 2 on, u_0 and u_1
+    /// both act and the plan can reach the bound with zero q-ddot. The price: node 1 can
+    /// pass the bound, hence the effort weight and the `velocity_limit_fraction` back-off.
+    pub velocity_bound_first_stage: usize,
 }
 
 impl Default for ControllerSettings {
@@ -115,7 +135,8 @@ impl Default for ControllerSettings {
             contact_rates: ContactRates::Derived,
             compensate_damping: true,
             torque_rate_time: 0.05,
-            velocity_limit_fraction: 1.0,
+            velocity_limit_fraction: 0.995,
+            velocity_bound_first_stage: 2,
         }
     }
 }
@@ -190,6 +211,13 @@ impl ControllerSettings {
                 reason: "must be in (0, 1]",
             });
         }
+        if !(1..=self.horizon).contains(&self.velocity_bound_first_stage) {
+            return Err(SettingsError {
+                name: "velocity_bound_first_stage",
+                value: self.velocity_bound_first_stage as f64,
+                reason: "must be in 1..=horizon",
+            });
+        }
         Ok(())
     }
 }
@@ -231,5 +259,13 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(bad.validate().unwrap_err().name, "lambda_margin");
+        let bad = ControllerSettings {
+            velocity_bound_first_stage: 11,
+            ..Default::default()
+        };
+        assert_eq!(
+            bad.validate().unwrap_err().name,
+            "velocity_bound_first_stage"
+        );
     }
 }

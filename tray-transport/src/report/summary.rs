@@ -65,6 +65,14 @@ pub struct Summary {
     pub lambda_min: f64,
     /// Share of steps (0..1) with at least one joint at its velocity bound.
     pub velocity_bound_active_share: f64,
+    /// Total variation of Lambda per second over the run \[N/s\]: the sum over consecutive
+    /// rows of the l1 norm of the Lambda step (all components), divided by the time they
+    /// span. A smooth Lambda moves by its net change; chattering adds twice its amplitude
+    /// per period.
+    pub lambda_variation_rate: f64,
+    /// The same over the steps that start with a velocity bound active \[N/s\] (0 when no
+    /// bound is ever active): the chattering of Lambda while the q-dot bounds bind.
+    pub lambda_variation_rate_bound_active: f64,
     /// Number of slip episodes: maximal runs of consecutive steps with slip_margin < 0.
     pub slip_events: usize,
     /// Number of steps with slip_margin < 0.
@@ -122,6 +130,25 @@ impl Summary {
         let share =
             |pred: &dyn Fn(&LogRow) -> bool| rows.iter().filter(|r| pred(r)).count() as f64 / n;
 
+        // Total variation of Lambda, all steps and the steps starting at an active bound.
+        let (mut tv, mut tv_span, mut tv_b, mut tv_b_span) = (0.0, 0.0, 0.0, 0.0);
+        for w in rows.windows(2) {
+            let step: f64 = w[0]
+                .lambda
+                .iter()
+                .zip(&w[1].lambda)
+                .map(|(a, b)| (b - a).abs())
+                .sum();
+            let span = w[1].time - w[0].time;
+            tv += step;
+            tv_span += span;
+            if bound_active(&w[0]) {
+                tv_b += step;
+                tv_b_span += span;
+            }
+        }
+        let rate = |v: f64, span: f64| if span > 0.0 { v / span } else { 0.0 };
+
         let mut times: Vec<f64> = rows.iter().map(|r| r.solve_time_us).collect();
         times.sort_by(f64::total_cmp);
         let mean = times.iter().sum::<f64>() / n;
@@ -137,6 +164,8 @@ impl Summary {
             e_o_max_deg: max(|r| r.e_o).to_degrees(),
             lambda_min: min(LogRow::lambda_min),
             velocity_bound_active_share: share(&bound_active),
+            lambda_variation_rate: rate(tv, tv_span),
+            lambda_variation_rate_bound_active: rate(tv_b, tv_b_span),
             slip_events,
             slip_steps,
             slip_margin_min: min(|r| r.slip_margin),
@@ -182,7 +211,13 @@ mod tests {
                 // e_p alternates 3 mm and 4 mm: RMS sqrt(12.5) mm, max 4 mm.
                 r.e_p = if k % 2 == 0 { 3e-3 } else { 4e-3 };
                 r.e_o = if k == 50 { 2f64.to_radians() } else { 0.0 };
-                r.lambda = vec![0.5, 0.2, 0.3, if k == 7 { -0.01 } else { 0.1 }];
+                // Lambda_0 chatters by 0.01 N while the bound is active (steps 10..30).
+                let chatter = if (10..30).contains(&k) && k % 2 == 1 {
+                    0.01
+                } else {
+                    0.0
+                };
+                r.lambda = vec![0.5 + chatter, 0.2, 0.3, if k == 7 { -0.01 } else { 0.1 }];
                 // Joint 3 at 99.5 % of its 1.5 rad/s bound in steps 10..30 (20 steps).
                 r.q_dot[3] = if (10..30).contains(&k) { -1.4925 } else { 0.3 };
                 // Two slip episodes: steps 40..43 and 60.
@@ -212,6 +247,10 @@ mod tests {
         assert!((s.e_o_max_deg - 2.0).abs() < 1e-9);
         assert_eq!(s.lambda_min, -0.01);
         assert!((s.velocity_bound_active_share - 0.2).abs() < 1e-12);
+        // 0.22 N (the dip at step 7) + 20 chattering steps of 0.01 N over 0.792 s; the
+        // 20 steps starting at an active bound move 0.2 N in 0.16 s.
+        assert!((s.lambda_variation_rate - 0.42 / 0.792).abs() < 1e-9);
+        assert!((s.lambda_variation_rate_bound_active - 1.25).abs() < 1e-9);
         assert_eq!((s.slip_events, s.slip_steps), (2, 4));
         assert_eq!(s.slip_margin_min, -0.2);
         assert!((s.object_displacement_mm - 1.5).abs() < 1e-12);

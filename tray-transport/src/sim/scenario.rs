@@ -1,16 +1,27 @@
 //! The paper's two trajectories placed in the iiwa's workspace, and CSV paths.
 //!
-//! Both start (and end) at the object's pose in the start configuration
-//! ([`crate::ik::level_start_configuration`]: (0.560, 0, 0.907) m, identity orientation):
+//! Each starts (and ends) at the object's pose in its start configuration
+//! ([`start_configuration`], identity orientation, tray level):
 //!
-//! - rectangle (Fig. 4): the trajectory module's default 0.3 m x 0.2 m, 4.5 s, 0.2 s
-//!   acceleration time, blended via points; first side along +y (yaw = pi/2), then towards
-//!   the base (-x), so the whole path stays inside the arm's reach;
-//! - lemniscate (Fig. 5): a 0.66 m x 0.33 m figure-eight ([`LEMNISCATE_WIDTH`]), 5.5 s, in
+//! - rectangle (Fig. 4): from [`crate::ik::START_CONFIGURATION`], object at
+//!   (0.695, 0, 0.933) m with the arm reaching forward nearly stretched; the trajectory
+//!   module's 4.5 s, 0.2 s acceleration time, blended via points on a
+//!   [`RECTANGLE_SIDE_A`] x [`RECTANGLE_SIDE_B`] rectangle: first 0.2 m along +y
+//!   (yaw = pi/2), then 0.3 m towards the base (-x), back along -y and out along +x.
+//!   Pulling the tray 0.3 m towards the base at the cruise speed of 0.233 m/s asks joint 4
+//!   (the elbow) for about 1.3 times its 1.31 rad/s limit, so its velocity bound binds for
+//!   part of both radial sides (about 9 % of the run), as in the paper's Fig. 4. Chosen
+//!   from an IK scan of start poses (shoulder lean 0.2-1.0 rad, elbow -0.6 to -1.7 rad)
+//!   and the eight ways to lay the rectangle from its start corner: from the lemniscate's
+//!   start the rectangle peaks at 64 % of joint 4's limit in the reference (72 % in closed
+//!   loop) and cannot bind; the placements that bind all pull the nearly stretched arm in;
+//! - lemniscate (Fig. 5): from [`crate::ik::LEMNISCATE_START_CONFIGURATION`], object at
+//!   (0.560, 0, 0.907) m; a 0.66 m x 0.33 m figure-eight ([`LEMNISCATE_WIDTH`]), 5.5 s, in
 //!   the vertical y-z plane facing the robot (plane normal x), centred at the start pose;
 //! - a CSV of timed waypoints (absolute world positions, see
-//!   [`crate::trajectory::WaypointTrajectory`]); its first waypoint should be the start pose
-//!   above (the orientation defaults to the identity, which is the start orientation).
+//!   [`crate::trajectory::WaypointTrajectory`]) from [`crate::ik::START_CONFIGURATION`];
+//!   its first waypoint should be that start pose (the orientation defaults to the
+//!   identity, which is the start orientation).
 //!
 //! Any of them is time-scaled by a speed factor.
 
@@ -18,6 +29,10 @@ use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Point3, Vector3};
 
+use crate::controller::system::{JointVector, TraySystem};
+use crate::ik::{
+    level_configuration, level_start_configuration, IkError, LEMNISCATE_START_CONFIGURATION,
+};
 use crate::trajectory::{
     DesiredTrajectory, Lemniscate, LemniscateParams, Rectangle, RectangleParams, TimeScaled,
     TrajectoryError, WaypointTrajectory,
@@ -29,6 +44,13 @@ pub const LEMNISCATE_WIDTH: f64 = 0.66;
 
 /// Height of the lemniscate (m), 0.3 m scaled by 1.1 as the width.
 pub const LEMNISCATE_HEIGHT: f64 = 0.33;
+
+/// First side of the rectangle (m), run along +y from the start corner.
+pub const RECTANGLE_SIDE_A: f64 = 0.2;
+
+/// Second side of the rectangle (m), run towards the base (-x): the side along which the
+/// elbow's velocity bound binds.
+pub const RECTANGLE_SIDE_B: f64 = 0.3;
 
 /// Which desired trajectory.
 #[derive(Debug, Clone, PartialEq)]
@@ -55,7 +77,22 @@ impl TrajectoryKind {
     }
 }
 
-/// The trajectory of `kind` starting at the object pose `start`, played at `speed`.
+/// The tray-level start configuration of `kind` (see the module docs).
+pub fn start_configuration(
+    system: &TraySystem,
+    kind: &TrajectoryKind,
+) -> Result<JointVector, IkError> {
+    match kind {
+        TrajectoryKind::Lemniscate => level_configuration(
+            system,
+            &JointVector::from_column_slice(&LEMNISCATE_START_CONFIGURATION),
+        ),
+        TrajectoryKind::Rectangle | TrajectoryKind::Csv(_) => level_start_configuration(system),
+    }
+}
+
+/// The trajectory of `kind` starting at the object pose `start` (the object's pose in
+/// [`start_configuration`]), played at `speed`.
 pub fn desired_trajectory(
     kind: &TrajectoryKind,
     start: &Isometry3<f64>,
@@ -66,6 +103,8 @@ pub fn desired_trajectory(
             DesiredTrajectory::Rectangle(Rectangle::new(RectangleParams {
                 start: *start,
                 yaw: std::f64::consts::FRAC_PI_2,
+                side_a: RECTANGLE_SIDE_A,
+                side_b: RECTANGLE_SIDE_B,
                 ..RectangleParams::default()
             })?)
         }

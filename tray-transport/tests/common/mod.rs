@@ -5,10 +5,11 @@
 
 use ocp_runtime::qp::RiccatiIpm;
 use tray_transport::controller::{ControllerSettings, JointVector, TraySystem};
-use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
 use tray_transport::report::LogRow;
-use tray_transport::sim::{desired_trajectory, run, RunResult, SimulationSettings, TrajectoryKind};
+use tray_transport::sim::{
+    desired_trajectory, run, start_configuration, RunResult, SimulationSettings, TrajectoryKind,
+};
 
 /// The speed factor at which the baseline (no Lambda >= 0) makes the object slide on the
 /// rectangle while the non-sliding MPC keeps it in place (found with the CLI: at 1.0 the
@@ -23,7 +24,7 @@ pub fn simulate(
     sim: SimulationSettings,
 ) -> (TraySystem, RunResult) {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
-    let q0 = level_start_configuration(&system).unwrap();
+    let q0 = start_configuration(&system, &kind).unwrap();
     let mut ws = system.workspace();
     let start = system.object_pose(&mut ws, &q0);
     let trajectory = desired_trajectory(&kind, &start, speed).unwrap();
