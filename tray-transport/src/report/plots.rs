@@ -390,13 +390,54 @@ impl Figure for TrackingFigure<'_> {
             }
         }
         bot.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(emptiest_corner(rows, &t_range, y))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
             .label_font((FONT, LEGEND_SIZE))
             .draw()?;
         Ok(())
     }
+}
+
+/// The corner of the q-dot panel (time range `t`, y in `-y..y`) with the fewest joint
+/// velocity samples under the legend's box (the outer quarter of the time axis, the
+/// outer 90 % of a half of the y axis), so the legend does not hide a joint at its bound.
+/// Ties keep the first of upper right, lower right, upper left, lower left.
+fn emptiest_corner(rows: &[LogRow], t: &std::ops::Range<f64>, y: f64) -> SeriesLabelPosition {
+    let span = (t.end - t.start).max(f64::MIN_POSITIVE);
+    let count = |right: bool, upper: bool| {
+        rows.iter()
+            .filter(|r| {
+                let f = (r.time - t.start) / span;
+                if right {
+                    f > 0.75
+                } else {
+                    f < 0.25
+                }
+            })
+            .map(|r| {
+                r.q_dot
+                    .iter()
+                    .filter(|&&v| if upper { v > 0.1 * y } else { v < -0.1 * y })
+                    .count()
+            })
+            .sum::<usize>()
+    };
+    [
+        (SeriesLabelPosition::UpperRight, count(true, true)),
+        (SeriesLabelPosition::LowerRight, count(true, false)),
+        (SeriesLabelPosition::UpperLeft, count(false, true)),
+        (SeriesLabelPosition::LowerLeft, count(false, false)),
+    ]
+    .into_iter()
+    .fold(
+        None,
+        |best: Option<(SeriesLabelPosition, usize)>, c| match best {
+            Some(b) if b.1 <= c.1 => Some(b),
+            _ => Some(c),
+        },
+    )
+    .map_or(SeriesLabelPosition::UpperRight, |b| b.0)
 }
 
 struct PathFigure<'a> {
@@ -528,5 +569,42 @@ impl Figure for PathFigure<'_> {
                 .draw()?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A joint at its upper bound late in the run pushes the legend to the lower right;
+    /// with the lower right busy too it moves left.
+    #[test]
+    fn legend_avoids_the_data() {
+        let rows = |late: f64, late_2: f64| -> Vec<LogRow> {
+            (0..100)
+                .map(|k| {
+                    let mut r = LogRow::zeros(4);
+                    r.time = 0.01 * k as f64;
+                    if k > 80 {
+                        r.q_dot[3] = late;
+                        r.q_dot[1] = late_2;
+                    }
+                    r
+                })
+                .collect()
+        };
+        let t = 0.0..0.99;
+        assert!(matches!(
+            emptiest_corner(&rows(0.0, 0.0), &t, 2.0),
+            SeriesLabelPosition::UpperRight
+        ));
+        assert!(matches!(
+            emptiest_corner(&rows(1.3, 0.0), &t, 2.0),
+            SeriesLabelPosition::LowerRight
+        ));
+        assert!(matches!(
+            emptiest_corner(&rows(1.3, -1.0), &t, 2.0),
+            SeriesLabelPosition::UpperLeft
+        ));
     }
 }
