@@ -343,24 +343,22 @@ fn directions(ws: &mut Workspace) {
 /// Largest `alpha` keeping `t, lam, sig, nu` nonnegative along the direction (infinite
 /// when no component decreases).
 fn max_step(ws: &Workspace) -> f64 {
+    // Inactive sides hold t = 1, lam = 0 and a zero direction (`side_directions`), so
+    // they never limit the step: no branch on `active`, and the loops vectorise.
+    fn limit(x: &[f64], dx: &[f64]) -> f64 {
+        x.iter()
+            .zip(dx)
+            .map(|(&x, &d)| if d < 0.0 { -x / d } else { f64::INFINITY })
+            .fold(f64::INFINITY, f64::min)
+    }
     let mut alpha = f64::INFINITY;
-    let mut limit = |x: f64, dx: f64| {
-        if dx < 0.0 {
-            alpha = alpha.min(-x / dx);
-        }
-    };
     for st in &ws.stages {
         for side in [&st.lo, &st.up] {
-            for i in 0..st.nc {
-                if side.active[i] {
-                    limit(side.t[i], side.dt[i]);
-                    limit(side.lam[i], side.dlam[i]);
-                }
-            }
-            for j in 0..st.ns() {
-                limit(side.sig[j], side.dsig[j]);
-                limit(side.nu[j], side.dnu[j]);
-            }
+            alpha = alpha
+                .min(limit(&side.t, &side.dt))
+                .min(limit(&side.lam, &side.dlam))
+                .min(limit(&side.sig, &side.dsig))
+                .min(limit(&side.nu, &side.dnu));
         }
     }
     alpha
@@ -371,17 +369,19 @@ fn mu_after(ws: &Workspace, alpha: f64) -> f64 {
     if ws.n_pairs == 0 {
         return 0.0;
     }
+    // Inactive sides contribute (1 + 0)(0 + 0) = 0 (see `max_step`).
+    fn products(x: &[f64], dx: &[f64], y: &[f64], dy: &[f64], alpha: f64) -> f64 {
+        x.iter()
+            .zip(dx)
+            .zip(y.iter().zip(dy))
+            .map(|((&x, &dx), (&y, &dy))| (x + alpha * dx) * (y + alpha * dy))
+            .sum()
+    }
     let mut s = 0.0;
     for st in &ws.stages {
         for side in [&st.lo, &st.up] {
-            for i in 0..st.nc {
-                if side.active[i] {
-                    s += (side.t[i] + alpha * side.dt[i]) * (side.lam[i] + alpha * side.dlam[i]);
-                }
-            }
-            for j in 0..st.ns() {
-                s += (side.sig[j] + alpha * side.dsig[j]) * (side.nu[j] + alpha * side.dnu[j]);
-            }
+            s += products(&side.t, &side.dt, &side.lam, &side.dlam, alpha);
+            s += products(&side.sig, &side.dsig, &side.nu, &side.dnu, alpha);
         }
     }
     s / ws.n_pairs as f64
@@ -431,19 +431,12 @@ fn take_step(ws: &mut Workspace, alpha: f64) {
                 st.pi[j] += alpha * st.dpi[j];
             }
         }
-        let nc = st.nc;
-        let ns = st.ns();
+        // Inactive sides have a zero direction (see `max_step`).
         for side in [&mut st.lo, &mut st.up] {
-            for i in 0..nc {
-                if side.active[i] {
-                    side.t[i] += alpha * side.dt[i];
-                    side.lam[i] += alpha * side.dlam[i];
-                }
-            }
-            for j in 0..ns {
-                side.sig[j] += alpha * side.dsig[j];
-                side.nu[j] += alpha * side.dnu[j];
-            }
+            axpy(alpha, &side.dt, &mut side.t);
+            axpy(alpha, &side.dlam, &mut side.lam);
+            axpy(alpha, &side.dsig, &mut side.sig);
+            axpy(alpha, &side.dnu, &mut side.nu);
         }
     }
 }
