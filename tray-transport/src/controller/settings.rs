@@ -224,12 +224,18 @@ impl ControllerSettings {
 
 /// Riccati interior-point settings for the tray MPC's real-time iterations.
 ///
-/// The defaults, except that a warm start is kept when its dynamics defect is no worse
-/// than a cold start's (`warm_start_defect_ratio = 1`): each RTI step hands the QP a zero
-/// primal step with the shifted multipliers and slacks, whose defect equals the cold
-/// start's after the jump of x0; the default ratio 0.5 would start every step cold and
-/// cost about 50 % more iterations on the paper's trajectories (17.1 vs 11.5 on the
-/// rectangle).
+/// The defaults, except for the warm start:
+/// - it is kept when its dynamics defect is no worse than a cold start's
+///   (`warm_start_defect_ratio = 1`): each RTI step hands the QP a zero primal step with
+///   the shifted multipliers and slacks, whose defect equals the cold start's after the
+///   jump of x0; the default ratio 0.5 would start every step cold (17.1 instead of 11.5
+///   iterations a step on the rectangle, measured with the old mu_warm);
+/// - it is pushed into the interior only to `mu_warm = 1e-8` (default 1e-4): the shifted
+///   multipliers and slacks of the previous solution are already near the central path
+///   of the new QP, and lifting every product to 1e-4 undid most of that. On the
+///   rectangle reference 4.1 instead of 8.6 QP iterations a step (5.5 in closed loop),
+///   the same tracking; below 1e-8 the mean drops further but the worst steps grow
+///   (max 23 at 1e-10, 25 at 1e-12, against 19).
 pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
     ocp_runtime::qp::IpmSettings {
         warm_start_defect_ratio: 1.0,
