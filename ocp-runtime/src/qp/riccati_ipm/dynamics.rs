@@ -154,8 +154,11 @@ impl StageDynamics {
             while e < nd && self.dense_idx[e] == self.dense_idx[e - 1] + 1 {
                 e += 1;
             }
+            // Rows d..e of the stored transpose times x: column-oriented (axpy) passes,
+            // no horizontal sums.
             let j = self.dense_idx[d];
-            dense::gemv_t_add(isa, n, e - d, &self.dense[d * n..], n, x, &mut y[j..]);
+            let ldt = self.ncols;
+            dense::gemv_add(isa, e - d, n, &self.dense_t[d..], ldt, x, &mut y[j..]);
             d = e;
         }
         for (&j, &r) in self.unit_idx.iter().zip(&self.unit_row) {
