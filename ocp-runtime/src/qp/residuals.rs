@@ -176,12 +176,13 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &QpSolution) -> KktResiduals {
 /// other entry is finite): the allocation-free form of [`OcpQp::first_bad_entry`], for
 /// the solve path.
 pub fn data_is_usable(qp: &OcpQp) -> bool {
-    // Branch-free folds (vectorised): `e * 0` is 0 for finite `e` and NaN otherwise.
+    // Branch-free integer folds (associative, so they vectorise; a floating-point sum is
+    // a serial chain): `e - e` is +0.0, all bits zero, for finite `e` and NaN otherwise.
     fn finite(s: &[f64]) -> bool {
-        s.iter().fold(0.0, |a, &e| a + e * 0.0) == 0.0
+        s.iter().fold(0u64, |a, &e| a | (e - e).to_bits()) == 0
     }
     fn no_nan(s: &[f64]) -> bool {
-        !s.iter().fold(false, |a, &e| a | e.is_nan())
+        s.iter().fold(0u64, |a, &e| a | u64::from(e.is_nan())) == 0
     }
     fn vecs_ok(v: &[nalgebra::DVector<f64>], allow_inf: bool) -> bool {
         v.iter().all(|x| {

@@ -176,10 +176,9 @@ impl SqpWorkspace {
     /// only at its structural non-zeros `nz`, `W` (`ny x ny`, row-major, symmetric) and
     /// `r` in `res`. Returns `1/2 r' W r`. Cost `O(nnz (ny + nv) + ny^2)`, no allocation.
     pub fn gauss_newton(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
-        let diagonal = w[..ny * ny]
-            .iter()
-            .enumerate()
-            .all(|(e, &v)| v == 0.0 || e % (ny + 1) == 0);
+        let diagonal = w[..ny * ny].chunks_exact(ny).enumerate().all(|(i, row)| {
+            row[..i].iter().all(|&v| v == 0.0) && row[i + 1..].iter().all(|&v| v == 0.0)
+        });
         if diagonal {
             return self.gauss_newton_diagonal(ny, nv, w, terminal);
         }

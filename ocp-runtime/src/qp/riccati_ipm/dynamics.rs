@@ -89,14 +89,13 @@ impl StageDynamics {
             } else {
                 &a.as_slice()[(j - nu) * n..(j - nu + 1) * n]
             };
-            let mut nnz = 0;
-            let mut last = 0;
-            for (i, &v) in col.iter().enumerate() {
-                if v != 0.0 {
-                    nnz += 1;
-                    last = i;
-                }
-            }
+            // Branch-free count (vectorises); the position only matters for one non-zero.
+            let nnz: usize = col.iter().map(|&v| usize::from(v != 0.0)).sum();
+            let last = if nnz == 1 {
+                col.iter().position(|&v| v != 0.0).unwrap_or(0)
+            } else {
+                0
+            };
             self.class[j] = if nnz == 0 {
                 Column::Zero
             } else if nnz == 1 && col[last] == 1.0 {
