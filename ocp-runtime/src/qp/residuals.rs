@@ -177,9 +177,10 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &QpSolution) -> KktResiduals {
 /// the solve path.
 pub fn data_is_usable(qp: &OcpQp) -> bool {
     // Branch-free integer folds (associative, so they vectorise; a floating-point sum is
-    // a serial chain): `e - e` is +0.0, all bits zero, for finite `e` and NaN otherwise.
+    // a serial chain): `e * 0` is +-0.0 for finite `e` and NaN otherwise, so its bits
+    // without the sign are zero exactly when `e` is finite.
     fn finite(s: &[f64]) -> bool {
-        s.iter().fold(0u64, |a, &e| a | (e - e).to_bits()) == 0
+        s.iter().fold(0u64, |a, &e| a | ((e * 0.0).to_bits() << 1)) == 0
     }
     fn no_nan(s: &[f64]) -> bool {
         s.iter().fold(0u64, |a, &e| a | u64::from(e.is_nan())) == 0
