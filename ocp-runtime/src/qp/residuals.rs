@@ -219,3 +219,30 @@ pub fn data_is_usable(qp: &OcpQp) -> bool {
         && vecs_ok(&qp.zl2, false)
         && vecs_ok(&qp.zu2, false)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::QpDims;
+
+    /// Negative and zero entries pass, infinite bounds pass, a NaN anywhere or an infinite
+    /// non-bound entry fails.
+    #[test]
+    fn data_is_usable_separates_bounds_from_data() {
+        let mut qp = OcpQp::new(QpDims::new(2, 3, 1)).unwrap();
+        qp.a[1][(2, 0)] = -5.0;
+        qp.q_grad[0][1] = -0.0;
+        qp.lbx[1][0] = f64::NEG_INFINITY;
+        qp.ubu[0][0] = f64::INFINITY;
+        assert!(data_is_usable(&qp));
+        let mut bad = qp.clone();
+        bad.b[0][(1, 0)] = f64::NEG_INFINITY;
+        assert!(!data_is_usable(&bad));
+        let mut bad = qp.clone();
+        bad.q_hess[2][(0, 0)] = f64::NAN;
+        assert!(!data_is_usable(&bad));
+        let mut bad = qp.clone();
+        bad.ubx[2][1] = f64::NAN;
+        assert!(!data_is_usable(&bad));
+    }
+}
