@@ -51,6 +51,36 @@ fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
+/// The two compiled variants of a matrix-vector kernel `body::<FMA>(m, n, a, lda, x, y)`
+/// and its run-time dispatch `name(isa, m, n, a, lda, x, y)`.
+macro_rules! dispatch {
+    ($(#[$doc:meta])* $name:ident, $avx2:ident, $body:ident) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,fma")]
+        fn $avx2(m: usize, n: usize, a: &[f64], lda: usize, x: &[f64], y: &mut [f64]) {
+            $body::<true>(m, n, a, lda, x, y);
+        }
+
+        $(#[$doc])*
+        pub(crate) fn $name(
+            isa: Isa,
+            m: usize,
+            n: usize,
+            a: &[f64],
+            lda: usize,
+            x: &[f64],
+            y: &mut [f64],
+        ) {
+            match isa {
+                Isa::Base => $body::<false>(m, n, a, lda, x, y),
+                // SAFETY: `Isa::Avx2Fma` is only returned by `isa()` when the CPU has both.
+                #[cfg(target_arch = "x86_64")]
+                Isa::Avx2Fma => unsafe { $avx2(m, n, a, lda, x, y) },
+            }
+        }
+    };
+}
+
 /// One `R x C` tile of `A B` at rows `i..i + R`, inner dimension `k`, with the `C` columns
 /// of `B` given as slices of length `k`.
 #[inline(always)]
@@ -299,28 +329,9 @@ fn gemv_body<const FMA: bool>(m: usize, n: usize, a: &[f64], lda: usize, x: &[f6
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn gemv_avx2(m: usize, n: usize, a: &[f64], lda: usize, x: &[f64], y: &mut [f64]) {
-    gemv_body::<true>(m, n, a, lda, x, y);
-}
-
-/// `y += A x`, `A` m x n (leading dimension `lda`).
-pub(crate) fn gemv_add(
-    isa: Isa,
-    m: usize,
-    n: usize,
-    a: &[f64],
-    lda: usize,
-    x: &[f64],
-    y: &mut [f64],
-) {
-    match isa {
-        Isa::Base => gemv_body::<false>(m, n, a, lda, x, y),
-        // SAFETY: `Isa::Avx2Fma` is only returned by `isa()` when the CPU has both.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2Fma => unsafe { gemv_avx2(m, n, a, lda, x, y) },
-    }
+dispatch! {
+    /// `y += A x`, `A` m x n (leading dimension `lda`).
+    gemv_add, gemv_avx2, gemv_body
 }
 
 #[inline(always)]
@@ -352,41 +363,16 @@ fn gemv_t_body<const FMA: bool>(
     }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn gemv_t_avx2(m: usize, n: usize, a: &[f64], lda: usize, x: &[f64], y: &mut [f64]) {
-    gemv_t_body::<true>(m, n, a, lda, x, y);
-}
-
-/// `y += A' x`, `A` m x n (leading dimension `lda`), `x` of length m, `y` of length n.
-pub(crate) fn gemv_t_add(
-    isa: Isa,
-    m: usize,
-    n: usize,
-    a: &[f64],
-    lda: usize,
-    x: &[f64],
-    y: &mut [f64],
-) {
-    match isa {
-        Isa::Base => gemv_t_body::<false>(m, n, a, lda, x, y),
-        // SAFETY: `Isa::Avx2Fma` is only returned by `isa()` when the CPU has both.
-        #[cfg(target_arch = "x86_64")]
-        Isa::Avx2Fma => unsafe { gemv_t_avx2(m, n, a, lda, x, y) },
-    }
+dispatch! {
+    /// `y += A' x`, `A` m x n (leading dimension `lda`), `x` of length m, `y` of length n.
+    gemv_t_add, gemv_t_avx2, gemv_t_body
 }
 
 #[cfg(test)]
 mod tests {
+    use super::super::test_util::lcg;
     use super::*;
     use nalgebra::DMatrix;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
 
     fn random(r: usize, c: usize, seed: &mut u64) -> DMatrix<f64> {
         DMatrix::from_fn(r, c, |_, _| lcg(seed))

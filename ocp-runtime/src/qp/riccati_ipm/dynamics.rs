@@ -236,14 +236,8 @@ impl StageDynamics {
 
 #[cfg(test)]
 mod tests {
+    use super::super::test_util::lcg;
     use super::*;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
 
     /// A tray-like `[B A]`: dense, unit (in and out of order), zero and one-entry
     /// non-unit columns; every product against the dense matrix.

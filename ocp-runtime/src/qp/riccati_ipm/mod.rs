@@ -43,6 +43,8 @@ mod refinement;
 mod residuals;
 mod riccati;
 pub mod settings;
+#[cfg(test)]
+mod test_util;
 mod workspace;
 
 pub use settings::{IpmSettings, IpmSettingsError};

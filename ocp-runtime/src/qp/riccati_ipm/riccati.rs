@@ -139,17 +139,10 @@ pub(crate) fn solve(ws: &mut Workspace, same_r_pi: bool) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::test_util::lcg;
     use super::*;
     use crate::qp::QpDims;
     use nalgebra::{DMatrix, DVector};
-
-    /// Deterministic pseudo-random numbers in [-1, 1).
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
 
     /// The Riccati factorisation and solve give the same direction and multipliers as
     /// a dense solve of the KKT system of the equality-constrained LQ problem.
