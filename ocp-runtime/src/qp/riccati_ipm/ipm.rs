@@ -164,23 +164,18 @@ pub(crate) fn dynamics_defect(ws: &mut Workspace, cold: bool) -> f64 {
     defect
 }
 
-/// Condensed Hessian terms of one side (sets `d_eff` and the soft `w`).
-fn side_weights(side: &mut SideWs, soft_of_row: &[usize], z2: &[f64]) {
-    for i in 0..side.active.len() {
-        let js = soft_of_row[i];
-        let d = if side.active[i] {
-            side.lam[i] / side.t[i]
-        } else {
-            0.0
-        };
-        if js == HARD {
-            side.d_eff[i] = d;
-        } else {
-            let rest = z2[js] + side.nu[js] / side.sig[js];
-            let w = d + rest;
-            side.w[js] = w;
-            side.d_eff[i] = if d == 0.0 { 0.0 } else { d * rest / w };
-        }
+/// Condensed Hessian terms of one side (sets `d_eff` and the soft `w`): `lam / t` per row
+/// (0 on inactive sides, which hold `lam = 0`, `t = 1`), then the soft rows' correction.
+fn side_weights(side: &mut SideWs, soft_rows: &[usize], z2: &[f64]) {
+    for ((d, &lam), &t) in side.d_eff.iter_mut().zip(&side.lam).zip(&side.t) {
+        *d = lam / t;
+    }
+    for (j, &i) in soft_rows.iter().enumerate() {
+        let d = side.d_eff[i];
+        let rest = z2[j] + side.nu[j] / side.sig[j];
+        let w = d + rest;
+        side.w[j] = w;
+        side.d_eff[i] = if d == 0.0 { 0.0 } else { d * rest / w };
     }
 }
 
@@ -188,8 +183,8 @@ fn side_weights(side: &mut SideWs, soft_of_row: &[usize], z2: &[f64]) {
 /// primal regularisation, 0 unless a factorisation failed).
 fn assemble_hessians(ws: &mut Workspace, reg: f64) {
     for st in ws.stages.iter_mut() {
-        side_weights(&mut st.lo, &st.soft_of_row, &st.zl2);
-        side_weights(&mut st.up, &st.soft_of_row, &st.zu2);
+        side_weights(&mut st.lo, &st.soft_rows, &st.zl2);
+        side_weights(&mut st.up, &st.soft_rows, &st.zu2);
         let nv = st.nv;
         // The factorisation reads and writes only the lower triangle.
         for j in 0..nv {
@@ -255,34 +250,27 @@ fn add_rank4_lower(dc: &[f64], nv: usize, rows: &[usize; 4], w: &[f64; 4], h: &m
     }
 }
 
-/// The condensed right-hand-side term of one side (sets `gam` and the soft `rho`).
-fn side_rhs(side: &mut SideWs, soft_of_row: &[usize]) {
-    for i in 0..side.active.len() {
-        let js = soft_of_row[i];
-        let (base, d) = if side.active[i] {
-            let t = side.t[i];
-            (
-                (side.r_m[i] + side.lam[i] * side.r_c[i]) / t,
-                side.lam[i] / t,
-            )
-        } else {
-            (0.0, 0.0)
-        };
-        if js == HARD {
-            side.gam[i] = base;
-        } else {
-            let rho = -side.r_s[js] - base - side.r_mn[js] / side.sig[js];
-            side.rho[js] = rho;
-            side.gam[i] = base + d * rho / side.w[js];
-        }
+/// The condensed right-hand-side term of one side (sets `gam` and the soft `rho`):
+/// `(r_m + lam r_c) / t` per row (0 on inactive sides, where all three are 0 and `t = 1`),
+/// then the soft rows' correction.
+fn side_rhs(side: &mut SideWs, soft_rows: &[usize]) {
+    for i in 0..side.gam.len() {
+        side.gam[i] = (side.r_m[i] + side.lam[i] * side.r_c[i]) / side.t[i];
+    }
+    for (j, &i) in soft_rows.iter().enumerate() {
+        let base = side.gam[i];
+        let d = side.lam[i] / side.t[i];
+        let rho = -side.r_s[j] - base - side.r_mn[j] / side.sig[j];
+        side.rho[j] = rho;
+        side.gam[i] = base + d * rho / side.w[j];
     }
 }
 
 /// Builds `g~_k = r_z + sum a gamma` in every stage.
 fn assemble_rhs(ws: &mut Workspace) {
     for st in ws.stages.iter_mut() {
-        side_rhs(&mut st.lo, &st.soft_of_row);
-        side_rhs(&mut st.up, &st.soft_of_row);
+        side_rhs(&mut st.lo, &st.soft_rows);
+        side_rhs(&mut st.up, &st.soft_rows);
         let nv = st.nv;
         st.g.copy_from_slice(&st.r_z);
         for i in 0..st.nc {
@@ -301,32 +289,24 @@ fn assemble_rhs(ws: &mut Workspace) {
 }
 
 /// Recovers the slack and multiplier directions of one side; `adv` is `a'dv` per row
-/// (`drow` for the lower side, `-drow` for the upper, passed as `sign`).
-fn side_directions(side: &mut SideWs, soft_of_row: &[usize], drow: &[f64], sign: f64) {
-    for i in 0..side.active.len() {
-        let js = soft_of_row[i];
+/// (`drow` for the lower side, `-drow` for the upper, passed as `sign`). First every row
+/// as hard (masked to zero on inactive sides), then the soft rows add their slack's
+/// direction.
+fn side_directions(side: &mut SideWs, soft_rows: &[usize], drow: &[f64], sign: f64) {
+    for i in 0..side.dt.len() {
+        let dt = side.mask[i] * (sign * drow[i] + side.r_c[i]);
+        side.dt[i] = dt;
+        side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) / side.t[i];
+    }
+    for (j, &i) in soft_rows.iter().enumerate() {
         let adv = sign * drow[i];
-        let (d, active) = if side.active[i] {
-            (side.lam[i] / side.t[i], true)
-        } else {
-            (0.0, false)
-        };
-        let dsig = if js == HARD {
-            0.0
-        } else {
-            let ds = (side.rho[js] - d * adv) / side.w[js];
-            side.dsig[js] = ds;
-            side.dnu[js] = -(side.r_mn[js] + side.nu[js] * ds) / side.sig[js];
-            ds
-        };
-        if active {
-            let dt = adv + dsig + side.r_c[i];
-            side.dt[i] = dt;
-            side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) / side.t[i];
-        } else {
-            side.dt[i] = 0.0;
-            side.dlam[i] = 0.0;
-        }
+        let d = side.lam[i] / side.t[i];
+        let ds = (side.rho[j] - d * adv) / side.w[j];
+        side.dsig[j] = ds;
+        side.dnu[j] = -(side.r_mn[j] + side.nu[j] * ds) / side.sig[j];
+        let dt = side.dt[i] + side.mask[i] * ds;
+        side.dt[i] = dt;
+        side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) / side.t[i];
     }
 }
 
@@ -335,8 +315,8 @@ fn directions(ws: &mut Workspace) {
         for i in 0..st.nc {
             st.drow[i] = st.row_value(i, &st.dv);
         }
-        side_directions(&mut st.lo, &st.soft_of_row, &st.drow, 1.0);
-        side_directions(&mut st.up, &st.soft_of_row, &st.drow, -1.0);
+        side_directions(&mut st.lo, &st.soft_rows, &st.drow, 1.0);
+        side_directions(&mut st.up, &st.soft_rows, &st.drow, -1.0);
     }
 }
 

@@ -22,6 +22,9 @@ pub(crate) const HARD: usize = usize::MAX;
 pub(crate) struct SideWs {
     /// Whether the side is a constraint (finite bound, not a state bound of stage 0).
     pub(crate) active: Vec<bool>,
+    /// `active` as 1.0 / 0.0, for branch-free loops. An inactive side holds `t = 1`,
+    /// `lam = 0` and zero `dt`, `dlam`, `r_c`, `r_m` throughout a solve.
+    pub(crate) mask: Vec<f64>,
     /// Bound value of the side (`lb` or `ub`).
     pub(crate) bound: Vec<f64>,
     pub(crate) t: Vec<f64>,
@@ -56,6 +59,7 @@ impl SideWs {
         let z = |n: usize| vec![0.0; n];
         Self {
             active: vec![false; nc],
+            mask: z(nc),
             bound: z(nc),
             t: z(nc),
             lam: z(nc),
@@ -258,6 +262,8 @@ impl StageWs {
             let fixed_state = k == 0 && i >= nu && i < nu + nx;
             self.lo.active[i] = lb.is_finite() && !fixed_state;
             self.up.active[i] = ub.is_finite() && !fixed_state;
+            self.lo.mask[i] = f64::from(u8::from(self.lo.active[i]));
+            self.up.mask[i] = f64::from(u8::from(self.up.active[i]));
             self.lo.bound[i] = lb;
             self.up.bound[i] = ub;
         }
