@@ -126,22 +126,18 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
         for i in 0..st.nc {
             st.row[i] = st.row_value(i, &st.v);
         }
-        for i in 0..st.nc {
-            let js = st.soft_of_row[i];
-            let g = st.row[i];
-            for upper in [false, true] {
-                let side = if upper { &mut st.up } else { &mut st.lo };
-                if !side.active[i] {
-                    side.r_c[i] = 0.0;
-                    continue;
-                }
-                let c = if upper {
-                    side.bound[i] - g
-                } else {
-                    g - side.bound[i]
-                };
-                let sig = if js == HARD { 0.0 } else { side.sig[js] };
-                side.r_c[i] = c + sig - side.t[i];
+        // Branch-free over all rows (an inactive side has mask 0, bound_m 0, lam 0,
+        // t = 1), then the soft slacks.
+        for (upper, side) in [(false, &mut st.lo), (true, &mut st.up)] {
+            let sign = if upper { -1.0 } else { 1.0 };
+            for i in 0..st.nc {
+                let c = sign * (st.row[i] - side.bound_m[i]);
+                side.r_c[i] = side.mask[i] * (c - side.t[i]);
+            }
+            for (j, &i) in st.soft_rows.iter().enumerate() {
+                side.r_c[i] += side.mask[i] * side.sig[j];
+            }
+            for i in 0..st.nc {
                 ineq = ineq.max(side.r_c[i].abs());
                 let m = side.lam[i] * side.t[i];
                 comp += m;

@@ -27,6 +27,8 @@ pub(crate) struct SideWs {
     pub(crate) mask: Vec<f64>,
     /// Bound value of the side (`lb` or `ub`).
     pub(crate) bound: Vec<f64>,
+    /// `bound` on active sides, 0 on inactive ones (finite everywhere, for masked loops).
+    pub(crate) bound_m: Vec<f64>,
     pub(crate) t: Vec<f64>,
     pub(crate) lam: Vec<f64>,
     pub(crate) dt: Vec<f64>,
@@ -60,6 +62,7 @@ impl SideWs {
         Self {
             active: vec![false; nc],
             mask: z(nc),
+            bound_m: z(nc),
             bound: z(nc),
             t: z(nc),
             lam: z(nc),
@@ -266,6 +269,8 @@ impl StageWs {
             self.up.mask[i] = f64::from(u8::from(self.up.active[i]));
             self.lo.bound[i] = lb;
             self.up.bound[i] = ub;
+            self.lo.bound_m[i] = if self.lo.active[i] { lb } else { 0.0 };
+            self.up.bound_m[i] = if self.up.active[i] { ub } else { 0.0 };
         }
         for j in 0..self.ns() {
             self.zl2[j] = qp.zl2[k][j];
