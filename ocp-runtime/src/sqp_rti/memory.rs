@@ -147,6 +147,8 @@ impl SqpWorkspace {
             .chain(nz_yu.iter().map(|&(r, c)| (r, nx + c)))
             .collect();
         nz_y.sort_unstable();
+        // A repeated (row, column) would be counted twice in J' W J.
+        nz_y.dedup();
         Self {
             f: vec![0.0; nx],
             jac_fx: vec![0.0; nx * nx],
@@ -166,6 +168,7 @@ impl SqpWorkspace {
             nz_yn: {
                 let mut v = nz_yn.to_vec();
                 v.sort_unstable();
+                v.dedup();
                 v
             },
         }
@@ -176,6 +179,12 @@ impl SqpWorkspace {
     /// only at its structural non-zeros `nz`, `W` (`ny x ny`, row-major, symmetric) and
     /// `r` in `res`. Returns `1/2 r' W r`. Cost `O(nnz (ny + nv) + ny^2)`, no allocation.
     pub fn gauss_newton(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
+        if ny == 0 {
+            // No residual (a model without a terminal cost, say): no cost, no curvature.
+            self.hess[..nv * nv].fill(0.0);
+            self.grad[..nv].fill(0.0);
+            return 0.0;
+        }
         let diagonal = w[..ny * ny].chunks_exact(ny).enumerate().all(|(i, row)| {
             row[..i].iter().all(|&v| v == 0.0) && row[i + 1..].iter().all(|&v| v == 0.0)
         });
@@ -301,5 +310,20 @@ mod tests {
         for (e, (a, b)) in grad_d.iter().zip(&ws.grad[..3]).enumerate() {
             assert!((a - b).abs() < 1e-14, "grad {e}");
         }
+        // No residual: no cost, zero curvature (and no panic on the empty weight).
+        ws.hess[0] = 7.0;
+        assert_eq!(ws.gauss_newton(0, 3, &[], true), 0.0);
+        assert!(ws.hess[..9].iter().all(|&h| h == 0.0));
+    }
+
+    /// A non-zero listed twice counts once.
+    #[test]
+    fn repeated_nonzeros_count_once() {
+        let mut ws = SqpWorkspace::new(2, 0, 1, 0, 0, &[(0, 1), (0, 1), (0, 0)], &[], &[]);
+        ws.jac_y[..2].copy_from_slice(&[1.0, 2.0]);
+        ws.res[0] = 0.5;
+        ws.gauss_newton(1, 2, &[3.0], false);
+        assert_eq!(&ws.hess[..4], &[3.0, 6.0, 6.0, 12.0]);
+        assert_eq!(&ws.grad[..2], &[1.5, 3.0]);
     }
 }

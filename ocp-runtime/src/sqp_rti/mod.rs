@@ -224,8 +224,11 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         for xk in self.mem.x.chunks_exact_mut(M::NX) {
             xk.copy_from_slice(x);
         }
-        for uk in self.mem.u.chunks_exact_mut(M::NU) {
-            uk.copy_from_slice(u);
+        if M::NU > 0 {
+            // (`chunks_exact_mut(0)` panics; a model without inputs has NU = 0.)
+            for uk in self.mem.u.chunks_exact_mut(M::NU) {
+                uk.copy_from_slice(u);
+            }
         }
         self.invalidate_plan();
         Ok(())

@@ -189,9 +189,27 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
 
 /// Copies the row-major `rows x cols` matrix `src` into the column-major `dst`.
 fn transpose_into(src: &[f64], rows: usize, cols: usize, dst: &mut [f64]) {
+    if rows == 0 || cols == 0 {
+        return; // (`chunks_exact(0)` panics; a model without inputs has NU = 0)
+    }
     for (i, row) in src.chunks_exact(cols).take(rows).enumerate() {
         for (j, &v) in row.iter().enumerate() {
             dst[j * rows + i] = v;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::transpose_into;
+
+    #[test]
+    fn transpose_copies_and_accepts_empty_shapes() {
+        let src = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]; // 2 x 3 row-major
+        let mut dst = [0.0; 6];
+        transpose_into(&src, 2, 3, &mut dst);
+        assert_eq!(dst, [1.0, 4.0, 2.0, 5.0, 3.0, 6.0]);
+        transpose_into(&[], 4, 0, &mut []);
+        transpose_into(&[], 0, 4, &mut []);
     }
 }

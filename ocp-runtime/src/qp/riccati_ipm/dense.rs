@@ -18,14 +18,24 @@
 // The tile loops index fixed-size arrays; ranges are the clearest form.
 #![allow(clippy::needless_range_loop, clippy::too_many_arguments)]
 
-/// Which compiled variant of the kernels runs.
+/// Which compiled variant of the kernels runs: an opaque token, so the AVX2 + FMA variant
+/// can only be chosen by [`isa`], after run-time detection (the soundness of the
+/// `unsafe` calls below rests on that).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Isa {
+pub(crate) struct Isa(Kind);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
     /// Baseline x86-64 / any other target: separate multiply and add.
     Base,
     /// AVX2 + FMA (x86-64 only, detected at run time).
     #[cfg(target_arch = "x86_64")]
     Avx2Fma,
+}
+
+impl Isa {
+    /// The baseline variant, valid on every CPU.
+    pub(crate) const BASE: Isa = Isa(Kind::Base);
 }
 
 /// The best variant this CPU runs.
@@ -35,10 +45,10 @@ pub(crate) fn isa() -> Isa {
     {
         if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
         {
-            return Isa::Avx2Fma;
+            return Isa(Kind::Avx2Fma);
         }
     }
-    Isa::Base
+    Isa::BASE
 }
 
 /// `a * b + c`, fused when compiled for FMA.
@@ -55,9 +65,11 @@ fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
 /// and its run-time dispatch `name(isa, m, n, a, lda, x, y)`.
 macro_rules! dispatch {
     ($(#[$doc:meta])* $name:ident, $avx2:ident, $body:ident) => {
+        /// # Safety
+        /// The CPU must support AVX2 and FMA.
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2,fma")]
-        fn $avx2(m: usize, n: usize, a: &[f64], lda: usize, x: &[f64], y: &mut [f64]) {
+        unsafe fn $avx2(m: usize, n: usize, a: &[f64], lda: usize, x: &[f64], y: &mut [f64]) {
             $body::<true>(m, n, a, lda, x, y);
         }
 
@@ -72,10 +84,11 @@ macro_rules! dispatch {
             y: &mut [f64],
         ) {
             match isa {
-                Isa::Base => $body::<false>(m, n, a, lda, x, y),
-                // SAFETY: `Isa::Avx2Fma` is only returned by `isa()` when the CPU has both.
+                Isa(Kind::Base) => $body::<false>(m, n, a, lda, x, y),
+                // SAFETY: `Kind::Avx2Fma` is only constructed by `isa()`, when the CPU
+                // has both features.
                 #[cfg(target_arch = "x86_64")]
-                Isa::Avx2Fma => unsafe { $avx2(m, n, a, lda, x, y) },
+                Isa(Kind::Avx2Fma) => unsafe { $avx2(m, n, a, lda, x, y) },
             }
         }
     };
@@ -97,7 +110,11 @@ fn tile<const R: usize, const C: usize, const FMA: bool>(
     }
     // Bounds once per tile, not per multiply-add (the index arithmetic and checks cost
     // as many instructions as the arithmetic otherwise).
-    assert!(i + (k - 1) * lda + R <= a.len(), "tile of A out of bounds");
+    let last = (k - 1)
+        .checked_mul(lda)
+        .and_then(|o| o.checked_add(i + R))
+        .expect("tile of A: index overflow");
+    assert!(last <= a.len(), "tile of A out of bounds");
     assert!(bcols.iter().all(|b| b.len() >= k), "column of B too short");
     let ap0 = a[i..].as_ptr();
     for p in 0..k {
@@ -203,9 +220,11 @@ fn gemm_body<const FMA: bool>(
     }
 }
 
+/// # Safety
+/// The CPU must support AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn gemm_avx2(
+unsafe fn gemm_avx2(
     lower: bool,
     m: usize,
     n: usize,
@@ -225,7 +244,8 @@ fn gemm_avx2(
 /// `C = alpha A B` (or `C += alpha A B` with `accumulate`), `A` m x k, `B` k x n, `C` m x n,
 /// column-major with leading dimensions `lda`, `ldb`, `ldc`. With `lower`, only the entries
 /// on and below the diagonal are guaranteed (some above it are written too, in the tiles
-/// that straddle it; the rest of the strict upper triangle is not touched).
+/// that straddle it; the rest of the strict upper triangle is not touched): meant for a
+/// scratch `C`, never for a buffer whose upper triangle holds data.
 pub(crate) fn gemm(
     isa: Isa,
     lower: bool,
@@ -242,10 +262,13 @@ pub(crate) fn gemm(
     ldc: usize,
 ) {
     match isa {
-        Isa::Base => gemm_body::<false>(lower, m, n, k, alpha, a, lda, b, ldb, accumulate, c, ldc),
-        // SAFETY: `Isa::Avx2Fma` is only returned by `isa()` when the CPU has both.
+        Isa(Kind::Base) => {
+            gemm_body::<false>(lower, m, n, k, alpha, a, lda, b, ldb, accumulate, c, ldc)
+        }
+        // SAFETY: `Kind::Avx2Fma` is only constructed by `isa()`, when the CPU has both
+        // features.
         #[cfg(target_arch = "x86_64")]
-        Isa::Avx2Fma => unsafe {
+        Isa(Kind::Avx2Fma) => unsafe {
             gemm_avx2(lower, m, n, k, alpha, a, lda, b, ldb, accumulate, c, ldc)
         },
     }
@@ -379,8 +402,8 @@ mod tests {
     }
 
     fn variants() -> Vec<Isa> {
-        let mut v = vec![Isa::Base];
-        if isa() != Isa::Base {
+        let mut v = vec![Isa::BASE];
+        if isa() != Isa::BASE {
             v.push(isa());
         }
         v

@@ -270,7 +270,7 @@ mod tests {
         );
         let g = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
         let p = &g * g.transpose();
-        for isa in [Isa::Base, dense::isa()] {
+        for isa in [Isa::BASE, dense::isa()] {
             m.isa = isa;
             for cols in [nu, nx + nu] {
                 let nv = nx + nu;

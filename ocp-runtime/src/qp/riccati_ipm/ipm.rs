@@ -294,7 +294,13 @@ fn assemble_rhs(ws: &mut Workspace) {
 /// direction.
 fn side_directions(side: &mut SideWs, soft_rows: &[usize], drow: &[f64], sign: f64) {
     for i in 0..side.dt.len() {
-        let dt = side.mask[i] * (sign * drow[i] + side.r_c[i]);
+        // A select, not a product with the mask: an exact zero on inactive sides even
+        // when the row direction is not finite.
+        let dt = if side.mask[i] != 0.0 {
+            sign * drow[i] + side.r_c[i]
+        } else {
+            0.0
+        };
         side.dt[i] = dt;
         side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) / side.t[i];
     }
@@ -304,7 +310,11 @@ fn side_directions(side: &mut SideWs, soft_rows: &[usize], drow: &[f64], sign: f
         let ds = (side.rho[j] - d * adv) / side.w[j];
         side.dsig[j] = ds;
         side.dnu[j] = -(side.r_mn[j] + side.nu[j] * ds) / side.sig[j];
-        let dt = side.dt[i] + side.mask[i] * ds;
+        let dt = if side.mask[i] != 0.0 {
+            side.dt[i] + ds
+        } else {
+            0.0
+        };
         side.dt[i] = dt;
         side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) / side.t[i];
     }

@@ -139,18 +139,27 @@ pub(crate) fn solve(ws: &mut Workspace, same_r_pi: bool) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::dense::{isa, Isa};
     use super::super::test_util::lcg;
     use super::*;
     use crate::qp::QpDims;
     use nalgebra::{DMatrix, DVector};
 
+    /// Overwrites column `j` of `c` with the unit vector `e_r`.
+    fn unit(c: &mut DMatrix<f64>, j: usize, r: usize) {
+        c.column_mut(j).fill(0.0);
+        c[(r, j)] = 1.0;
+    }
+
     /// The Riccati factorisation and solve give the same direction and multipliers as
-    /// a dense solve of the KKT system of the equality-constrained LQ problem.
-    #[test]
-    fn riccati_matches_dense_kkt() {
-        let (n, nx, nu) = (4, 3, 2);
+    /// a dense solve of the KKT system of the equality-constrained LQ problem; with
+    /// `structured`, `[B A]` has the column classes the kernels special-case: unit
+    /// columns in B and in A (two of them with the same row, one sharing a row with B's),
+    /// zero columns, a single -1 entry.
+    fn check_against_dense_kkt(n: usize, nx: usize, nu: usize, structured: bool, isa: Isa) {
         let dims = QpDims::new(n, nx, nu);
         let mut ws = Workspace::new(&dims);
+        ws.isa = isa;
         let mut seed = 7u64;
         let nv = nx + nu;
         let mut hs = Vec::new();
@@ -165,9 +174,38 @@ mod tests {
                 st.g[j] = lcg(&mut seed);
             }
             if k < n {
-                let b = DMatrix::from_fn(nx, nu, |_, _| lcg(&mut seed));
+                let mut b = DMatrix::from_fn(nx, nu, |_, _| lcg(&mut seed));
                 let mut a = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
-                a[(0, 1)] = 0.0; // an exact zero the sparse storage drops
+                a[(0, 1.min(nx - 1))] = 0.0; // an exact zero inside a dense column
+                if structured {
+                    if nu >= 1 {
+                        unit(&mut b, 0, nx - 1);
+                    }
+                    if nu >= 2 {
+                        b.column_mut(1).fill(0.0);
+                    }
+                    if nu >= 3 {
+                        unit(&mut b, 2, 0);
+                    }
+                    unit(&mut a, 0, nx / 2);
+                    if nx >= 2 {
+                        unit(&mut a, 1, nx / 2);
+                    }
+                    if nx >= 3 {
+                        a.column_mut(2).fill(0.0);
+                    }
+                    if nx >= 5 {
+                        unit(&mut a, 4, 0);
+                    }
+                    if nx >= 6 {
+                        unit(&mut a, 5, 3);
+                        a[(3, 5)] = -1.0;
+                    }
+                    if nx >= 8 {
+                        unit(&mut a, 7, 7);
+                    }
+                }
+                st.ba.isa = isa;
                 st.ba.fill_from(&b, &a);
                 for i in 0..nx {
                     st.r_pi[i] = lcg(&mut seed);
@@ -243,6 +281,30 @@ mod tests {
                     (ws.stages[k].dpi[i] - sol[nz + k * nx + i]).abs() < 1e-10,
                     "dpi_{k}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn riccati_matches_dense_kkt() {
+        // Sizes around the 8- and 4-row tiles, nu = 0, N = 1, nu > nx.
+        for &(n, nx, nu) in &[
+            (4, 3, 2),
+            (1, 1, 1),
+            (1, 4, 1),
+            (2, 4, 0),
+            (3, 9, 3),
+            (2, 13, 5),
+            (2, 17, 8),
+            (1, 12, 9),
+            (3, 6, 2),
+            (2, 9, 12),
+        ] {
+            for structured in [false, true] {
+                // Both kernel variants (the same one twice on a CPU without AVX2 + FMA).
+                for isa in [Isa::BASE, isa()] {
+                    check_against_dense_kkt(n, nx, nu, structured, isa);
+                }
             }
         }
     }
