@@ -80,6 +80,36 @@ pub fn random_qp(sh: &Shape) -> (OcpQp, bool) {
         qp.b[k] = mat(&mut rng, nx, nu, 1.0 / (nu as f64).sqrt());
         qp.b_offset[k] = vecr(&mut rng, nx, 0.1);
     }
+    // Half of the QPs get integrator-chain structure, the column classes the Riccati
+    // kernels special-case: unit columns e_r (mostly on the diagonal, some elsewhere, some
+    // in B) and zero columns. Drawn from a stream of its own, so the rest of the QP is the
+    // same as without it.
+    let mut srng = ChaCha8Rng::seed_from_u64(sh.seed ^ 0x5eed_c01u64);
+    if srng.random::<f64>() < 0.5 {
+        for k in 0..n {
+            for j in 0..nx {
+                let p = srng.random::<f64>();
+                if p < 0.3 {
+                    let r = if srng.random::<f64>() < 0.8 {
+                        j
+                    } else {
+                        srng.random_range(0..nx)
+                    };
+                    qp.a[k].column_mut(j).fill(0.0);
+                    qp.a[k][(r, j)] = 1.0;
+                } else if p < 0.4 {
+                    qp.a[k].column_mut(j).fill(0.0);
+                }
+            }
+            for j in 0..nu {
+                if srng.random::<f64>() < 0.2 {
+                    let r = srng.random_range(0..nx);
+                    qp.b[k].column_mut(j).fill(0.0);
+                    qp.b[k][(r, j)] = 1.0;
+                }
+            }
+        }
+    }
     for k in 0..=n {
         let nuk = dims.nu_at(k);
         let nv = nx + nuk;
