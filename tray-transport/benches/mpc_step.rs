@@ -102,7 +102,7 @@ fn breakdown() {
         let t0 = std::time::Instant::now();
         let out = mpc.step(i, &x0).unwrap();
         let total = t0.elapsed().as_secs_f64();
-        let st = mpc.solver().stats();
+        let st = mpc.stats();
         rows.push([
             total,
             out.solve_time,
@@ -113,7 +113,7 @@ fn breakdown() {
         ]);
     }
     // The structure the QP solver sees: non-zeros of A_0 (NX x NX) and B_0 (NX x NU).
-    let qp = mpc.solver().qp();
+    let qp = mpc.qp();
     let nnz = |m: &nalgebra::DMatrix<f64>| m.iter().filter(|v| **v != 0.0).count();
     let col_nnz: Vec<usize> = (0..qp.a[0].ncols())
         .map(|j| qp.a[0].column(j).iter().filter(|v| **v != 0.0).count())

@@ -9,7 +9,9 @@ use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm};
 
-use tray_transport::controller::{ContactRates, ControllerSettings, ParameterMode, TraySystem};
+use tray_transport::controller::{
+    ContactRates, ControllerSettings, Formulation, ParameterMode, TraySystem,
+};
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
 use tray_transport::report::{plot_path, plot_tracking, LogWriter, PlotConfig};
@@ -43,6 +45,14 @@ enum Mode {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum FormulationArg {
+    /// The paper's 37-state OCP (Lambda a state).
+    Paper,
+    /// Lambda eliminated: 21 states, Lambda(x) >= 0 as general constraints.
+    Reduced,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum Backend {
     Riccati,
     Clarabel,
@@ -71,6 +81,9 @@ struct SimulateArgs {
     /// Re-evaluate the matrices of (2)/(8) at every stage along the prediction.
     #[arg(long)]
     stage_varying: bool,
+    /// Which OCP the MPC solves.
+    #[arg(long, value_enum, default_value = "paper")]
+    formulation: FormulationArg,
     /// Use eq. (8) as printed instead of the derived contact-rate matrices.
     #[arg(long)]
     printed_rates: bool,
@@ -186,6 +199,10 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             ContactRates::Derived
         },
         friction_factor: args.friction_factor,
+        formulation: match args.formulation {
+            FormulationArg::Paper => Formulation::Paper,
+            FormulationArg::Reduced => Formulation::Reduced,
+        },
         ..ControllerSettings::default()
     };
     let sim = SimulationSettings {

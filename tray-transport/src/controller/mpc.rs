@@ -1,27 +1,34 @@
 //! The tray MPC: SQP-RTI on the `#[ocp]` model with the paper's parameters, references,
-//! bounds and the soft non-sliding constraint.
+//! bounds and the soft non-sliding constraint, in either formulation
+//! ([`Formulation::Paper`]: the 37-state OCP of [`super::ocp`]; [`Formulation::Reduced`]:
+//! the 21-state OCP of [`super::ocp_reduced`] with Lambda(x) >= 0 as general constraints).
 
 use ocp_runtime::integrator::AffineErk;
 use ocp_runtime::qp::{OcpQp, QpSolver};
 use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
-use ocp_runtime::{Erk, SqpRti, SqpSettings, SqpStatus};
+use ocp_runtime::{Erk, SqpRti, SqpSettings, SqpStats, SqpStatus};
 
-use super::ocp::{
-    param_offsets, tray, LAMBDA, NP, NU, NX, NY, NYN, N_LAMBDA, Q, QD, TAU, TILT, TILT_TERMINAL,
-};
+use super::ocp::{tray, LAMBDA, NU, NX, NY, NYN, N_LAMBDA, Q, QD, TAU, TILT, TILT_TERMINAL};
+use super::ocp_reduced::{self, tray_reduced};
 use super::params::ParameterBuilder;
 use super::reference::StateReference;
-use super::settings::{ControllerSettings, ParameterMode, SettingsError};
+use super::settings::{ControllerSettings, Formulation, ParameterMode, SettingsError};
 use super::system::{JointVector, SystemError, TraySystem, NQ};
 use crate::robot::Workspace;
 
-/// The generated model of the tray OCP.
+/// The generated model of the tray OCP (the paper's formulation).
 pub type TrayModel = tray::Model;
 
 /// The tray OCP's discretisation: RK4 with the Jacobian cache of [`AffineErk`]. The
 /// dynamics (7) are affine in `(x, u)` for frozen parameters, so with the paper's
 /// parameters held over the horizon one sensitivity integration serves all N stages.
 pub type TrayDynamics = AffineErk<TrayModel>;
+
+/// The generated model of the reduced tray OCP (21 states).
+pub type ReducedModel = tray_reduced::Model;
+
+/// The reduced OCP's discretisation (RK4 with the Jacobian cache; affine in `(x, u)` too).
+pub type ReducedDynamics = AffineErk<ReducedModel>;
 
 /// Why the MPC could not be built or could not run a step.
 #[derive(Debug, thiserror::Error)]
@@ -52,29 +59,59 @@ pub struct MpcStep {
     pub slack: f64,
 }
 
+/// The SQP-RTI solver of one formulation.
+enum Solver<QS: QpSolver> {
+    Paper(SqpRti<TrayModel, TrayDynamics, QS>),
+    Reduced(SqpRti<ReducedModel, ReducedDynamics, QS>),
+}
+
+/// `$body` with `$s` bound to the SQP-RTI solver of either formulation.
+macro_rules! with_sqp {
+    ($solver:expr, $s:ident => $body:expr) => {
+        match $solver {
+            Solver::Paper($s) => $body,
+            Solver::Reduced($s) => $body,
+        }
+    };
+}
+
 /// The model-predictive non-sliding manipulation controller of section II.B.
 ///
-/// Construction allocates the solver (plan, QP, workspaces) and nothing else; [`Self::step`]
-/// allocates nothing itself (the QP backend aside: the Riccati IPM does not allocate,
-/// Clarabel does).
+/// Construction allocates the solver (plan, QP, workspaces) and the per-stage parameter
+/// and plan buffers, nothing else; [`Self::step`] allocates nothing itself (the QP backend
+/// aside: the Riccati IPM does not allocate, Clarabel does). Both formulations take and
+/// give the paper's extended state (tau, q, q-dot, Lambda): the reduced one reads the
+/// measured Lambda of `x0` as its offset-free feedback and reports the predicted Lambda(x_k).
 pub struct TrayMpc<QS: QpSolver> {
-    sqp: SqpRti<TrayModel, TrayDynamics, QS>,
+    sqp: Solver<QS>,
     settings: ControllerSettings,
     system: TraySystem,
     params: ParameterBuilder,
     reference: StateReference,
     ws: Workspace<NQ>,
-    p: [f64; NP],
+    /// Parameters of every stage 0..=N (NP of the formulation each, stage-major).
+    p: Vec<f64>,
+    /// NP of the formulation.
+    np: usize,
+    /// Offset of J_tilt in the formulation's parameter vector.
+    j_tilt: usize,
+    /// The reduced formulation's offset d of the latest step (zero for the paper's).
+    lambda_offset: [f64; N_LAMBDA],
+    /// The reduced formulation's plan as extended states (x_k, Lambda(x_k)), stages 0..=N.
+    plan: Vec<[f64; NX]>,
     y_ref: [f64; NY],
     y_ref_n: [f64; NYN],
 }
 
 impl<QS: QpSolver> TrayMpc<QS> {
     /// The MPC for `system` (the controller's model of robot and object) tracking
-    /// `reference`, with `make_qp` building the QP backend for the solver's QP.
+    /// `reference`, in the formulation `settings.formulation`, with `make_qp` building the
+    /// QP backend for the solver's QP.
     ///
     /// Sets the weights, the bounds (q, q-dot, tau from the URDF, tau-dot from
-    /// `settings.torque_rate_time`, Lambda >= 0 soft when `settings.non_sliding`).
+    /// `settings.torque_rate_time`, Lambda >= 0 soft when `settings.non_sliding`: state
+    /// bounds on stages 1..=N in the paper's formulation, general rows on stages 1..N-1 in
+    /// the reduced one).
     pub fn new<E: std::fmt::Display>(
         system: TraySystem,
         params: ParameterBuilder,
@@ -83,28 +120,22 @@ impl<QS: QpSolver> TrayMpc<QS> {
         make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
     ) -> Result<Self, MpcError> {
         settings.validate()?;
-        let soft: Vec<SoftConstraint> = if settings.non_sliding {
-            (0..N_LAMBDA)
-                .map(|i| {
-                    SoftConstraint::new(
-                        ConstraintRow::State(LAMBDA + i),
-                        settings.lambda_slack_l1,
-                        settings.lambda_slack_l2,
-                    )
-                })
-                .collect()
-        } else {
-            Vec::new()
+        let n = settings.horizon;
+        let soft_rows = |row: fn(usize) -> ConstraintRow| -> Vec<SoftConstraint> {
+            if settings.non_sliding {
+                (0..N_LAMBDA)
+                    .map(|i| {
+                        SoftConstraint::new(
+                            row(i),
+                            settings.lambda_slack_l1,
+                            settings.lambda_slack_l2,
+                        )
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            }
         };
-        let erk = AffineErk::new(Erk::rk4(settings.dt, settings.integrator_steps)?);
-        let mut sqp = SqpRti::new(
-            tray::Model,
-            erk,
-            settings.horizon,
-            &soft,
-            SqpSettings::default(),
-            make_qp,
-        )?;
         let w = &settings.weights;
         let mut wd = [0.0; NY];
         for i in 0..NQ {
@@ -118,14 +149,12 @@ impl<QS: QpSolver> TrayMpc<QS> {
         }
         wd[TILT] = w.tilt;
         wd[TILT + 1] = w.tilt;
-        sqp.set_weight_diag_all(&wd)?;
         let mut wn = [0.0; NYN];
         for (i, v) in wn[..NX].iter_mut().enumerate() {
             *v = wd[i] * w.terminal_factor;
         }
         wn[TILT_TERMINAL] = w.tilt * w.terminal_factor;
         wn[TILT_TERMINAL + 1] = w.tilt * w.terminal_factor;
-        sqp.set_terminal_weight_diag(&wn)?;
         let chain = system.chain();
         let (mut lb, mut ub) = ([0.0; NX], [0.0; NX]);
         let (lo, hi) = (chain.position_lower_limits(), chain.position_upper_limits());
@@ -138,18 +167,63 @@ impl<QS: QpSolver> TrayMpc<QS> {
             lb[QD + i] = -vel[i] * settings.velocity_limit_fraction;
             ub[QD + i] = vel[i] * settings.velocity_limit_fraction;
         }
+        let lambda_lower = if settings.non_sliding {
+            0.0
+        } else {
+            f64::NEG_INFINITY
+        };
         for i in 0..N_LAMBDA {
-            lb[LAMBDA + i] = if settings.non_sliding {
-                0.0
-            } else {
-                f64::NEG_INFINITY
-            };
+            lb[LAMBDA + i] = lambda_lower;
             ub[LAMBDA + i] = f64::INFINITY;
         }
-        sqp.set_state_bounds_all(&lb, &ub)?;
         let rate: [f64; NU] = std::array::from_fn(|i| eff[i] / settings.torque_rate_time);
         let neg: [f64; NU] = rate.map(|r| -r);
-        sqp.set_input_bounds_all(&neg, &rate)?;
+        let erk_steps = settings.integrator_steps;
+        let (sqp, np, j_tilt) = match settings.formulation {
+            Formulation::Paper => {
+                let erk = AffineErk::new(Erk::rk4(settings.dt, erk_steps)?);
+                let soft = soft_rows(|i| ConstraintRow::State(LAMBDA + i));
+                let mut sqp =
+                    SqpRti::new(tray::Model, erk, n, &soft, SqpSettings::default(), make_qp)?;
+                sqp.set_weight_diag_all(&wd)?;
+                sqp.set_terminal_weight_diag(&wn)?;
+                sqp.set_state_bounds_all(&lb, &ub)?;
+                sqp.set_input_bounds_all(&neg, &rate)?;
+                (
+                    Solver::Paper(sqp),
+                    super::ocp::NP,
+                    super::ocp::param_offsets::J_TILT,
+                )
+            }
+            Formulation::Reduced => {
+                let erk = AffineErk::new(Erk::rk4(settings.dt, erk_steps)?);
+                let soft = soft_rows(ConstraintRow::Path);
+                let mut sqp = SqpRti::new(
+                    tray_reduced::Model,
+                    erk,
+                    n,
+                    &soft,
+                    SqpSettings::default(),
+                    make_qp,
+                )?;
+                sqp.set_weight_diag_all(&wd)?;
+                sqp.set_terminal_weight_diag(&wn)?;
+                let nr = ocp_reduced::NX;
+                sqp.set_state_bounds_all(&lb[..nr], &ub[..nr])?;
+                sqp.set_input_bounds_all(&neg, &rate)?;
+                let lh = [lambda_lower; N_LAMBDA];
+                let free = [f64::NEG_INFINITY; N_LAMBDA];
+                let uh = [f64::INFINITY; N_LAMBDA];
+                sqp.set_path_bounds_all(&lh, &uh)?;
+                // x_0 is the measurement: Lambda(x_0) is a constant row, masked.
+                sqp.set_path_bounds(0, &free, &uh)?;
+                (
+                    Solver::Reduced(sqp),
+                    ocp_reduced::NP,
+                    ocp_reduced::param_offsets::J_TILT,
+                )
+            }
+        };
         let ws = system.workspace();
         Ok(Self {
             sqp,
@@ -158,7 +232,11 @@ impl<QS: QpSolver> TrayMpc<QS> {
             params,
             reference,
             ws,
-            p: [0.0; NP],
+            p: vec![0.0; (n + 1) * np],
+            np,
+            j_tilt,
+            lambda_offset: [0.0; N_LAMBDA],
+            plan: vec![[0.0; NX]; n + 1],
             y_ref: [0.0; NY],
             y_ref_n: [0.0; NYN],
         })
@@ -167,6 +245,11 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// The settings.
     pub fn settings(&self) -> &ControllerSettings {
         &self.settings
+    }
+
+    /// The formulation this MPC solves.
+    pub fn formulation(&self) -> Formulation {
+        self.settings.formulation
     }
 
     /// The controller's contact model and parameter builder.
@@ -179,45 +262,116 @@ impl<QS: QpSolver> TrayMpc<QS> {
         &self.reference
     }
 
-    /// The underlying SQP-RTI solver (plan, stats).
-    pub fn solver(&self) -> &SqpRti<TrayModel, TrayDynamics, QS> {
-        &self.sqp
+    /// Timing and statistics of the latest step (prepare, feedback, QP, slack).
+    pub fn stats(&self) -> &SqpStats {
+        with_sqp!(&self.sqp, s => s.stats())
     }
 
-    /// Predicted state at stage `k` (`0..=N`) of the latest plan.
+    /// The QP of the latest linearisation (in step variables).
+    pub fn qp(&self) -> &OcpQp {
+        with_sqp!(&self.sqp, s => s.qp())
+    }
+
+    /// The paper formulation's SQP-RTI solver (plan, stats), `None` for the reduced one.
+    pub fn paper_solver(&self) -> Option<&SqpRti<TrayModel, TrayDynamics, QS>> {
+        match &self.sqp {
+            Solver::Paper(s) => Some(s),
+            Solver::Reduced(_) => None,
+        }
+    }
+
+    /// The reduced formulation's SQP-RTI solver, `None` for the paper's.
+    pub fn reduced_solver(&self) -> Option<&SqpRti<ReducedModel, ReducedDynamics, QS>> {
+        match &self.sqp {
+            Solver::Paper(_) => None,
+            Solver::Reduced(s) => Some(s),
+        }
+    }
+
+    /// The reduced formulation's offset-free feedback of the latest step,
+    /// d = Lambda_measured - Lambda(x_0) (N); zero in the paper's formulation.
+    pub fn lambda_offset(&self) -> &[f64; N_LAMBDA] {
+        &self.lambda_offset
+    }
+
+    /// Predicted extended state (tau, q, q-dot, Lambda) at stage `k` (`0..=N`, clamped) of
+    /// the latest plan, NX = 37 entries in both formulations (the reduced one's Lambda is
+    /// Lambda(x_k) with stage k's parameters and the offset).
     pub fn predicted_state(&self, k: usize) -> &[f64] {
-        self.sqp.state_plan(k.min(self.settings.horizon))
+        let k = k.min(self.settings.horizon);
+        match &self.sqp {
+            Solver::Paper(s) => s.state_plan(k),
+            Solver::Reduced(_) => &self.plan[k],
+        }
     }
 
     /// Initialises the plan: x_k = x*_{i0 + k} of the reference, u = 0.
     pub fn initialize(&mut self, x0: &[f64; NX], i0: usize) -> Result<(), MpcError> {
-        self.sqp.initialize(x0, &[0.0; NU])?;
-        for k in 1..=self.settings.horizon {
-            let xr = *self.reference.at(i0 + k);
-            self.sqp.set_state_guess(k, &xr)?;
+        let n = self.settings.horizon;
+        let nx = self.nx();
+        with_sqp!(&mut self.sqp, s => {
+            s.initialize(&x0[..nx], &[0.0; NU])?;
+            for k in 1..=n {
+                s.set_state_guess(k, &self.reference.at(i0 + k)[..nx])?;
+            }
+        });
+        self.plan[0] = *x0;
+        for k in 1..=n {
+            self.plan[k] = *self.reference.at(i0 + k);
         }
         Ok(())
     }
 
-    /// Sets the parameters (the current `self.p`) and the reference of stage `k` for the
-    /// step at grid index `i`: y_ref = (x*_{i+k}, 0, J_tilt q*_{i+k}).
+    /// States of the formulation's OCP (37 or 21).
+    fn nx(&self) -> usize {
+        match self.sqp {
+            Solver::Paper(_) => NX,
+            Solver::Reduced(_) => ocp_reduced::NX,
+        }
+    }
+
+    /// Writes the formulation's parameters at `(q, q-dot)` into stage `k`'s slot of `self.p`
+    /// (the reduced one's offset from `self.lambda_offset`).
+    fn fill_stage(&mut self, k: usize, q: &JointVector, qd: &JointVector) -> Result<(), MpcError> {
+        let st = self.system.evaluate(&mut self.ws, q, qd)?;
+        let pk = &mut self.p[k * self.np..(k + 1) * self.np];
+        match self.sqp {
+            Solver::Paper(_) => {
+                let pk: &mut [f64; super::ocp::NP] =
+                    pk.try_into().expect("stage slot has the paper's NP");
+                self.params.fill(&st, qd, pk);
+            }
+            Solver::Reduced(_) => {
+                let pk: &mut [f64; ocp_reduced::NP] =
+                    pk.try_into().expect("stage slot has the reduced NP");
+                self.params.fill_reduced(&st, q, pk);
+                let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
+                pk[off..off + N_LAMBDA].copy_from_slice(&self.lambda_offset);
+            }
+        }
+        Ok(())
+    }
+
+    /// Hands stage `k`'s parameters and the reference for the step at grid index `i` to
+    /// the solver: y_ref = (x*_{i+k}, 0, J_tilt q*_{i+k}).
     fn set_stage(&mut self, k: usize, i: usize) -> Result<(), MpcError> {
         let n = self.settings.horizon;
-        self.sqp.set_params(k, &self.p)?;
+        let pk = &self.p[k * self.np..(k + 1) * self.np];
         let xr = self.reference.at(i + k);
         let mut tilt = [0.0; 2];
         for (r, t) in tilt.iter_mut().enumerate() {
-            let row = &self.p[param_offsets::J_TILT + r * NQ..param_offsets::J_TILT + (r + 1) * NQ];
+            let row = &pk[self.j_tilt + r * NQ..self.j_tilt + (r + 1) * NQ];
             *t = row.iter().zip(&xr[Q..Q + NQ]).map(|(a, b)| a * b).sum();
         }
+        with_sqp!(&mut self.sqp, s => s.set_params(k, pk))?;
         if k < n {
             self.y_ref[..NX].copy_from_slice(xr);
             self.y_ref[TILT..TILT + 2].copy_from_slice(&tilt);
-            self.sqp.set_reference(k, &self.y_ref)?;
+            with_sqp!(&mut self.sqp, s => s.set_reference(k, &self.y_ref))?;
         } else {
             self.y_ref_n[..NX].copy_from_slice(xr);
             self.y_ref_n[TILT_TERMINAL..TILT_TERMINAL + 2].copy_from_slice(&tilt);
-            self.sqp.set_terminal_reference(&self.y_ref_n)?;
+            with_sqp!(&mut self.sqp, s => s.set_terminal_reference(&self.y_ref_n))?;
         }
         Ok(())
     }
@@ -225,32 +379,60 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// One control step at grid index `i` with the measured extended state `x0`
     /// (tau, q, q-dot, Lambda): parameters, references, SQP-RTI prepare + feedback.
     ///
-    /// Allocation-free itself.
+    /// The reduced formulation uses (tau, q, q-dot) of `x0` as its initial state and its
+    /// Lambda for the offset d = Lambda_measured - Lambda(x_0). Allocation-free itself.
     pub fn step(&mut self, i: usize, x0: &[f64; NX]) -> Result<MpcStep, MpcError> {
         let n = self.settings.horizon;
+        let np = self.np;
         let q = JointVector::from_column_slice(&x0[Q..Q + NQ]);
         let qd = JointVector::from_column_slice(&x0[QD..QD + NQ]);
-        let st = self.system.evaluate(&mut self.ws, &q, &qd)?;
-        self.params.fill(&st, &qd, &mut self.p);
+        if let Solver::Reduced(_) = self.sqp {
+            self.lambda_offset = [0.0; N_LAMBDA];
+        }
+        self.fill_stage(0, &q, &qd)?;
+        if let Solver::Reduced(_) = self.sqp {
+            let xr: &[f64; ocp_reduced::NX] = x0[..ocp_reduced::NX].try_into().expect("21 of 37");
+            let p0: &[f64; ocp_reduced::NP] = self.p[..np].try_into().expect("reduced NP");
+            let model = ocp_reduced::contact_coefficients(xr, p0);
+            let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
+            for j in 0..N_LAMBDA {
+                self.lambda_offset[j] = x0[LAMBDA + j] - model[j];
+                self.p[off + j] = self.lambda_offset[j];
+            }
+        }
         let held = self.settings.parameter_mode == ParameterMode::HeldOverHorizon;
-        self.set_stage(0, i)?;
+        let nx = self.nx();
         for k in 1..=n {
-            if !held {
+            if held {
+                self.p.copy_within(0..np, k * np);
+            } else {
                 // The plan before the shift: its stage k + 1 becomes stage k.
-                let xk = self.sqp.state_plan((k + 1).min(n));
+                let xk = with_sqp!(&self.sqp, s => s.state_plan((k + 1).min(n)));
                 let qk = JointVector::from_column_slice(&xk[Q..Q + NQ]);
                 let qdk = JointVector::from_column_slice(&xk[QD..QD + NQ]);
-                let stk = self.system.evaluate(&mut self.ws, &qk, &qdk)?;
-                self.params.fill(&stk, &qdk, &mut self.p);
+                self.fill_stage(k, &qk, &qdk)?;
             }
+        }
+        for k in 0..=n {
             self.set_stage(k, i)?;
         }
-        let out = self.sqp.step(x0)?;
-        let tau_dot = JointVector::from_column_slice(out.u0);
-        let status = out.status;
-        let stats = self.sqp.stats();
+        let (u0, status) = with_sqp!(&mut self.sqp, s => {
+            let out = s.step(&x0[..nx])?;
+            (JointVector::from_column_slice(out.u0), out.status)
+        });
+        if let Solver::Reduced(s) = &self.sqp {
+            for k in 0..=n {
+                let xk: &[f64; ocp_reduced::NX] = s.state_plan(k).try_into().expect("21 states");
+                let pk: &[f64; ocp_reduced::NP] =
+                    self.p[k * np..(k + 1) * np].try_into().expect("reduced NP");
+                let lambda = ocp_reduced::contact_coefficients(xk, pk);
+                self.plan[k][..ocp_reduced::NX].copy_from_slice(xk);
+                self.plan[k][LAMBDA..].copy_from_slice(&lambda);
+            }
+        }
+        let stats = self.stats();
         Ok(MpcStep {
-            tau_dot,
+            tau_dot: u0,
             status,
             solve_time: stats.time_prepare + stats.time_feedback,
             qp_iterations: stats.qp_iterations,

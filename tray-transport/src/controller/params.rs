@@ -105,6 +105,54 @@ impl ParameterBuilder {
     }
 }
 
+impl ParameterBuilder {
+    /// Writes the reduced OCP's parameters p(q, q-dot) into `out` (row-major blocks at
+    /// [`super::ocp_reduced::param_offsets`]), with the offset d = 0 (the MPC sets it from
+    /// the measurement). L_tau = (G F-hat)^+ A, L_qd = (G F-hat)^+ K with
+    /// K = M_o J_o-dot + C_o J_o - A (C-tilde + D), L_q = (G F-hat)^+ N_qd,
+    /// l_0 = (G F-hat)^+ (n_o - A n-tilde - N_qd q) (see [`super::ocp_reduced`]).
+    /// Allocation-free.
+    pub fn fill_reduced(
+        &self,
+        state: &SystemState,
+        q: &JointVector,
+        out: &mut [f64; super::ocp_reduced::NP],
+    ) {
+        use super::ocp_reduced::param_offsets as roff;
+        let cd = &state.combined;
+        let mo = &cd.object.mass_matrix;
+        let a = mo * cd.body_jacobian * cd.mass_matrix_inverse;
+        let c_damped = cd.coriolis_matrix + SMatrix::<f64, NQ, NQ>::from_diagonal(&self.damping);
+        let k =
+            mo * cd.body_jacobian_dot + cd.object.coriolis_matrix * cd.body_jacobian - a * c_damped;
+        let n_qd = self.gravity_turn_rate(state);
+        let f_0 = cd.object.gravity_vector - a * cd.gravity_vector - n_qd * q;
+        let pinv = self.contacts.grasp_edges_pinv();
+        let (l_tau, l_qd, l_q, l_0) = (pinv * a, pinv * k, pinv * n_qd, pinv * f_0);
+        for i in 0..NQ {
+            for j in 0..NQ {
+                out[roff::MINV + i * NQ + j] = cd.mass_matrix_inverse[(i, j)];
+                out[roff::C + i * NQ + j] = c_damped[(i, j)];
+            }
+            out[roff::N + i] = cd.gravity_vector[i];
+        }
+        for i in 0..N_LAMBDA {
+            for j in 0..NQ {
+                out[roff::L_TAU + i * NQ + j] = l_tau[(i, j)];
+                out[roff::L_Q + i * NQ + j] = l_q[(i, j)];
+                out[roff::L_QD + i * NQ + j] = l_qd[(i, j)];
+            }
+            out[roff::L_0 + i] = l_0[i];
+            out[roff::LAMBDA_OFFSET + i] = 0.0;
+        }
+        for r in 0..2 {
+            for j in 0..NQ {
+                out[roff::J_TILT + r * NQ + j] = state.frame.jacobian[(3 + r, j)];
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::ocp::{tray, LAMBDA, NU, NX, QD, TAU};

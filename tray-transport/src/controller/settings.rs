@@ -11,6 +11,19 @@ pub enum ParameterMode {
     StageVarying,
 }
 
+/// Which OCP the MPC solves for the same control task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Formulation {
+    /// The paper's: extended state (tau, q, q-dot, Lambda), 37 states, Lambda integrated
+    /// with eq. (7), Lambda >= 0 as soft state bounds ([`super::ocp`]). Default.
+    #[default]
+    Paper,
+    /// Lambda eliminated: 21 states (tau, q, q-dot), Lambda an affine function of the
+    /// state under the same frozen matrices, Lambda >= 0 as 16 soft general constraints,
+    /// the F/T measurement fed back as an offset ([`super::ocp_reduced`]).
+    Reduced,
+}
+
 /// Which A, B, C of eq. (8) drive Lambda in the prediction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ContactRates {
@@ -87,6 +100,9 @@ pub struct ControllerSettings {
     pub torque_rate_time: f64,
     /// Fraction of the URDF velocity limits used as the MPC's q-dot bound. Default 1.
     pub velocity_limit_fraction: f64,
+    /// Which OCP: the paper's 37-state one or the reduced 21-state one. Default paper.
+    /// ([`ContactRates`] only matters for the paper's; the reduced one has no rates.)
+    pub formulation: Formulation,
 }
 
 impl Default for ControllerSettings {
@@ -105,6 +121,7 @@ impl Default for ControllerSettings {
             compensate_damping: true,
             torque_rate_time: 0.05,
             velocity_limit_fraction: 1.0,
+            formulation: Formulation::Paper,
         }
     }
 }

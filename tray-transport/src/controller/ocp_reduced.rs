@@ -1,0 +1,298 @@
+//! The reduced tray OCP: 21 states (tau, q, q-dot), Lambda an affine function of the state.
+//!
+//! The paper's formulation ([`super::ocp`]) carries the contact force coefficients Lambda
+//! as 16 extra states driven by eq. (7)-(8). Under the same frozen matrices Lambda is not
+//! an independent quantity: it is the minimum-norm force distribution of the object wrench
+//! F_o, and F_o is fixed by the object's acceleration, which eq. (1) gives as an affine
+//! function of (tau, q-dot). This module eliminates Lambda into that affine map and uses it
+//! as 16 general constraints (the non-sliding constraint (5)) and as the tracking residual.
+//!
+//! # Derivation
+//! With M-tilde, C-tilde, n-tilde of (2), J_o, J_o-dot, M_o, C_o, n_o frozen at the
+//! linearisation point (q_0, q-dot_0) (the paper's assumption, section II.B) and D the joint
+//! viscous damping the prediction includes (zero when not compensated), the model's joint
+//! acceleration is
+//!
+//! ```text
+//! q-ddot = M~^-1 (tau - (C~ + D) q-dot - n~)
+//! ```
+//!
+//! and the object body wrench (Newton-Euler in {O}, see `object::dynamics`) along it
+//!
+//! ```text
+//! F_o = M_o (J_o q-ddot + J_o-dot q-dot) + C_o J_o q-dot + n_o(q)
+//!     = A tau + K q-dot + n_o(q) - A n~,
+//! A   = M_o J_o M~^-1                                  (eq. (8)'s A),
+//! K   = M_o J_o-dot + C_o J_o - A (C~ + D).
+//! ```
+//!
+//! The only configuration dependence kept is the one the paper's formulation keeps through
+//! W_qd ([`super::ocp`]): turning the tray turns gravity in {O},
+//! n_o(q) = n_o(q_0) + N_qd (q - q_0) to first order, with N_qd = d n_o / d q =
+//! (-m \[R^T g\]x J_o,omega, 0) (`ParameterBuilder::gravity_turn_rate`). With the minimum
+//! two-norm solution of F_o = G F-hat Lambda (the paper's choice), Lambda = (G F-hat)^+ F_o:
+//!
+//! ```text
+//! Lambda(x) = L_tau tau + L_q q + L_qd q-dot + l_0 + d,
+//! L_tau = (G F-hat)^+ A,   L_qd = (G F-hat)^+ K,   L_q = (G F-hat)^+ N_qd,
+//! l_0   = (G F-hat)^+ (n_o(q_0) - A n~ - N_qd q_0),
+//! ```
+//!
+//! affine in the state and independent of the input u = tau-dot (the jerk only enters
+//! Lambda's rate). `d` is the offset-free feedback of the F/T measurement: at every step
+//! `d = Lambda_measured - (Lambda(x_0) with d = 0)`, held over the horizon as a parameter
+//! (the constant output-disturbance model of offset-free MPC), so that Lambda(x_0) equals
+//! the measured Lambda as the paper's x_0 does, and the model error (mass, friction,
+//! unmodelled dynamics) the wrench reveals shifts the whole predicted Lambda.
+//!
+//! # Relation to the paper's 37-state prediction
+//! Differentiating Lambda(x) along the reduced dynamics gives
+//! `Lambda-dot = (G F-hat)^+ (A u + K q-ddot + N_qd q-dot)`; the paper's (7) with the derived
+//! rates (`contact_rate_matrices_derived`) and W_qd integrates
+//! `(G F-hat)^+ (A u + K M~^-1 (tau - C~ q-dot_0 - n~) + N_qd q-dot)`, i.e. the same with the
+//! C~ q-dot term of q-ddot frozen at q-dot_0. Without damping (D = 0) the two predictions
+//! start from the same Lambda (the offset makes Lambda(x_0) the measured one) with the same
+//! rate, so they agree to first order and differ by O(t^2) (a test in
+//! `tests/controller_reduced.rs`); with D != 0 the paper's rates also leave out the damping
+//! that its q-ddot includes, and their rates differ by (G F-hat)^+ (K M~^-1 D q-dot_0 + A D q-ddot)
+//! at t = 0 (small: the URDF's damping is a few N m s/rad). The reduced map is the exact
+//! wrench of the model's own prediction.
+//!
+//! # The OCP
+//! Dynamics: tau' = u, q' = q-dot, q-dot' = M~^-1 (tau - C q-dot - n~) with C = C~ + D (the
+//! `c` parameter, as in the paper's module). Stage residual y = (tau, q, q-dot, Lambda(x),
+//! tau-dot, J_tilt q) (46 rows, the layout of [`super::ocp`], so the references and weights
+//! are the same); terminal residual y_N = (tau, q, q-dot, Lambda(x), J_tilt q) (39).
+//! Constraints h(x, u) = Lambda(x) (16) with bounds 0 <= h (soft, the same L1/L2 penalties as
+//! the paper's soft state bounds), on the stages 1..N-1 where the runtime has path constraints
+//! and x is free (stage 0 is fixed by the measurement; the runtime has no terminal path
+//! constraints, so Lambda(x_N) is only tracked, and it is constrained one step later, when it
+//! is x_{N-1}). Bounds on tau, q, q-dot and tau-dot as in the paper's formulation.
+
+/// The reduced tray OCP module (generated Jacobians, `Model` for `ocp-runtime`).
+///
+/// The macro reads `for i in 0..K` loops with constant bounds (unrolled), not iterators,
+/// hence the allowed range loops.
+#[allow(clippy::needless_range_loop, clippy::manual_memcpy)]
+#[ocp_derive::ocp]
+pub mod tray_reduced {
+    /// Number of joints.
+    pub const NJ: usize = 7;
+    /// Number of contact force coefficients k n_c.
+    pub const NL: usize = 16;
+
+    /// State x = (tau, q, q-dot).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct State {
+        /// Joint torques tau (N m).
+        pub tau: [f64; 7],
+        /// Joint positions q (rad).
+        pub q: [f64; 7],
+        /// Joint velocities q-dot (rad/s).
+        pub qd: [f64; 7],
+    }
+
+    /// Input u = tau-dot (N m/s).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Input {
+        /// Torque rates (N m/s).
+        pub tau_dot: [f64; 7],
+    }
+
+    /// Matrices of (2) and the affine Lambda map, held over the horizon (or per stage),
+    /// row-major.
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct Params {
+        /// M-tilde^-1 (7 x 7).
+        pub minv: [[f64; 7]; 7],
+        /// C-tilde (7 x 7), plus the joint viscous damping when the controller compensates it.
+        pub c: [[f64; 7]; 7],
+        /// n-tilde (7).
+        pub n: [f64; 7],
+        /// L_tau = (G F-hat)^+ A (16 x 7), N / (N m).
+        pub l_tau: [[f64; 7]; 16],
+        /// L_q = (G F-hat)^+ N_qd (16 x 7), N / rad.
+        pub l_q: [[f64; 7]; 16],
+        /// L_qd = (G F-hat)^+ K (16 x 7), N / (rad/s).
+        pub l_qd: [[f64; 7]; 16],
+        /// l_0 = (G F-hat)^+ (n_o(q_0) - A n-tilde - N_qd q_0) (16), N.
+        pub l_0: [f64; 16],
+        /// Offset-free feedback d = Lambda_measured - Lambda(x_0) at d = 0 (16), N.
+        pub lambda_offset: [f64; 16],
+        /// J_tilt (2 x 7): the world x and y rows of the object frame's angular Jacobian.
+        pub j_tilt: [[f64; 7]; 2],
+    }
+
+    /// Lambda(x) = L_tau tau + L_q q + L_qd q-dot + l_0 + d.
+    fn contact_coefficients(x: &State, p: &Params) -> [f64; 16] {
+        let mut lambda = [0.0; 16];
+        for i in 0..16 {
+            let mut s = p.l_0[i] + p.lambda_offset[i];
+            for j in 0..7 {
+                s += p.l_tau[i][j] * x.tau[j] + p.l_q[i][j] * x.q[j] + p.l_qd[i][j] * x.qd[j];
+            }
+            lambda[i] = s;
+        }
+        lambda
+    }
+
+    /// Continuous-time dynamics: (7) without its Lambda row.
+    pub fn dynamics(x: &State, u: &Input, p: &Params) -> State {
+        let mut h = [0.0; 7];
+        for i in 0..7 {
+            let mut s = x.tau[i] - p.n[i];
+            for j in 0..7 {
+                s -= p.c[i][j] * x.qd[j];
+            }
+            h[i] = s;
+        }
+        let mut qdd = [0.0; 7];
+        for i in 0..7 {
+            let mut s = 0.0;
+            for j in 0..7 {
+                s += p.minv[i][j] * h[j];
+            }
+            qdd[i] = s;
+        }
+        State {
+            tau: u.tau_dot,
+            q: x.qd,
+            qd: qdd,
+        }
+    }
+
+    /// Stage residual y = (tau, q, q-dot, Lambda(x), tau-dot, J_tilt q), tracked against
+    /// (x*, 0, J_tilt q*).
+    pub fn stage_residual(x: &State, u: &Input, p: &Params) -> [f64; 46] {
+        let mut y = [0.0; 46];
+        let lambda = contact_coefficients(x, p);
+        for r in 0..2 {
+            let mut s = 0.0;
+            for j in 0..7 {
+                s += p.j_tilt[r][j] * x.q[j];
+            }
+            y[44 + r] = s;
+        }
+        for i in 0..7 {
+            y[i] = x.tau[i];
+            y[7 + i] = x.q[i];
+            y[14 + i] = x.qd[i];
+            y[37 + i] = u.tau_dot[i];
+        }
+        for i in 0..16 {
+            y[21 + i] = lambda[i];
+        }
+        y
+    }
+
+    /// Terminal residual y_N = (tau, q, q-dot, Lambda(x), J_tilt q).
+    pub fn terminal_residual(x: &State, p: &Params) -> [f64; 39] {
+        let mut y = [0.0; 39];
+        let lambda = contact_coefficients(x, p);
+        for r in 0..2 {
+            let mut s = 0.0;
+            for j in 0..7 {
+                s += p.j_tilt[r][j] * x.q[j];
+            }
+            y[37 + r] = s;
+        }
+        for i in 0..7 {
+            y[i] = x.tau[i];
+            y[7 + i] = x.q[i];
+            y[14 + i] = x.qd[i];
+        }
+        for i in 0..16 {
+            y[21 + i] = lambda[i];
+        }
+        y
+    }
+
+    /// h(x, u) = Lambda(x): the non-sliding constraint (5) as 16 general rows, h >= 0.
+    pub fn constraints(x: &State, _u: &Input, p: &Params) -> [f64; 16] {
+        contact_coefficients(x, p)
+    }
+}
+
+/// Number of states NX = 21.
+pub const NX: usize = tray_reduced::NX;
+/// Number of inputs NU = 7.
+pub const NU: usize = tray_reduced::NU;
+/// Number of parameters NP = 487.
+pub const NP: usize = tray_reduced::NP;
+/// Number of path constraints NH = 16 (Lambda(x)).
+pub const NH: usize = tray_reduced::NH;
+
+/// Offsets of the parameter blocks in the flat parameter vector (row-major matrices).
+pub mod param_offsets {
+    /// M-tilde^-1.
+    pub const MINV: usize = 0;
+    /// C-tilde (+ damping).
+    pub const C: usize = 49;
+    /// n-tilde.
+    pub const N: usize = 98;
+    /// L_tau.
+    pub const L_TAU: usize = 105;
+    /// L_q.
+    pub const L_Q: usize = 217;
+    /// L_qd.
+    pub const L_QD: usize = 329;
+    /// l_0.
+    pub const L_0: usize = 441;
+    /// The offset-free feedback d.
+    pub const LAMBDA_OFFSET: usize = 457;
+    /// J_tilt.
+    pub const J_TILT: usize = 473;
+}
+
+/// Lambda(x) of the reduced model for state `x` (21) and parameters `p` (NP): the model's
+/// contact force coefficients (N), including the offset stored in `p`. Allocation-free.
+pub fn contact_coefficients(x: &[f64; NX], p: &[f64; NP]) -> [f64; tray_reduced::NL] {
+    tray_reduced::constraints(
+        &tray_reduced::State::from_array(x),
+        &tray_reduced::Input::from_array(&[0.0; NU]),
+        &tray_reduced::Params::from_array(p),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ocp_runtime::OcpModel;
+
+    #[test]
+    fn dimensions_and_layout() {
+        assert_eq!((NX, NU, NP, NH), (21, 7, 487, 16));
+        assert_eq!(
+            (tray_reduced::NY, tray_reduced::NYN),
+            (super::super::ocp::NY, super::super::ocp::NYN)
+        );
+        assert_eq!(param_offsets::J_TILT + 14, NP);
+        assert_eq!(param_offsets::LAMBDA_OFFSET + 16, param_offsets::J_TILT);
+        // Lambda does not depend on the input: no structural non-zero in dh/du.
+        assert_eq!(
+            <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_U.nnz(),
+            0
+        );
+        assert_eq!(
+            <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_X.nnz(),
+            16 * 21
+        );
+    }
+
+    #[test]
+    fn generated_jacobians_match_finite_differences() {
+        let x: [f64; NX] = std::array::from_fn(|i| ((i as f64) * 0.37).sin());
+        let u: [f64; NU] = std::array::from_fn(|i| ((i as f64) * 0.91).cos());
+        let p: [f64; NP] = std::array::from_fn(|i| ((i as f64) * 0.13).sin() * 0.5);
+        let report = ocp_runtime::check_model(&tray_reduced::Model, &x, &u, &p).unwrap();
+        assert!(report.within(1e-6), "{report}");
+        // The offset enters Lambda one to one.
+        let mut p2 = p;
+        p2[param_offsets::LAMBDA_OFFSET + 3] += 0.25;
+        let (l1, l2) = (contact_coefficients(&x, &p), contact_coefficients(&x, &p2));
+        for i in 0..16 {
+            let expected = if i == 3 { 0.25 } else { 0.0 };
+            assert!((l2[i] - l1[i] - expected).abs() < 1e-14);
+        }
+    }
+}
