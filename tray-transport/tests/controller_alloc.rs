@@ -1,11 +1,12 @@
 //! The MPC step allocates nothing: 200 consecutive `TrayMpc::step` calls (parameters of
 //! (2)/(8), references, SQP-RTI with the Riccati IPM) along the rectangle, held and
-//! stage-varying parameters, counted by a global allocator with a thread-local counter.
+//! stage-varying parameters, paper and reduced formulation, counted by a global allocator with a thread-local counter.
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
 use ocp_runtime::qp::RiccatiIpm;
 use tray_transport::controller::{
-    ControllerSettings, ParameterBuilder, ParameterMode, StateReference, TrayMpc, TraySystem,
+    ControllerSettings, Formulation, ParameterBuilder, ParameterMode, StateReference, TrayMpc,
+    TraySystem,
 };
 use tray_transport::ik::{joint_reference, level_start_configuration, IkSettings};
 use tray_transport::object::Cuboid;
@@ -14,7 +15,7 @@ use tray_transport::sim::{desired_trajectory, TrajectoryKind};
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-fn steps_allocate_nothing(mode: ParameterMode) {
+fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation) {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
     let q0 = level_start_configuration(&system).unwrap();
     let mut ws = system.workspace();
@@ -22,6 +23,7 @@ fn steps_allocate_nothing(mode: ParameterMode) {
     let traj = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
     let settings = ControllerSettings {
         parameter_mode: mode,
+        formulation,
         ..ControllerSettings::default()
     };
     let joints =
@@ -48,10 +50,20 @@ fn steps_allocate_nothing(mode: ParameterMode) {
 
 #[test]
 fn held_parameter_steps_allocate_nothing() {
-    steps_allocate_nothing(ParameterMode::HeldOverHorizon);
+    steps_allocate_nothing(ParameterMode::HeldOverHorizon, Formulation::Paper);
 }
 
 #[test]
 fn stage_varying_steps_allocate_nothing() {
-    steps_allocate_nothing(ParameterMode::StageVarying);
+    steps_allocate_nothing(ParameterMode::StageVarying, Formulation::Paper);
+}
+
+#[test]
+fn reduced_held_parameter_steps_allocate_nothing() {
+    steps_allocate_nothing(ParameterMode::HeldOverHorizon, Formulation::Reduced);
+}
+
+#[test]
+fn reduced_stage_varying_steps_allocate_nothing() {
+    steps_allocate_nothing(ParameterMode::StageVarying, Formulation::Reduced);
 }

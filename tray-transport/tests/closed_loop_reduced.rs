@@ -1,0 +1,52 @@
+//! The reduced formulation (Lambda eliminated, 21 states) in closed loop on the rectangle:
+//! the object stays on the tray and the tracking is comparable to the paper's formulation
+//! run on the same trajectory.
+
+mod common;
+
+use common::{assert_joint_limits, assert_no_slip, simulate};
+use tray_transport::controller::{ControllerSettings, Formulation};
+use tray_transport::sim::{SimulationSettings, TrajectoryKind};
+
+#[test]
+fn reduced_formulation_keeps_the_object_and_tracks_like_the_paper() {
+    let reduced = ControllerSettings {
+        formulation: Formulation::Reduced,
+        ..ControllerSettings::default()
+    };
+    let (system, r) = simulate(
+        TrajectoryKind::Rectangle,
+        1.0,
+        reduced,
+        SimulationSettings::default(),
+    );
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    assert_eq!(r.solver_failures, 0);
+    let s = &r.summary;
+    assert!(s.slack_max < 1e-6, "slack {}", s.slack_max);
+    assert!(
+        s.e_p_max_mm > 1.0,
+        "the friction limit must bind on the rectangle: {s:?}"
+    );
+    let end = r.rows.last().unwrap();
+    assert!(end.e_p < 1e-3, "end error {} m", end.e_p);
+
+    let (_, p) = simulate(
+        TrajectoryKind::Rectangle,
+        1.0,
+        ControllerSettings::default(),
+        SimulationSettings::default(),
+    );
+    let sp = &p.summary;
+    // Comparable: within 25 % of the paper formulation's errors (measured: 4.60 vs 4.23 mm
+    // RMS, 16.8 vs 14.2 mm max, 1.39 vs 1.29 deg).
+    assert!(
+        s.e_p_rms_mm < 1.25 * sp.e_p_rms_mm && s.e_p_max_mm < 1.25 * sp.e_p_max_mm,
+        "reduced {s:?}\npaper {sp:?}"
+    );
+    assert!(
+        s.e_o_max_deg < 1.25 * sp.e_o_max_deg,
+        "reduced {s:?}\npaper {sp:?}"
+    );
+}
