@@ -7,3 +7,4 @@ include!("pendulum.rs");
 include!("cartpole.rs");
 include!("unicycle.rs");
 include!("arm.rs");
+include!("arm14.rs");
