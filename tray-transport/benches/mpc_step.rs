@@ -1,61 +1,122 @@
 //! Per-step cost of the tray MPC (parameters of (2)/(8), references, SQP-RTI prepare +
-//! feedback with the Riccati IPM), N = 10, held and stage-varying parameters, and of one
-//! plant step (RK4 of the full dynamics, 1 ms). Seeded, reproducible inputs: the state is the
-//! reference x* at a corner of the rectangle, where the non-sliding constraint is active.
+//! feedback with the Riccati IPM), N = 10, held and stage-varying parameters, the paper's
+//! formulation (37 states) and the reduced one (21 states, Lambda(x) >= 0 as general rows),
+//! and of one plant step (RK4 of the full dynamics, 1 ms). Seeded, reproducible inputs: the
+//! state is the reference x* at a corner of the rectangle, where the non-sliding constraint
+//! is active.
 //!
-//! Also the parts of a step: the parameters alone (RBD + eq. (2), (8) at one state), and a
-//! breakdown printed over the whole rectangle reference (the MPC fed x* of every grid
-//! point in sequence, warm-started as in closed loop): linearisation (integration with
-//! sensitivities + Gauss-Newton), QP solve, QP iterations, median and p99 of each.
+//! Also the parts of a step: the parameters alone (RBD + eq. (2), (8) at one state), a
+//! breakdown printed over the whole rectangle reference for both formulations (the MPC fed
+//! x* of every grid point in sequence, warm-started as in closed loop): linearisation
+//! (integration with sensitivities + Gauss-Newton), QP solve, QP iterations, median and p99
+//! of each; and the scaling table: the full step (prepare + feedback) over the rectangle for
+//! N = 5, 10, 20, 40 in both formulations (median, p99, QP iterations), printed at the end.
+//!
+//! `cargo bench -p tray-transport --bench mpc_step`
 
 use std::hint::black_box;
+use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use ocp_runtime::qp::RiccatiIpm;
 use tray_transport::controller::{
-    ControllerSettings, JointVector, ParameterBuilder, ParameterMode, StateReference, TrayMpc,
-    TraySystem,
+    ControllerSettings, Formulation, JointVector, ParameterBuilder, ParameterMode, StateReference,
+    TrayMpc, TraySystem,
 };
 use tray_transport::ik::{joint_reference, level_start_configuration, IkSettings};
 use tray_transport::object::Cuboid;
 use tray_transport::sim::{desired_trajectory, Plant, TrajectoryKind};
 
-fn setup(mode: ParameterMode) -> (TrayMpc<RiccatiIpm>, StateReference) {
-    let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
-    let q0 = level_start_configuration(&system).unwrap();
-    let mut ws = system.workspace();
-    let start = system.object_pose(&mut ws, &q0);
-    let traj = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
-    let settings = ControllerSettings {
-        parameter_mode: mode,
-        ..ControllerSettings::default()
-    };
-    let joints =
-        joint_reference(&system, &traj, &q0, settings.dt, 20, &IkSettings::default()).unwrap();
-    let params = ParameterBuilder::new(&system, &settings).unwrap();
-    let reference = StateReference::new(&system, &joints, &params).unwrap();
-    let mpc = TrayMpc::new(system, params, reference.clone(), settings, |qp| {
-        RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
-    })
-    .unwrap();
-    (mpc, reference)
+/// Grid points past the end of the rectangle (the longest horizon plus one, and more).
+const EXTRA: usize = 50;
+/// Horizons of the scaling table.
+const HORIZONS: [usize; 4] = [5, 10, 20, 40];
+
+/// The rectangle's x* (built once) and the system.
+struct Fixture {
+    system: TraySystem,
+    reference: StateReference,
+}
+
+impl Fixture {
+    fn new() -> Self {
+        let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+        let q0 = level_start_configuration(&system).unwrap();
+        let mut ws = system.workspace();
+        let start = system.object_pose(&mut ws, &q0);
+        let traj = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
+        let settings = ControllerSettings::default();
+        let joints = joint_reference(
+            &system,
+            &traj,
+            &q0,
+            settings.dt,
+            EXTRA,
+            &IkSettings::default(),
+        )
+        .unwrap();
+        // The reference depends on the contact model and the damping only, the same for
+        // every setting benchmarked here.
+        let params = ParameterBuilder::new(&system, &settings).unwrap();
+        let reference = StateReference::new(&system, &joints, &params).unwrap();
+        Self { system, reference }
+    }
+
+    /// Grid points of the rectangle itself (4.5 s at 8 ms, without the extra rest points).
+    fn steps(&self) -> usize {
+        self.reference.len() - EXTRA
+    }
+
+    fn mpc(&self, formulation: Formulation, mode: ParameterMode, n: usize) -> TrayMpc<RiccatiIpm> {
+        let settings = ControllerSettings {
+            parameter_mode: mode,
+            formulation,
+            horizon: n,
+            ..ControllerSettings::default()
+        };
+        let params = ParameterBuilder::new(&self.system, &settings).unwrap();
+        TrayMpc::new(
+            self.system.clone(),
+            params,
+            self.reference.clone(),
+            settings,
+            |qp| RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings()),
+        )
+        .unwrap()
+    }
 }
 
 fn bench(c: &mut Criterion) {
-    for (name, mode) in [
-        ("mpc_step_held", ParameterMode::HeldOverHorizon),
-        ("mpc_step_stage_varying", ParameterMode::StageVarying),
+    let fx = Fixture::new();
+    for (name, formulation, mode) in [
+        (
+            "mpc_step_held",
+            Formulation::Paper,
+            ParameterMode::HeldOverHorizon,
+        ),
+        (
+            "mpc_step_stage_varying",
+            Formulation::Paper,
+            ParameterMode::StageVarying,
+        ),
+        (
+            "mpc_step_reduced_held",
+            Formulation::Reduced,
+            ParameterMode::HeldOverHorizon,
+        ),
     ] {
-        let (mut mpc, reference) = setup(mode);
+        let mut mpc = fx.mpc(formulation, mode, 10);
         let i = 40; // 0.32 s: the first blended corner
-        let x0 = *reference.at(i);
+        let x0 = *fx.reference.at(i);
         mpc.initialize(&x0, i).unwrap();
         c.bench_function(name, |b| {
             b.iter(|| black_box(mpc.step(i, black_box(&x0)).unwrap()))
         });
     }
-    breakdown();
-    let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+    for formulation in [Formulation::Paper, Formulation::Reduced] {
+        breakdown(&fx, formulation);
+    }
+    let system = fx.system.clone();
     let params = ParameterBuilder::new(&system, &ControllerSettings::default()).unwrap();
     let mut ws = system.workspace();
     let q = JointVector::from_column_slice(&tray_transport::ik::START_CONFIGURATION);
@@ -80,6 +141,7 @@ fn bench(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    scaling_table(&fx);
 }
 
 /// Median and p99 of `v` (sorted in place).
@@ -89,16 +151,15 @@ fn median_p99(v: &mut [f64]) -> (f64, f64) {
     (at(0.5), at(0.99))
 }
 
-/// Prints the split of the step over the rectangle reference (held parameters): total
-/// step (parameters + references + SQP), SQP prepare + feedback, linearisation, QP,
-/// QP iterations.
-fn breakdown() {
-    let (mut mpc, reference) = setup(ParameterMode::HeldOverHorizon);
-    let steps = reference.len().saturating_sub(mpc.settings().horizon + 1);
-    mpc.initialize(reference.at(0), 0).unwrap();
+/// Runs `mpc` over the rectangle reference (x* of every grid point fed in sequence as the
+/// measurement) and returns per step: total step, SQP prepare + feedback, linearisation,
+/// QP solve (s), QP iterations, QP time per iteration (s).
+fn sweep(fx: &Fixture, mpc: &mut TrayMpc<RiccatiIpm>) -> Vec<[f64; 6]> {
+    let steps = fx.steps();
+    mpc.initialize(fx.reference.at(0), 0).unwrap();
     let mut rows: Vec<[f64; 6]> = Vec::with_capacity(steps);
     for i in 0..steps {
-        let x0 = *reference.at(i);
+        let x0 = *fx.reference.at(i);
         let t0 = std::time::Instant::now();
         let out = mpc.step(i, &x0).unwrap();
         let total = t0.elapsed().as_secs_f64();
@@ -112,21 +173,31 @@ fn breakdown() {
             st.time_qp / st.qp_iterations.max(1) as f64,
         ]);
     }
+    rows
+}
+
+/// Prints the split of the step over the rectangle reference (held parameters, N = 10):
+/// total step (parameters + references + SQP), SQP prepare + feedback, linearisation, QP,
+/// QP iterations.
+fn breakdown(fx: &Fixture, formulation: Formulation) {
+    let mut mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, 10);
+    let rows = sweep(fx, &mut mpc);
     // The structure the QP solver sees: non-zeros of A_0 (NX x NX) and B_0 (NX x NU).
     let qp = mpc.qp();
     let nnz = |m: &nalgebra::DMatrix<f64>| m.iter().filter(|v| **v != 0.0).count();
-    let col_nnz: Vec<usize> = (0..qp.a[0].ncols())
-        .map(|j| qp.a[0].column(j).iter().filter(|v| **v != 0.0).count())
+    let col_nnz: Vec<usize> = (0..qp.a[1].ncols())
+        .map(|j| qp.a[1].column(j).iter().filter(|v| **v != 0.0).count())
         .collect();
     println!(
-        "QP stage 0: A {}x{} with {} non-zeros (per column {:?}), B {}x{} with {}",
-        qp.a[0].nrows(),
-        qp.a[0].ncols(),
-        nnz(&qp.a[0]),
+        "{formulation:?} formulation, QP stage 1: A {}x{} with {} non-zeros (per column {:?}), B {}x{} with {}, {} general rows",
+        qp.a[1].nrows(),
+        qp.a[1].ncols(),
+        nnz(&qp.a[1]),
         col_nnz,
-        qp.b[0].nrows(),
-        qp.b[0].ncols(),
-        nnz(&qp.b[0]),
+        qp.b[1].nrows(),
+        qp.b[1].ncols(),
+        nnz(&qp.b[1]),
+        qp.c[1].nrows(),
     );
     let names = [
         "step total (us)",
@@ -136,7 +207,10 @@ fn breakdown() {
         "  QP iterations",
         "  QP time / iteration (us)",
     ];
-    println!("mpc breakdown over {steps} steps of the rectangle reference (held p):");
+    println!(
+        "mpc breakdown over {} steps of the rectangle reference ({formulation:?}, held p, N = 10):",
+        rows.len()
+    );
     for (j, name) in names.iter().enumerate() {
         let scale = if j == 4 { 1.0 } else { 1e6 };
         let mut v: Vec<f64> = rows.iter().map(|r| r[j] * scale).collect();
@@ -146,5 +220,36 @@ fn breakdown() {
     }
 }
 
-criterion_group!(benches, bench);
+/// The scaling table: full step (prepare + feedback) over the rectangle for every horizon
+/// and both formulations (held parameters).
+fn scaling_table(fx: &Fixture) {
+    println!(
+        "\ntray MPC step (prepare + feedback, Riccati IPM) over the {} steps of the rectangle reference:",
+        fx.steps()
+    );
+    println!("| formulation | states | N | median [us] | p99 [us] | QP iterations mean / max |");
+    println!("|---|---|---|---|---|---|");
+    for n in HORIZONS {
+        for (formulation, nx) in [(Formulation::Paper, 37), (Formulation::Reduced, 21)] {
+            let mut mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, n);
+            let rows = sweep(fx, &mut mpc);
+            let mut t: Vec<f64> = rows.iter().map(|r| r[1] * 1e6).collect();
+            let (med, p99) = median_p99(&mut t);
+            let it_mean = rows.iter().map(|r| r[4]).sum::<f64>() / rows.len() as f64;
+            let it_max = rows.iter().map(|r| r[4]).fold(0.0, f64::max);
+            println!(
+                "| {formulation:?} | {nx} | {n} | {med:.0} | {p99:.0} | {it_mean:.1} / {it_max:.0} |"
+            );
+        }
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .measurement_time(Duration::from_secs(2))
+        .warm_up_time(Duration::from_millis(500))
+        .sample_size(20);
+    targets = bench
+}
 criterion_main!(benches);
