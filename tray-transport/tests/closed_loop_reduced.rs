@@ -6,7 +6,7 @@ mod common;
 
 use common::{assert_joint_limits, assert_no_slip, simulate};
 use tray_transport::controller::{ControllerSettings, Formulation};
-use tray_transport::sim::{SimulationSettings, TrajectoryKind};
+use tray_transport::sim::{SimulationSettings, TrajectoryKind, WrenchNoise};
 
 #[test]
 fn reduced_formulation_keeps_the_object_and_tracks_like_the_paper() {
@@ -49,4 +49,30 @@ fn reduced_formulation_keeps_the_object_and_tracks_like_the_paper() {
         s.e_o_max_deg < 1.25 * sp.e_o_max_deg,
         "reduced {s:?}\npaper {sp:?}"
     );
+}
+
+/// Model error and a noisy F/T sensor (the robustness tests' levels: a 20 % heavier object
+/// than the controller believes, 0.05 N force noise): the noise enters the prediction through
+/// the offset d every step, and the object stays in place. (The mass error alone scales
+/// Lambda and leaves Lambda >= 0 unchanged; `tests/controller_reduced.rs` checks that the
+/// offset moves the plan.)
+#[test]
+fn reduced_formulation_keeps_the_heavier_object_with_a_noisy_sensor() {
+    let reduced = ControllerSettings {
+        formulation: Formulation::Reduced,
+        ..ControllerSettings::default()
+    };
+    let sim = SimulationSettings {
+        plant_mass_factor: 1.2,
+        wrench_noise: WrenchNoise {
+            force_std: 0.05,
+            torque_std: 0.0025,
+        },
+        ..SimulationSettings::default()
+    };
+    let (system, r) = simulate(TrajectoryKind::Rectangle, 1.0, reduced, sim);
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    assert_eq!(r.solver_failures, 0);
+    assert!(r.summary.e_p_max_mm < 40.0, "{:?}", r.summary);
 }

@@ -1,14 +1,19 @@
 //! The reduced formulation's Lambda map against the object dynamics and against the paper's
 //! 37-state prediction: same x_0, same inputs, the two predicted Lambda agree to first
-//! order in time (value and rate at t = 0, an O(t^2) difference after).
+//! order in time (value and rate at t = 0, an O(t^2) difference after); and TrayMpc's
+//! offset-free feedback of the measured Lambda.
 
+use ocp_runtime::qp::RiccatiIpm;
 use ocp_runtime::{DiscreteDynamics, Erk};
 use tray_transport::controller::ocp::{self, tray, LAMBDA, N_LAMBDA, Q, QD, TAU};
 use tray_transport::controller::ocp_reduced::{self, param_offsets, tray_reduced};
 use tray_transport::controller::{
-    ControllerSettings, JointVector, ParameterBuilder, SystemState, TraySystem, NQ,
+    rti_qp_settings, ControllerSettings, Formulation, JointVector, ParameterBuilder,
+    StateReference, SystemState, TrayMpc, TraySystem, NQ,
 };
+use tray_transport::ik::{joint_reference, level_start_configuration, IkSettings};
 use tray_transport::object::Cuboid;
+use tray_transport::sim::{desired_trajectory, TrajectoryKind};
 
 /// A moving, loaded state of the arm: the system evaluated there, (tau, q, q-dot) and an
 /// input u = tau-dot.
@@ -236,4 +241,71 @@ fn with_damping_the_rates_differ_by_the_damping_term() {
         );
     }
     assert!(expected.amax() > 1e-6, "the damping term is not zero here");
+}
+
+/// The measured Lambda matters in the reduced formulation as in the paper's: fed a
+/// measurement below the model's Lambda, TrayMpc's offset d is exactly the difference, the
+/// predicted Lambda(x_0) is the measurement, and the plan reacts (a different u_0, the
+/// predicted Lambda at stage 1 shifted towards d).
+#[test]
+fn the_measured_lambda_enters_the_reduced_plan_as_an_offset() {
+    let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+    let q0 = level_start_configuration(&system).unwrap();
+    let mut ws = system.workspace();
+    let start = system.object_pose(&mut ws, &q0);
+    let traj = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
+    let settings = ControllerSettings {
+        formulation: Formulation::Reduced,
+        ..ControllerSettings::default()
+    };
+    let joints =
+        joint_reference(&system, &traj, &q0, settings.dt, 20, &IkSettings::default()).unwrap();
+    let params = ParameterBuilder::new(&system, &settings).unwrap();
+    let reference = StateReference::new(&system, &joints, &params).unwrap();
+    let make = || {
+        let params = ParameterBuilder::new(&system, &settings).unwrap();
+        TrayMpc::new(system.clone(), params, reference.clone(), settings, |qp| {
+            RiccatiIpm::new(&qp.dims, rti_qp_settings())
+        })
+        .unwrap()
+    };
+    let i = 40; // the first blended corner
+    let x_model = *reference.at(i);
+    let mut x_low = x_model;
+    let shift: [f64; N_LAMBDA] = std::array::from_fn(|j| if j % 4 == 0 { -0.3 } else { 0.0 });
+    for j in 0..N_LAMBDA {
+        x_low[LAMBDA + j] += shift[j];
+    }
+    let (mut a, mut b) = (make(), make());
+    a.initialize(&x_model, i).unwrap();
+    b.initialize(&x_low, i).unwrap();
+    let ua = a.step(i, &x_model).unwrap();
+    let ub = b.step(i, &x_low).unwrap();
+    assert!(ua.status.is_success() && ub.status.is_success());
+    // x* carries Lambda* of the reference motion, the model's Lambda at x* of the held
+    // matrices: the offsets differ by the shift.
+    for j in 0..N_LAMBDA {
+        let d = b.lambda_offset()[j] - a.lambda_offset()[j];
+        assert!(
+            (d - shift[j]).abs() < 1e-12,
+            "offset {j}: {d} vs {}",
+            shift[j]
+        );
+        assert!((b.predicted_state(0)[LAMBDA + j] - x_low[LAMBDA + j]).abs() < 1e-9);
+    }
+    let du = (ub.tau_dot - ua.tau_dot).amax();
+    assert!(
+        du > 1e-3 * ua.tau_dot.amax().max(1.0),
+        "u_0 ignores the measurement ({du})"
+    );
+    // The offset persists in the prediction (held over the horizon), partly corrected by
+    // the new input within one interval (measured: -0.15 N of -0.3 N).
+    for j in (0..N_LAMBDA).step_by(4) {
+        let moved = b.predicted_state(1)[LAMBDA + j] - a.predicted_state(1)[LAMBDA + j];
+        assert!(
+            moved < -0.05 && moved > shift[j] - 0.05,
+            "stage-1 Lambda_{j} moved by {moved}, offset {}",
+            shift[j]
+        );
+    }
 }
