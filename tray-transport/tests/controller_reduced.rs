@@ -144,7 +144,7 @@ fn predictions_agree_with_the_paper_formulation_to_first_order() {
     xp[LAMBDA..].copy_from_slice(&lambda0);
 
     // Rates at t = 0: dLambda/dx f(x, u) of the reduced model vs the paper's Lambda-dot.
-    let (_, hx, _) = tray_reduced::constraints_jacobian(&xr, &c.u, &pr);
+    let (hx, _) = ocp_reduced::lambda_map(&pr);
     let fr = tray_reduced::dynamics(
         &tray_reduced::State::from_array(&xr),
         &tray_reduced::Input::from_array(&c.u),
@@ -206,7 +206,7 @@ fn with_damping_the_rates_differ_by_the_damping_term() {
     c.builder.fill(&c.state, &c.qd, &mut pp);
     let mut xp = [0.0; ocp::NX];
     xp[..ocp_reduced::NX].copy_from_slice(&xr);
-    let (_, hx, _) = tray_reduced::constraints_jacobian(&xr, &c.u, &pr);
+    let (hx, _) = ocp_reduced::lambda_map(&pr);
     let fr = tray_reduced::dynamics(
         &tray_reduced::State::from_array(&xr),
         &tray_reduced::Input::from_array(&c.u),

@@ -6,7 +6,7 @@
 use ocp_runtime::integrator::AffineErk;
 use ocp_runtime::qp::{OcpQp, QpSolver};
 use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
-use ocp_runtime::{Erk, SqpRti, SqpSettings, SqpStats, SqpStatus};
+use ocp_runtime::{DiscreteDynamics, Erk, SqpRti, SqpSettings, SqpStats, SqpStatus};
 
 use super::ocp::{tray, LAMBDA, NU, NX, NY, NYN, N_LAMBDA, Q, QD, TAU, TILT, TILT_TERMINAL};
 use super::ocp_reduced::{self, tray_reduced};
@@ -59,6 +59,37 @@ pub struct MpcStep {
     pub slack: f64,
 }
 
+/// The reduced formulation's discretised dynamics at one stage's parameters, for the
+/// next-stage constraint rows Lambda(x_{k+1}) = L' (A_d x_k + B_d u_k + c_d) + l'.
+struct NextStage {
+    erk: Erk<ReducedModel>,
+    /// c_d = F(0, 0) (NX).
+    c_d: [f64; ocp_reduced::NX],
+    /// A_d (NX x NX, row-major).
+    a_d: [f64; ocp_reduced::NX * ocp_reduced::NX],
+    /// B_d (NX x NU, row-major).
+    b_d: [f64; ocp_reduced::NX * NU],
+}
+
+impl NextStage {
+    /// Writes the constraint rows of stage `k` into `p[k]` from its dynamics and the map of
+    /// stage `next` (stage-major `p`, `np` each).
+    fn write(&mut self, p: &mut [f64], np: usize, k: usize, next: usize) {
+        let (l, c) = ocp_reduced::lambda_map(&p[next * np..(next + 1) * np]);
+        let pk = &mut p[k * np..(k + 1) * np];
+        self.erk.simulate_with_sensitivities(
+            &tray_reduced::Model,
+            &[0.0; ocp_reduced::NX],
+            &[0.0; NU],
+            pk,
+            &mut self.c_d,
+            &mut self.a_d,
+            &mut self.b_d,
+        );
+        ocp_reduced::write_next_stage_rows(&l, &c, &self.a_d, &self.b_d, &self.c_d, pk);
+    }
+}
+
 /// The SQP-RTI solver of one formulation.
 enum Solver<QS: QpSolver> {
     Paper(SqpRti<TrayModel, TrayDynamics, QS>),
@@ -99,6 +130,8 @@ pub struct TrayMpc<QS: QpSolver> {
     lambda_offset: [f64; N_LAMBDA],
     /// The reduced formulation's plan as extended states (x_k, Lambda(x_k)), stages 0..=N.
     plan: Vec<[f64; NX]>,
+    /// The reduced formulation's next-stage map (`None` for the paper's).
+    next_stage: Option<Box<NextStage>>,
     y_ref: [f64; NY],
     y_ref_n: [f64; NYN],
 }
@@ -110,8 +143,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
     ///
     /// Sets the weights, the bounds (q, q-dot, tau from the URDF, tau-dot from
     /// `settings.torque_rate_time`, Lambda >= 0 soft when `settings.non_sliding`: state
-    /// bounds on stages 1..=N in the paper's formulation, general rows on stages 1..N-1 in
-    /// the reduced one).
+    /// bounds on stages 1..=N in the paper's formulation, general rows
+    /// Lambda(x_{k+1}) >= 0 on stages 0..N-1 in the reduced one, i.e. the same stages).
     pub fn new<E: std::fmt::Display>(
         system: TraySystem,
         params: ParameterBuilder,
@@ -179,6 +212,15 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let rate: [f64; NU] = std::array::from_fn(|i| eff[i] / settings.torque_rate_time);
         let neg: [f64; NU] = rate.map(|r| -r);
         let erk_steps = settings.integrator_steps;
+        let next_stage = match settings.formulation {
+            Formulation::Paper => None,
+            Formulation::Reduced => Some(Box::new(NextStage {
+                erk: Erk::rk4(settings.dt, erk_steps)?,
+                c_d: [0.0; ocp_reduced::NX],
+                a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
+                b_d: [0.0; ocp_reduced::NX * NU],
+            })),
+        };
         let (sqp, np, j_tilt) = match settings.formulation {
             Formulation::Paper => {
                 let erk = AffineErk::new(Erk::rk4(settings.dt, erk_steps)?);
@@ -212,11 +254,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 sqp.set_state_bounds_all(&lb[..nr], &ub[..nr])?;
                 sqp.set_input_bounds_all(&neg, &rate)?;
                 let lh = [lambda_lower; N_LAMBDA];
-                let free = [f64::NEG_INFINITY; N_LAMBDA];
                 let uh = [f64::INFINITY; N_LAMBDA];
                 sqp.set_path_bounds_all(&lh, &uh)?;
-                // x_0 is the measurement: Lambda(x_0) is a constant row, masked.
-                sqp.set_path_bounds(0, &free, &uh)?;
                 (
                     Solver::Reduced(sqp),
                     ocp_reduced::NP,
@@ -237,6 +276,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
             j_tilt,
             lambda_offset: [0.0; N_LAMBDA],
             plan: vec![[0.0; NX]; n + 1],
+            next_stage,
             y_ref: [0.0; NY],
             y_ref_n: [0.0; NYN],
         })
@@ -402,15 +442,25 @@ impl<QS: QpSolver> TrayMpc<QS> {
         }
         let held = self.settings.parameter_mode == ParameterMode::HeldOverHorizon;
         let nx = self.nx();
-        for k in 1..=n {
-            if held {
+        if held {
+            if let Some(ns) = self.next_stage.as_mut() {
+                ns.write(&mut self.p, np, 0, 0);
+            }
+            for k in 1..=n {
                 self.p.copy_within(0..np, k * np);
-            } else {
+            }
+        } else {
+            for k in 1..=n {
                 // The plan before the shift: its stage k + 1 becomes stage k.
                 let xk = with_sqp!(&self.sqp, s => s.state_plan((k + 1).min(n)));
                 let qk = JointVector::from_column_slice(&xk[Q..Q + NQ]);
                 let qdk = JointVector::from_column_slice(&xk[QD..QD + NQ]);
                 self.fill_stage(k, &qk, &qdk)?;
+            }
+            if let Some(ns) = self.next_stage.as_mut() {
+                for k in 0..=n {
+                    ns.write(&mut self.p, np, k, (k + 1).min(n));
+                }
             }
         }
         for k in 0..=n {
@@ -443,11 +493,64 @@ impl<QS: QpSolver> TrayMpc<QS> {
 
 #[cfg(test)]
 mod tests {
-    use ocp_runtime::DiscreteDynamics;
-
     use super::super::ocp::{NP, NU, NX, Q, QD, TAU};
     use super::*;
     use crate::object::Cuboid;
+
+    /// The reduced formulation's rows h(x_k, u_k) are Lambda(x_{k+1}) of the discretised
+    /// prediction: on the plan after a step (which satisfies the affine dynamics up to the
+    /// QP tolerance) h at stage k equals Lambda(x_{k+1}) with stage k + 1's map, for held and
+    /// stage-varying parameters.
+    #[test]
+    fn reduced_rows_are_lambda_of_the_next_stage() {
+        for mode in [ParameterMode::HeldOverHorizon, ParameterMode::StageVarying] {
+            let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+            let q0 = crate::ik::level_start_configuration(&system).unwrap();
+            let mut ws = system.workspace();
+            let start = system.object_pose(&mut ws, &q0);
+            let kind = crate::sim::TrajectoryKind::Rectangle;
+            let traj = crate::sim::desired_trajectory(&kind, &start, 1.0).unwrap();
+            let settings = ControllerSettings {
+                formulation: Formulation::Reduced,
+                parameter_mode: mode,
+                ..ControllerSettings::default()
+            };
+            let ik = crate::ik::IkSettings::default();
+            let joints =
+                crate::ik::joint_reference(&system, &traj, &q0, settings.dt, 20, &ik).unwrap();
+            let params = ParameterBuilder::new(&system, &settings).unwrap();
+            let reference = StateReference::new(&system, &joints, &params).unwrap();
+            let mut mpc = TrayMpc::new(system, params, reference.clone(), settings, |qp| {
+                ocp_runtime::qp::RiccatiIpm::new(&qp.dims, super::super::rti_qp_settings())
+            })
+            .unwrap();
+            mpc.initialize(reference.at(38), 38).unwrap();
+            for i in 38..=40 {
+                mpc.step(i, reference.at(i)).unwrap();
+            }
+            let s = mpc.reduced_solver().unwrap();
+            let np = mpc.np;
+            for k in 0..settings.horizon {
+                let (x, u) = (s.state_plan(k), s.input_plan(k));
+                let pk = &mpc.p[k * np..(k + 1) * np];
+                let h = tray_reduced::constraints(
+                    &tray_reduced::State::from_array(x.try_into().unwrap()),
+                    &tray_reduced::Input::from_array(u.try_into().unwrap()),
+                    &tray_reduced::Params::from_array(pk.try_into().unwrap()),
+                );
+                let x1: &[f64; ocp_reduced::NX] = s.state_plan(k + 1).try_into().unwrap();
+                let l1 = ocp_reduced::contact_coefficients(x1, &mpc.p[(k + 1) * np..(k + 2) * np]);
+                for j in 0..N_LAMBDA {
+                    assert!(
+                        (h[j] - l1[j]).abs() < 1e-6 * (1.0 + l1[j].abs()),
+                        "{mode:?} stage {k} row {j}: h {} vs Lambda(x_k+1) {}",
+                        h[j],
+                        l1[j]
+                    );
+                }
+            }
+        }
+    }
 
     /// The tray dynamics are affine in (x, u) at frozen parameters, so the cached RK4
     /// Jacobians of [`TrayDynamics`] equal the plain RK4 ones at any other (x, u), and the

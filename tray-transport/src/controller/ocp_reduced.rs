@@ -63,11 +63,21 @@
 //! `c` parameter, as in the paper's module). Stage residual y = (tau, q, q-dot, Lambda(x),
 //! tau-dot, J_tilt q) (46 rows, the layout of [`super::ocp`], so the references and weights
 //! are the same); terminal residual y_N = (tau, q, q-dot, Lambda(x), J_tilt q) (39).
-//! Constraints h(x, u) = Lambda(x) (16) with bounds 0 <= h (soft, the same L1/L2 penalties as
-//! the paper's soft state bounds), on the stages 1..N-1 where the runtime has path constraints
-//! and x is free (stage 0 is fixed by the measurement; the runtime has no terminal path
-//! constraints, so Lambda(x_N) is only tracked, and it is constrained one step later, when it
-//! is x_{N-1}). Bounds on tau, q, q-dot and tau-dot as in the paper's formulation.
+//! Constraints: the non-sliding constraint (5) on the next stage of the discretised
+//! prediction, h(x_k, u_k) = Lambda(x_{k+1}) >= 0 (16 soft general rows, the same L1/L2
+//! penalties as the paper's soft state bounds). For frozen parameters the shooting map of
+//! the runtime (RK4) is affine, x_{k+1} = A_d x_k + B_d u_k + c_d, so
+//!
+//! ```text
+//! h(x_k, u_k) = H_x x_k + H_u u_k + h_0,   H_x = L' A_d,  H_u = L' B_d,  h_0 = L' c_d + l',
+//! ```
+//!
+//! with L = [L_tau L_q L_qd], l = l_0 + d of the next stage (the same stage when the
+//! parameters are held). The controller computes A_d, B_d, c_d with the same integrator and
+//! writes H_x, H_u, h_0 as parameters. On stages k = 0..N-1 this constrains Lambda on
+//! stages 1..N, exactly the stages of the paper's state bounds (the runtime has path
+//! constraints on 0..N-1 only, and Lambda(x_0) is the measurement). Bounds on tau, q, q-dot
+//! and tau-dot as in the paper's formulation.
 
 /// The reduced tray OCP module (generated Jacobians, `Model` for `ocp-runtime`).
 ///
@@ -121,6 +131,12 @@ pub mod tray_reduced {
         pub lambda_offset: [f64; 16],
         /// J_tilt (2 x 7): the world x and y rows of the object frame's angular Jacobian.
         pub j_tilt: [[f64; 7]; 2],
+        /// H_x = L' A_d (16 x 21): Lambda of the next stage, d Lambda(x_{k+1}) / d x_k.
+        pub h_x: [[f64; 21]; 16],
+        /// H_u = L' B_d (16 x 7): d Lambda(x_{k+1}) / d u_k.
+        pub h_u: [[f64; 7]; 16],
+        /// h_0 = L' c_d + l_0' + d (16), N.
+        pub h_0: [f64; 16],
     }
 
     /// Lambda(x) = L_tau tau + L_q q + L_qd q-dot + l_0 + d.
@@ -207,9 +223,21 @@ pub mod tray_reduced {
         y
     }
 
-    /// h(x, u) = Lambda(x): the non-sliding constraint (5) as 16 general rows, h >= 0.
-    pub fn constraints(x: &State, _u: &Input, p: &Params) -> [f64; 16] {
-        contact_coefficients(x, p)
+    /// h(x_k, u_k) = Lambda(x_{k+1}) = H_x x_k + H_u u_k + h_0: the non-sliding constraint
+    /// (5) on the next stage of the discretised prediction, 16 general rows, h >= 0.
+    pub fn constraints(x: &State, u: &Input, p: &Params) -> [f64; 16] {
+        let mut h = [0.0; 16];
+        for i in 0..16 {
+            let mut s = p.h_0[i];
+            for j in 0..7 {
+                s += p.h_x[i][j] * x.tau[j]
+                    + p.h_x[i][7 + j] * x.q[j]
+                    + p.h_x[i][14 + j] * x.qd[j]
+                    + p.h_u[i][j] * u.tau_dot[j];
+            }
+            h[i] = s;
+        }
+        h
     }
 }
 
@@ -217,9 +245,9 @@ pub mod tray_reduced {
 pub const NX: usize = tray_reduced::NX;
 /// Number of inputs NU = 7.
 pub const NU: usize = tray_reduced::NU;
-/// Number of parameters NP = 487.
+/// Number of parameters NP = 951.
 pub const NP: usize = tray_reduced::NP;
-/// Number of path constraints NH = 16 (Lambda(x)).
+/// Number of path constraints NH = 16 (Lambda(x_{k+1})).
 pub const NH: usize = tray_reduced::NH;
 
 /// Offsets of the parameter blocks in the flat parameter vector (row-major matrices).
@@ -242,16 +270,63 @@ pub mod param_offsets {
     pub const LAMBDA_OFFSET: usize = 457;
     /// J_tilt.
     pub const J_TILT: usize = 473;
+    /// H_x (16 x 21).
+    pub const H_X: usize = 487;
+    /// H_u (16 x 7).
+    pub const H_U: usize = 823;
+    /// h_0.
+    pub const H_0: usize = 935;
+}
+
+/// Number of contact force coefficients (16).
+pub const NL: usize = tray_reduced::NL;
+
+/// The affine map Lambda(x) = L x + l of parameters `p` (NP): `L` (16 x 21, columns in the
+/// state order tau, q, q-dot) and `l = l_0 + d` (N). Allocation-free.
+pub fn lambda_map(p: &[f64]) -> ([[f64; NX]; NL], [f64; NL]) {
+    use param_offsets as off;
+    let mut l = [[0.0; NX]; NL];
+    let mut c = [0.0; NL];
+    for i in 0..NL {
+        for j in 0..7 {
+            l[i][j] = p[off::L_TAU + i * 7 + j];
+            l[i][7 + j] = p[off::L_Q + i * 7 + j];
+            l[i][14 + j] = p[off::L_QD + i * 7 + j];
+        }
+        c[i] = p[off::L_0 + i] + p[off::LAMBDA_OFFSET + i];
+    }
+    (l, c)
 }
 
 /// Lambda(x) of the reduced model for state `x` (21) and parameters `p` (NP): the model's
 /// contact force coefficients (N), including the offset stored in `p`. Allocation-free.
-pub fn contact_coefficients(x: &[f64; NX], p: &[f64; NP]) -> [f64; tray_reduced::NL] {
-    tray_reduced::constraints(
-        &tray_reduced::State::from_array(x),
-        &tray_reduced::Input::from_array(&[0.0; NU]),
-        &tray_reduced::Params::from_array(p),
-    )
+pub fn contact_coefficients(x: &[f64; NX], p: &[f64]) -> [f64; NL] {
+    let (l, c) = lambda_map(p);
+    std::array::from_fn(|i| c[i] + (0..NX).map(|j| l[i][j] * x[j]).sum::<f64>())
+}
+
+/// Writes the next-stage constraint rows into `out` (NP): with the stage's discretised
+/// dynamics x_{k+1} = A_d x_k + B_d u_k + c_d (`a_d` NX x NX, `b_d` NX x NU row-major, `c_d`
+/// NX) and the next stage's map Lambda = L' x + l', H_x = L' A_d, H_u = L' B_d,
+/// h_0 = L' c_d + l'. Allocation-free.
+pub fn write_next_stage_rows(
+    l: &[[f64; NX]; NL],
+    c: &[f64; NL],
+    a_d: &[f64],
+    b_d: &[f64],
+    c_d: &[f64],
+    out: &mut [f64],
+) {
+    use param_offsets as off;
+    for i in 0..NL {
+        for j in 0..NX {
+            out[off::H_X + i * NX + j] = (0..NX).map(|m| l[i][m] * a_d[m * NX + j]).sum();
+        }
+        for j in 0..NU {
+            out[off::H_U + i * NU + j] = (0..NX).map(|m| l[i][m] * b_d[m * NU + j]).sum();
+        }
+        out[off::H_0 + i] = c[i] + (0..NX).map(|m| l[i][m] * c_d[m]).sum::<f64>();
+    }
 }
 
 #[cfg(test)]
@@ -261,17 +336,18 @@ mod tests {
 
     #[test]
     fn dimensions_and_layout() {
-        assert_eq!((NX, NU, NP, NH), (21, 7, 487, 16));
+        assert_eq!((NX, NU, NP, NH), (21, 7, 951, 16));
         assert_eq!(
             (tray_reduced::NY, tray_reduced::NYN),
             (super::super::ocp::NY, super::super::ocp::NYN)
         );
-        assert_eq!(param_offsets::J_TILT + 14, NP);
+        assert_eq!(param_offsets::J_TILT + 14, param_offsets::H_X);
         assert_eq!(param_offsets::LAMBDA_OFFSET + 16, param_offsets::J_TILT);
-        // Lambda does not depend on the input: no structural non-zero in dh/du.
+        assert_eq!(param_offsets::H_0 + 16, NP);
+        // Lambda(x_{k+1}) depends on the input through B_d: dense rows.
         assert_eq!(
             <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_U.nnz(),
-            0
+            16 * 7
         );
         assert_eq!(
             <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_X.nnz(),
@@ -286,6 +362,12 @@ mod tests {
         let p: [f64; NP] = std::array::from_fn(|i| ((i as f64) * 0.13).sin() * 0.5);
         let report = ocp_runtime::check_model(&tray_reduced::Model, &x, &u, &p).unwrap();
         assert!(report.within(1e-6), "{report}");
+        // The residual's Lambda rows are Lambda(x) of `lambda_map`.
+        let (y, _, _) = tray_reduced::stage_residual_jacobian(&x, &u, &p);
+        let lx = contact_coefficients(&x, &p);
+        for i in 0..16 {
+            assert!((y[21 + i] - lx[i]).abs() < 1e-12);
+        }
         // The offset enters Lambda one to one.
         let mut p2 = p;
         p2[param_offsets::LAMBDA_OFFSET + 3] += 0.25;
