@@ -458,8 +458,9 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 self.fill_stage(k, &qk, &qdk)?;
             }
             if let Some(ns) = self.next_stage.as_mut() {
-                for k in 0..=n {
-                    ns.write(&mut self.p, np, k, (k + 1).min(n));
+                // Stage N has no path constraints.
+                for k in 0..n {
+                    ns.write(&mut self.p, np, k, k + 1);
                 }
             }
         }
