@@ -48,7 +48,7 @@ enum Mode {
 enum FormulationArg {
     /// The paper's 37-state OCP (Lambda a state).
     Paper,
-    /// Lambda eliminated: 21 states, Lambda(x) >= 0 as general constraints.
+    /// Lambda eliminated: 21 states, Lambda >= 0 as 16 general constraints per stage.
     Reduced,
 }
 

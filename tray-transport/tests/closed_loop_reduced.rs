@@ -39,8 +39,8 @@ fn reduced_formulation_keeps_the_object_and_tracks_like_the_paper() {
         SimulationSettings::default(),
     );
     let sp = &p.summary;
-    // Comparable: within 25 % of the paper formulation's errors (measured: 4.60 vs 4.23 mm
-    // RMS, 16.8 vs 14.2 mm max, 1.39 vs 1.29 deg).
+    // Comparable: within 25 % of the paper formulation's errors (measured: 4.50 vs 4.23 mm
+    // RMS, 16.6 vs 14.2 mm max, 1.33 vs 1.29 deg).
     assert!(
         s.e_p_rms_mm < 1.25 * sp.e_p_rms_mm && s.e_p_max_mm < 1.25 * sp.e_p_max_mm,
         "reduced {s:?}\npaper {sp:?}"
