@@ -11,6 +11,19 @@ pub enum ParameterMode {
     StageVarying,
 }
 
+/// Which OCP the MPC solves for the same control task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Formulation {
+    /// The paper's: extended state (tau, q, q-dot, Lambda), 37 states, Lambda integrated
+    /// with eq. (7), Lambda >= 0 as soft state bounds ([`super::ocp`]). Default.
+    #[default]
+    Paper,
+    /// Lambda eliminated: 21 states (tau, q, q-dot), Lambda an affine function of the
+    /// state under the same frozen matrices, Lambda >= 0 as 16 soft general constraints,
+    /// the F/T measurement fed back as an offset ([`super::ocp_reduced`]).
+    Reduced,
+}
+
 /// Which A, B, C of eq. (8) drive Lambda in the prediction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ContactRates {
@@ -117,6 +130,9 @@ pub struct ControllerSettings {
     /// both act and the plan can reach the bound with zero q-ddot. The price: node 1 can
     /// pass the bound, hence the effort weight and the `velocity_limit_fraction` back-off.
     pub velocity_bound_first_stage: usize,
+    /// Which OCP: the paper's 37-state one or the reduced 21-state one. Default paper.
+    /// ([`ContactRates`] only matters for the paper's; the reduced one has no rates.)
+    pub formulation: Formulation,
 }
 
 impl Default for ControllerSettings {
@@ -137,6 +153,7 @@ impl Default for ControllerSettings {
             torque_rate_time: 0.05,
             velocity_limit_fraction: 0.995,
             velocity_bound_first_stage: 2,
+            formulation: Formulation::Paper,
         }
     }
 }
