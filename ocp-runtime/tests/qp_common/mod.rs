@@ -84,7 +84,7 @@ pub fn random_qp(sh: &Shape) -> (OcpQp, bool) {
     // kernels special-case: unit columns e_r (mostly on the diagonal, some elsewhere, some
     // in B) and zero columns. Drawn from a stream of its own, so the rest of the QP is the
     // same as without it.
-    let mut srng = ChaCha8Rng::seed_from_u64(sh.seed ^ 0x5eed_c01u64);
+    let mut srng = ChaCha8Rng::seed_from_u64(sh.seed ^ 0x05ee_dc01_u64);
     if srng.random::<f64>() < 0.5 {
         for k in 0..n {
             for j in 0..nx {

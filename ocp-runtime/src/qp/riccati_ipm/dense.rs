@@ -244,8 +244,9 @@ unsafe fn gemm_avx2(
 /// `C = alpha A B` (or `C += alpha A B` with `accumulate`), `A` m x k, `B` k x n, `C` m x n,
 /// column-major with leading dimensions `lda`, `ldb`, `ldc`. With `lower`, only the entries
 /// on and below the diagonal are guaranteed (some above it are written too, in the tiles
-/// that straddle it; the rest of the strict upper triangle is not touched): meant for a
-/// scratch `C`, never for a buffer whose upper triangle holds data.
+/// that straddle it, exact as well; the rest of the strict upper triangle is not touched):
+/// meant for a scratch `C`, or for a symmetric one whose upper triangle is rebuilt from
+/// the lower one afterwards.
 pub(crate) fn gemm(
     isa: Isa,
     lower: bool,

@@ -147,11 +147,24 @@ pub(crate) fn trsv_lower_t(l: &[f64], ld: usize, n: usize, y: &mut [f64]) {
 /// Copies the lower triangle of the `n x n` block at offset `(o, o)` of `h` into the
 /// full symmetric `p` (n x n, leading dimension `n`).
 pub(crate) fn symmetrize_block(h: &[f64], ld: usize, o: usize, n: usize, p: &mut [f64]) {
+    copy_lower_block(h, ld, o, n, p);
+    mirror_lower(p, n);
+}
+
+/// Copies the lower triangle of the `n x n` block at offset `(o, o)` of `h` into the
+/// lower triangle of `p` (n x n, leading dimension `n`); the strict upper triangle of `p`
+/// is not touched.
+pub(crate) fn copy_lower_block(h: &[f64], ld: usize, o: usize, n: usize, p: &mut [f64]) {
     for j in 0..n {
-        for i in j..n {
-            let v = h[(o + j) * ld + o + i];
-            p[j * n + i] = v;
-            p[i * n + j] = v;
+        p[j * n + j..(j + 1) * n].copy_from_slice(&h[(o + j) * ld + o + j..(o + j) * ld + o + n]);
+    }
+}
+
+/// Copies the lower triangle of `p` (n x n, leading dimension `n`) onto its upper one.
+pub(crate) fn mirror_lower(p: &mut [f64], n: usize) {
+    for j in 0..n {
+        for i in j + 1..n {
+            p[i * n + j] = p[j * n + i];
         }
     }
 }

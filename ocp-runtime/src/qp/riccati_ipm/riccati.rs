@@ -27,7 +27,10 @@
 use super::dense;
 #[cfg(doc)]
 use super::dynamics::StageDynamics;
-use super::kernels::{axpy, cholesky_lower, solve_lxu, symmetrize_block, trsv_lower, trsv_lower_t};
+use super::kernels::{
+    axpy, cholesky_lower, copy_lower_block, mirror_lower, solve_lxu, symmetrize_block, trsv_lower,
+    trsv_lower_t,
+};
 use super::workspace::Workspace;
 
 /// Factorises the Newton matrix; `stages[k].h` must hold the lower triangle of `H~_k`.
@@ -52,7 +55,10 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
         if k > 0 {
             // L_xu = H_xu L^-T, then P_k = H_bar_xx - L_xu L_xu' as a full matrix.
             solve_lxu(&mut st.h, nv, nu, nx);
-            symmetrize_block(&st.h, nv, nu, nx, &mut st.p_full);
+            // Lower triangle only, then mirrored: the product below is formed on and below
+            // the diagonal (the few entries above it in tiles that straddle it are exact
+            // too, and overwritten by the mirror).
+            copy_lower_block(&st.h, nv, nu, nx, &mut st.p_full);
             // L_xu' (nu x nx) packed for the product's B operand.
             for c in 0..nu {
                 for j in 0..nx {
@@ -61,7 +67,7 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
             }
             dense::gemm(
                 isa,
-                false,
+                true,
                 nx,
                 nx,
                 nu,
@@ -74,6 +80,7 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
                 &mut st.p_full,
                 nx,
             );
+            mirror_lower(&mut st.p_full, nx);
         }
     }
     Ok(())
