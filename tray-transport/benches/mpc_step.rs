@@ -10,7 +10,9 @@
 //! x* of every grid point in sequence, warm-started as in closed loop): linearisation
 //! (integration with sensitivities + Gauss-Newton), QP solve, QP iterations, median and p99
 //! of each; and the scaling table: the full step (prepare + feedback) over the rectangle for
-//! N = 5, 10, 20, 40 in both formulations (median, p99, QP iterations), printed at the end.
+//! N = 5, 10, 20, 40 in both formulations (median, p99, QP iterations), printed at the end,
+//! followed by the README's comparison table: the full step at N = 10 with the Riccati IPM
+//! (both formulations) and with the Clarabel backend, measured in the same run.
 //!
 //! `cargo bench -p tray-transport --bench mpc_step`
 
@@ -18,7 +20,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use ocp_runtime::qp::RiccatiIpm;
+use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, OcpQp, QpSolver, RiccatiIpm};
 use tray_transport::controller::{
     ControllerSettings, Formulation, JointVector, ParameterBuilder, ParameterMode, StateReference,
     TrayMpc, TraySystem,
@@ -68,6 +70,18 @@ impl Fixture {
     }
 
     fn mpc(&self, formulation: Formulation, mode: ParameterMode, n: usize) -> TrayMpc<RiccatiIpm> {
+        self.mpc_with(formulation, mode, n, |qp| {
+            RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
+        })
+    }
+
+    fn mpc_with<QS: QpSolver, E: std::fmt::Display>(
+        &self,
+        formulation: Formulation,
+        mode: ParameterMode,
+        n: usize,
+        make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+    ) -> TrayMpc<QS> {
         let settings = ControllerSettings {
             parameter_mode: mode,
             formulation,
@@ -80,7 +94,7 @@ impl Fixture {
             params,
             self.reference.clone(),
             settings,
-            |qp| RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings()),
+            make_qp,
         )
         .unwrap()
     }
@@ -142,6 +156,40 @@ fn bench(c: &mut Criterion) {
         })
     });
     scaling_table(&fx);
+    comparison_table(&fx);
+}
+
+/// The README's comparison: the full step (prepare + feedback, N = 10, held parameters)
+/// over the rectangle reference with the Riccati IPM (paper's and reduced formulation)
+/// and, in the same run, with the Clarabel backend (paper's formulation); the paper's
+/// and HPIPM's figures are quoted in the README, not measured here.
+fn comparison_table(fx: &Fixture) {
+    let summary = |rows: &[[f64; 6]]| {
+        let mut t: Vec<f64> = rows.iter().map(|r| r[1] * 1e6).collect();
+        let mean = t.iter().sum::<f64>() / t.len() as f64;
+        let (med, p99) = median_p99(&mut t);
+        let it = rows.iter().map(|r| r[4]).sum::<f64>() / rows.len() as f64;
+        (mean, med, p99, it)
+    };
+    println!(
+        "\nfull step (prepare + feedback), N = 10, held parameters, {} steps of the rectangle reference:",
+        fx.steps()
+    );
+    println!("| solver | formulation | mean [us] | median [us] | p99 [us] | QP iterations mean |");
+    println!("|---|---|---|---|---|---|");
+    for formulation in [Formulation::Paper, Formulation::Reduced] {
+        let mut mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, 10);
+        let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
+        println!("| Riccati IPM | {formulation:?} | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |");
+    }
+    let mut mpc = fx.mpc_with(
+        Formulation::Paper,
+        ParameterMode::HeldOverHorizon,
+        10,
+        |qp| ClarabelQp::new(&qp.dims, ClarabelSettings::default()),
+    );
+    let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
+    println!("| Clarabel | Paper | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |");
 }
 
 /// Median and p99 of `v` (sorted in place).
@@ -154,7 +202,7 @@ fn median_p99(v: &mut [f64]) -> (f64, f64) {
 /// Runs `mpc` over the rectangle reference (x* of every grid point fed in sequence as the
 /// measurement) and returns per step: total step, SQP prepare + feedback, linearisation,
 /// QP solve (s), QP iterations, QP time per iteration (s).
-fn sweep(fx: &Fixture, mpc: &mut TrayMpc<RiccatiIpm>) -> Vec<[f64; 6]> {
+fn sweep<QS: QpSolver>(fx: &Fixture, mpc: &mut TrayMpc<QS>) -> Vec<[f64; 6]> {
     let steps = fx.steps();
     mpc.initialize(fx.reference.at(0), 0).unwrap();
     let mut rows: Vec<[f64; 6]> = Vec::with_capacity(steps);
