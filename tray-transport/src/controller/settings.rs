@@ -249,14 +249,19 @@ impl ControllerSettings {
 ///   iterations a step on the rectangle, measured with the old mu_warm);
 /// - it is pushed into the interior only to `mu_warm = 1e-8` (default 1e-4): the shifted
 ///   multipliers and slacks of the previous solution are already near the central path
-///   of the new QP, and lifting every product to 1e-4 undid most of that. On the
-///   rectangle reference 4.1 instead of 8.6 QP iterations a step (5.5 in closed loop),
-///   the same tracking; below 1e-8 the mean drops further but the worst steps grow
-///   (max 23 at 1e-10, 25 at 1e-12, against 19).
+///   of the new QP, and lifting every product to 1e-4 undid most of that (on the
+///   rectangle reference 4.1 instead of 8.6 QP iterations a step, the same tracking);
+/// - unless the start is far off: with `mu_warm_defect_scale = 1e-5` the push grows with
+///   the start's dynamics defect up to 1e-4. In closed loop on the rectangle (QP
+///   iterations mean / max): 5.5 / 21 with mu_warm 1e-8 alone, 5.6 / 20 with the
+///   scaling; with 0.1 N wrench noise 17.9 / 68 alone, 12.8 / 29 with it (12.2 / 19 at
+///   the default 1e-4, which costs 8.4 instead of 5.6 on the clean runs).
 pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
     ocp_runtime::qp::IpmSettings {
         warm_start_defect_ratio: 1.0,
         mu_warm: 1e-8,
+        mu_warm_defect_scale: 1e-5,
+        mu_warm_max: 1e-4,
         ..Default::default()
     }
 }

@@ -39,17 +39,24 @@ pub(crate) struct LoopResult {
 /// Starting point. Cold: `v = 0` (`x_0` fixed), `pi = 0`, `t = max(c(v) + sig, t_min)`,
 /// `lam = mu0 / t`, soft slacks `sig = max(t_min, -c(v) + t_min)`.
 /// Warm: `v, pi, lam, sig` from `sol`, then pushed into the interior: every slack at
-/// least `sqrt(mu_warm)` (a soft slack at least `-c(v) + sqrt(mu_warm)`, so that it
+/// least `sqrt(mu_warm)` (`mu_warm` as given: the setting, or scaled with the start's
+/// defect) (a soft slack at least `-c(v) + sqrt(mu_warm)`, so that it
 /// absorbs a violation of the start) and every multiplier at least `mu_warm / slack`.
 /// Both: the soft multiplier `nu = max(Z2 sig + z - lam, mu / sig)` satisfies the slack
 /// stationarity `Z2 sig + z - lam - nu = 0` whenever it can; `nu` is not part of
 /// [`QpSolution`], and with `nu = mu / sig` the whole L1 penalty `z` (1e3..1e5 on the
 /// tray's soft `Lambda >= 0`) was residual, a start so far off the central path that
 /// Mehrotra's steps stalled at lengths of 1e-3.
-pub(crate) fn initialize(ws: &mut Workspace, sol: &QpSolution, warm: bool, s: &IpmSettings) {
+pub(crate) fn initialize(
+    ws: &mut Workspace,
+    sol: &QpSolution,
+    warm: bool,
+    mu_warm: f64,
+    s: &IpmSettings,
+) {
     let n = ws.stages.len() - 1;
     let (t_floor, mu) = if warm {
-        (s.mu_warm.sqrt(), s.mu_warm)
+        (mu_warm.sqrt(), mu_warm)
     } else {
         (s.t_min_init, s.mu0)
     };

@@ -137,16 +137,22 @@ impl QpSolver for RiccatiIpm {
         }
         let mut warm = warm_start && self.settings.warm_start && finite_solution(sol);
         self.ws.load(qp);
-        ipm::initialize(&mut self.ws, sol, warm, &self.settings);
+        let s = &self.settings;
+        ipm::initialize(&mut self.ws, sol, warm, s.mu_warm, s);
         if warm {
             // A warm start must be closer to the dynamics than the cold one: a start
             // near the bounds with a wrong active set (the zero step an SQP hands over
             // after a jump of x0, a plan for another x0) stalls on short steps.
             let defect = ipm::dynamics_defect(&mut self.ws, false);
             let cold = ipm::dynamics_defect(&mut self.ws, true);
-            if defect > self.settings.warm_start_defect_ratio * cold {
+            if defect > s.warm_start_defect_ratio * cold {
                 warm = false;
-                ipm::initialize(&mut self.ws, sol, warm, &self.settings);
+                ipm::initialize(&mut self.ws, sol, warm, s.mu_warm, s);
+            } else if s.mu_warm_defect_scale > 0.0 {
+                let mu = (s.mu_warm_defect_scale * defect).clamp(s.mu_warm, s.mu_warm_max);
+                if mu > s.mu_warm {
+                    ipm::initialize(&mut self.ws, sol, warm, mu, s);
+                }
             }
         }
         let out = ipm::run(&mut self.ws, &self.settings);

@@ -11,6 +11,14 @@ pub enum IpmSettingsError {
         /// Value given.
         value: f64,
     },
+    /// A scale is not a finite non-negative number.
+    #[error("setting `{name}` must be finite and >= 0, got {value}")]
+    Negative {
+        /// Field name.
+        name: &'static str,
+        /// Value given.
+        value: f64,
+    },
     /// The fraction-to-boundary factor is not in (0, 1).
     #[error("setting `fraction_to_boundary` must lie in (0, 1), got {0}")]
     FractionToBoundary(f64),
@@ -44,6 +52,17 @@ pub struct IpmSettings {
     /// Default 1e-4 (on the tray sequences 1e-2: 5.3, 1e-3: 4.9, 1e-4: 4.6, 1e-5: 4.5
     /// iterations a solve; 1e-4 keeps a margin from the boundary).
     pub mu_warm: f64,
+    /// Scale of the warm start's barrier parameter with the start's distance from the new
+    /// QP: with a positive value, a warm start is pushed to
+    /// `clamp(mu_warm_defect_scale * d, mu_warm, mu_warm_max)`, where `d` is its largest
+    /// dynamics defect (how far x0 and the data moved since the solution it comes from).
+    /// A start that is nearly right then stays close to the boundary (few iterations),
+    /// one after a jump (measurement noise) is moved into the interior first (without it,
+    /// on the tray with 0.1 N wrench noise and `mu_warm = 1e-8`, single solves took up to
+    /// 68 iterations, against 20 with it). Default 0 (off: always `mu_warm`).
+    pub mu_warm_defect_scale: f64,
+    /// Upper end of the barrier parameter with `mu_warm_defect_scale`. Default 1e-4.
+    pub mu_warm_max: f64,
     /// Smallest constraint slack `t` (and soft slack) of a cold starting point. Default 1.0:
     /// with smaller values a start far outside the bounds gets huge multipliers and stalls.
     pub t_min_init: f64,
@@ -84,6 +103,8 @@ impl Default for IpmSettings {
             tol_complementarity: 1e-6,
             mu0: 1.0,
             mu_warm: 1e-4,
+            mu_warm_defect_scale: 0.0,
+            mu_warm_max: 1e-4,
             t_min_init: 1.0,
             warm_start: true,
             warm_start_defect_ratio: 0.5,
@@ -110,6 +131,7 @@ impl IpmSettings {
             ("tol_complementarity", self.tol_complementarity),
             ("mu0", self.mu0),
             ("mu_warm", self.mu_warm),
+            ("mu_warm_max", self.mu_warm_max),
             ("t_min_init", self.t_min_init),
             ("infeasibility_lambda", self.infeasibility_lambda),
             ("infeasibility_tol", self.infeasibility_tol),
@@ -121,6 +143,19 @@ impl IpmSettings {
             if !(value.is_finite() && value > 0.0) {
                 return Err(IpmSettingsError::NotPositive { name, value });
             }
+        }
+        let scale = self.mu_warm_defect_scale;
+        if !(scale.is_finite() && scale >= 0.0) {
+            return Err(IpmSettingsError::Negative {
+                name: "mu_warm_defect_scale",
+                value: scale,
+            });
+        }
+        if self.mu_warm_max < self.mu_warm {
+            return Err(IpmSettingsError::NotPositive {
+                name: "mu_warm_max - mu_warm",
+                value: self.mu_warm_max - self.mu_warm,
+            });
         }
         let f = self.fraction_to_boundary;
         if !(f > 0.0 && f < 1.0) {
@@ -153,5 +188,21 @@ mod tests {
             ..IpmSettings::default()
         };
         assert_eq!(s.validate(), Err(IpmSettingsError::ZeroIterations));
+        let s = IpmSettings {
+            mu_warm_defect_scale: -1.0,
+            ..IpmSettings::default()
+        };
+        assert!(matches!(
+            s.validate(),
+            Err(IpmSettingsError::Negative {
+                name: "mu_warm_defect_scale",
+                ..
+            })
+        ));
+        let s = IpmSettings {
+            mu_warm_max: 1e-6,
+            ..IpmSettings::default()
+        };
+        assert!(s.validate().is_err(), "mu_warm_max below mu_warm");
     }
 }
