@@ -251,16 +251,17 @@ impl ControllerSettings {
 ///   multipliers and slacks of the previous solution are already near the central path
 ///   of the new QP, and lifting every product to 1e-4 undid most of that (on the
 ///   rectangle reference 4.1 instead of 8.6 QP iterations a step, the same tracking);
-/// - unless the start is far off: with `mu_warm_defect_scale = 1e-5` the push grows with
-///   the start's dynamics defect up to 1e-4. In closed loop on the rectangle (QP
-///   iterations mean / max): 5.5 / 21 with mu_warm 1e-8 alone, 5.6 / 20 with the
-///   scaling; with 0.1 N wrench noise 17.9 / 68 alone, 12.8 / 29 with it (12.2 / 19 at
-///   the default 1e-4, which costs 8.4 instead of 5.6 on the clean runs).
+/// - unless the start is far off: with `mu_warm_defect_scale = 1e-6` the push grows with
+///   the start's dynamics defect up to 1e-4. QP iterations a step, mean / max: closed loop
+///   on the rectangle 5.5 / 21 with or without it; with 0.1 N wrench noise 14.3 / 41 with
+///   it, 17.9 / 68 without (12.2 / 19 at the default 1e-4, which costs 8.4 instead of 5.5
+///   on the clean runs); over the rectangle reference of the bench 4.8 with it, 4.3
+///   without. A scale of 1e-5 gives 12.8 / 29 under noise but 5.4 on the bench.
 pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
     ocp_runtime::qp::IpmSettings {
         warm_start_defect_ratio: 1.0,
         mu_warm: 1e-8,
-        mu_warm_defect_scale: 1e-5,
+        mu_warm_defect_scale: 1e-6,
         mu_warm_max: 1e-4,
         ..Default::default()
     }

@@ -59,7 +59,7 @@ pub struct IpmSettings {
     /// A start that is nearly right then stays close to the boundary (few iterations),
     /// one after a jump (measurement noise) is moved into the interior first (without it,
     /// on the tray with 0.1 N wrench noise and `mu_warm = 1e-8`, single solves took up to
-    /// 68 iterations, against 20 with it). Default 0 (off: always `mu_warm`).
+    /// 68 iterations, against 41 with a scale of 1e-6). Default 0 (off: always `mu_warm`).
     pub mu_warm_defect_scale: f64,
     /// Upper end of the barrier parameter with `mu_warm_defect_scale`. Default 1e-4.
     pub mu_warm_max: f64,
