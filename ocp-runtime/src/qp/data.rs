@@ -223,16 +223,8 @@ impl OcpQp {
     /// Allocation-free (plain loops over the column-major data), so a control loop may call it.
     pub fn objective(&self, sol: &QpSolution) -> f64 {
         fn quad(m: &DMatrix<f64>, y: &DVector<f64>, x: &DVector<f64>) -> f64 {
-            // y' M x
-            let mut s = 0.0;
-            for j in 0..m.ncols() {
-                let mut c = 0.0;
-                for i in 0..m.nrows() {
-                    c += m[(i, j)] * y[i];
-                }
-                s += c * x[j];
-            }
-            s
+            // y' M x, column by column (contiguous dot products).
+            m.column_iter().zip(x.iter()).map(|(c, &xj)| c.dot(y) * xj).sum()
         }
         let n = self.dims.n;
         let mut obj = 0.0;
