@@ -224,7 +224,10 @@ impl OcpQp {
     pub fn objective(&self, sol: &QpSolution) -> f64 {
         fn quad(m: &DMatrix<f64>, y: &DVector<f64>, x: &DVector<f64>) -> f64 {
             // y' M x, column by column (contiguous dot products).
-            m.column_iter().zip(x.iter()).map(|(c, &xj)| c.dot(y) * xj).sum()
+            m.column_iter()
+                .zip(x.iter())
+                .map(|(c, &xj)| c.dot(y) * xj)
+                .sum()
         }
         let n = self.dims.n;
         let mut obj = 0.0;
