@@ -123,28 +123,36 @@ fn pendulum_soft_bound_converges_for_large_l1_penalties() {
 }
 
 /// Warm start from the solution of the same QP after the initial state moved: the
-/// solver's own solution is a start with large soft multipliers and slacks.
+/// solver's own solution is a start with large soft multipliers and slacks. Also with the
+/// real-time settings of the tray controller (a warm start barely pushed into the
+/// interior, `mu_warm = 1e-8`, with and without the push scaled by the start's defect).
 #[test]
 fn pendulum_soft_bound_warm_started_along_a_sequence() {
-    for z1 in [1e3, 1e5] {
-        let mut qp = pendulum(15, z1, 10.0);
-        let mut sol = QpSolution::new(&qp.dims);
-        let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
-        for step in 0..8 {
-            qp.x0[1] = 4.0 - 0.4 * step as f64;
-            qp.x0[0] = 0.05 * step as f64;
-            let info = ipm.solve(&qp, &mut sol, step > 0);
-            assert_eq!(
-                info.status,
-                QpStatus::Solved,
-                "z1 {z1:e} step {step}: {info:?}"
-            );
-            let reference = clarabel_reference(&qp);
-            let d = primal_rel_diff(&sol, &reference);
-            assert!(
-                d <= 1e-5,
-                "z1 {z1:e} step {step}: solutions differ by {d:e}"
-            );
+    let rti = |scale: f64| IpmSettings {
+        warm_start_defect_ratio: 1.0,
+        mu_warm: 1e-8,
+        mu_warm_defect_scale: scale,
+        mu_warm_max: 1e-4,
+        ..IpmSettings::default()
+    };
+    for settings in [IpmSettings::default(), rti(0.0), rti(1e-6), rti(1e-2)] {
+        for z1 in [1e3, 1e5] {
+            let mut qp = pendulum(15, z1, 10.0);
+            let mut sol = QpSolution::new(&qp.dims);
+            let mut ipm = RiccatiIpm::new(&qp.dims, settings.clone()).unwrap();
+            for step in 0..8 {
+                qp.x0[1] = 4.0 - 0.4 * step as f64;
+                qp.x0[0] = 0.05 * step as f64;
+                let info = ipm.solve(&qp, &mut sol, step > 0);
+                let case = format!(
+                    "z1 {z1:e} step {step} mu_warm {:e} scale {:e}",
+                    settings.mu_warm, settings.mu_warm_defect_scale
+                );
+                assert_eq!(info.status, QpStatus::Solved, "{case}: {info:?}");
+                let reference = clarabel_reference(&qp);
+                let d = primal_rel_diff(&sol, &reference);
+                assert!(d <= 1e-5, "{case}: solutions differ by {d:e}");
+            }
         }
     }
 }
