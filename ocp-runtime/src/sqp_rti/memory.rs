@@ -23,6 +23,10 @@ pub(crate) struct SqpMemory {
     pub w: Vec<f64>,
     /// Terminal weight `W_N`, NYN x NYN, symmetric, row-major.
     pub w_n: Vec<f64>,
+    /// Whether `W_k` is diagonal (kept by the setters; selects the cheap Gauss-Newton).
+    pub w_diag: Vec<bool>,
+    /// Whether `W_N` is diagonal.
+    pub w_n_diag: bool,
     /// State bounds, `(N + 1) x NX` (stage 0 unused).
     pub lbx: Vec<f64>,
     /// State bounds, `(N + 1) x NX` (stage 0 unused).
@@ -75,6 +79,8 @@ impl SqpMemory {
             y_ref_n: vec![0.0; nyn],
             w: eye(ny, n),
             w_n: eye(nyn, 1),
+            w_diag: vec![true; n],
+            w_n_diag: true,
             lbx: vec![-inf; (n + 1) * nx],
             ubx: vec![inf; (n + 1) * nx],
             lbu: vec![-inf; n * nu],
@@ -124,6 +130,14 @@ pub(crate) struct SqpWorkspace {
     pub nz_y: Vec<(usize, usize)>,
     /// Structural non-zeros of `dyN/dx`.
     pub nz_yn: Vec<(usize, usize)>,
+}
+
+/// Whether the row-major `m x m` matrix `w` has no non-zero off the diagonal.
+pub fn is_diagonal(w: &[f64], m: usize) -> bool {
+    m == 0
+        || w[..m * m].chunks_exact(m).enumerate().all(|(i, row)| {
+            row[..i].iter().all(|&v| v == 0.0) && row[i + 1..].iter().all(|&v| v == 0.0)
+        })
 }
 
 impl SqpWorkspace {
@@ -178,17 +192,21 @@ impl SqpWorkspace {
     /// `hess = J' W J`, `grad = J' W r`, with `J` (`ny x nv`, row-major in `jac_y`) read
     /// only at its structural non-zeros `nz`, `W` (`ny x ny`, row-major, symmetric) and
     /// `r` in `res`. Returns `1/2 r' W r`. Cost `O(nnz (ny + nv) + ny^2)`, no allocation.
-    pub fn gauss_newton(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
+    pub fn gauss_newton(
+        &mut self,
+        ny: usize,
+        nv: usize,
+        w: &[f64],
+        w_diagonal: bool,
+        terminal: bool,
+    ) -> f64 {
         if ny == 0 {
             // No residual (a model without a terminal cost, say): no cost, no curvature.
             self.hess[..nv * nv].fill(0.0);
             self.grad[..nv].fill(0.0);
             return 0.0;
         }
-        let diagonal = w[..ny * ny].chunks_exact(ny).enumerate().all(|(i, row)| {
-            row[..i].iter().all(|&v| v == 0.0) && row[i + 1..].iter().all(|&v| v == 0.0)
-        });
-        if diagonal {
+        if w_diagonal {
             return self.gauss_newton_diagonal(ny, nv, w, terminal);
         }
         let nz = if terminal { &self.nz_yn } else { &self.nz_y };
@@ -223,7 +241,8 @@ impl SqpWorkspace {
         cost
     }
 
-    /// [`Self::gauss_newton`] for a diagonal `W` (the common least-squares weighting):
+    /// [`Self::gauss_newton`] for a diagonal `W` (`w_diagonal`, which the caller keeps with
+    /// the weights: [`is_diagonal`]) (the common least-squares weighting):
     /// `hess = sum_r w_r J_r' J_r` over the non-zeros of each row, `O(sum_r nnz_r^2)`.
     fn gauss_newton_diagonal(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
         let nz = if terminal { &self.nz_yn } else { &self.nz_y };
@@ -275,7 +294,7 @@ mod tests {
         ws.jac_y[..6].copy_from_slice(&jac);
         ws.res[..2].copy_from_slice(&[0.5, -1.0]);
         let w = [2.0, 0.5, 0.5, 1.0];
-        let cost = ws.gauss_newton(ny, 3, &w, false);
+        let cost = ws.gauss_newton(ny, 3, &w, is_diagonal(&w, ny), false);
         // Dense reference.
         let mut wj = [0.0; 6];
         for i in 0..2 {
@@ -299,10 +318,10 @@ mod tests {
         // A diagonal W takes the row-wise path: the same as the general products with
         // an off-diagonal entry of 1e-300 (which forces the general path).
         let diag = [2.0, 0.0, 0.0, 0.5];
-        let cost_d = ws.gauss_newton(ny, 3, &diag, false);
+        let cost_d = ws.gauss_newton(ny, 3, &diag, is_diagonal(&diag, ny), false);
         let (hess_d, grad_d) = (ws.hess[..9].to_vec(), ws.grad[..3].to_vec());
         let nearly = [2.0, 1e-300, 1e-300, 0.5];
-        let cost_g = ws.gauss_newton(ny, 3, &nearly, false);
+        let cost_g = ws.gauss_newton(ny, 3, &nearly, is_diagonal(&nearly, ny), false);
         assert!((cost_d - cost_g).abs() < 1e-14);
         for (e, (a, b)) in hess_d.iter().zip(&ws.hess[..9]).enumerate() {
             assert!((a - b).abs() < 1e-14, "hess {e}");
@@ -312,7 +331,7 @@ mod tests {
         }
         // No residual: no cost, zero curvature (and no panic on the empty weight).
         ws.hess[0] = 7.0;
-        assert_eq!(ws.gauss_newton(0, 3, &[], true), 0.0);
+        assert_eq!(ws.gauss_newton(0, 3, &[], true, true), 0.0);
         assert!(ws.hess[..9].iter().all(|&h| h == 0.0));
     }
 
@@ -322,7 +341,7 @@ mod tests {
         let mut ws = SqpWorkspace::new(2, 0, 1, 0, 0, &[(0, 1), (0, 1), (0, 0)], &[], &[]);
         ws.jac_y[..2].copy_from_slice(&[1.0, 2.0]);
         ws.res[0] = 0.5;
-        ws.gauss_newton(1, 2, &[3.0], false);
+        ws.gauss_newton(1, 2, &[3.0], true, false);
         assert_eq!(&ws.hess[..4], &[3.0, 6.0, 6.0, 12.0]);
         assert_eq!(&ws.grad[..2], &[1.5, 3.0]);
     }

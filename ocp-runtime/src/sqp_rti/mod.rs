@@ -310,6 +310,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         check_weight("W", w, M::NY, k)?;
         let m = M::NY * M::NY;
         self.mem.w[k * m..(k + 1) * m].copy_from_slice(w);
+        self.mem.w_diag[k] = memory::is_diagonal(w, M::NY);
         self.mem.prepared = false;
         Ok(())
     }
@@ -321,6 +322,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         let ny = M::NY;
         let wk = &mut self.mem.w[k * ny * ny..(k + 1) * ny * ny];
         fill_diag(wk, w);
+        self.mem.w_diag[k] = true;
         self.mem.prepared = false;
         Ok(())
     }
@@ -334,6 +336,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                 fill_diag(wk, w);
             }
         }
+        self.mem.w_diag.fill(true);
         self.mem.prepared = false;
         Ok(())
     }
@@ -342,6 +345,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     pub fn set_terminal_weight(&mut self, w: &[f64]) -> Result<(), Error> {
         check_weight("W_N", w, M::NYN, self.mem.n)?;
         self.mem.w_n.copy_from_slice(w);
+        self.mem.w_n_diag = memory::is_diagonal(w, M::NYN);
         self.mem.prepared = false;
         Ok(())
     }
@@ -350,6 +354,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     pub fn set_terminal_weight_diag(&mut self, w: &[f64]) -> Result<(), Error> {
         check_diag("W_N", w, M::NYN, self.mem.n)?;
         fill_diag(&mut self.mem.w_n, w);
+        self.mem.w_n_diag = true;
         self.mem.prepared = false;
         Ok(())
     }

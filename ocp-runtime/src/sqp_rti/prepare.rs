@@ -104,7 +104,8 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             for &(r, c) in M::STAGE_RESIDUAL_JAC_U.nonzeros {
                 ws.jac_y[r * nv + nx + c] = ws.jac_yu[r * nu + c];
             }
-            cost += ws.gauss_newton(ny, nv, &mem.w[k * ny * ny..(k + 1) * ny * ny], false);
+            let w = &mem.w[k * ny * ny..(k + 1) * ny * ny];
+            cost += ws.gauss_newton(ny, nv, w, mem.w_diag[k], false);
             // The Gauss-Newton Hessian (row-major [x; u] blocks) into the QP's column-major
             // Q, S (nu x nx) and R.
             let (qh, rh, sc) = (&mut qp.q_hess[k], &mut qp.r_hess[k], &mut qp.s_cross[k]);
@@ -169,7 +170,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         for &(r, c) in M::TERMINAL_RESIDUAL_JAC_X.nonzeros {
             ws.jac_y[r * nx + c] = ws.jac_yx[r * nx + c];
         }
-        cost += ws.gauss_newton(nyn, nx, &mem.w_n, true);
+        cost += ws.gauss_newton(nyn, nx, &mem.w_n, mem.w_n_diag, true);
         let qh = &mut qp.q_hess[n];
         for i in 0..nx {
             // Column i of Q_N is row i of the symmetric Hessian.

@@ -47,19 +47,13 @@ pub(crate) struct LoopResult {
 /// [`QpSolution`], and with `nu = mu / sig` the whole L1 penalty `z` (1e3..1e5 on the
 /// tray's soft `Lambda >= 0`) was residual, a start so far off the central path that
 /// Mehrotra's steps stalled at lengths of 1e-3.
-pub(crate) fn initialize(
-    ws: &mut Workspace,
-    sol: &QpSolution,
-    warm: bool,
-    mu_warm: f64,
-    s: &IpmSettings,
-) {
+///
+/// Built in two parts, [`initialize_primal`] then [`initialize_slacks`], so that the
+/// solver can judge the warm primal start (its dynamics defect) before choosing the
+/// barrier level of the slacks. This part: `v` and `pi` from `sol` (warm) or zero (cold;
+/// `x_0` stays as loaded).
+pub(crate) fn initialize_primal(ws: &mut Workspace, sol: &QpSolution, warm: bool) {
     let n = ws.stages.len() - 1;
-    let (t_floor, mu) = if warm {
-        (mu_warm.sqrt(), mu_warm)
-    } else {
-        (s.t_min_init, s.mu0)
-    };
     for k in 0..=n {
         let st = &mut ws.stages[k];
         let nu = st.nu;
@@ -78,6 +72,26 @@ pub(crate) fn initialize(
             }
             st.pi.fill(0.0);
         }
+    }
+}
+
+/// The slack part of the starting point (constraint slacks and multipliers, soft slacks
+/// and theirs) around the `v` set by [`initialize_primal`].
+pub(crate) fn initialize_slacks(
+    ws: &mut Workspace,
+    sol: &QpSolution,
+    warm: bool,
+    mu_warm: f64,
+    s: &IpmSettings,
+) {
+    let n = ws.stages.len() - 1;
+    let (t_floor, mu) = if warm {
+        (mu_warm.sqrt(), mu_warm)
+    } else {
+        (s.t_min_init, s.mu0)
+    };
+    for k in 0..=n {
+        let st = &mut ws.stages[k];
         for i in 0..st.nc {
             st.row[i] = st.row_value(i, &st.v);
         }

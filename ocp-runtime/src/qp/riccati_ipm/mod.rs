@@ -138,7 +138,8 @@ impl QpSolver for RiccatiIpm {
         let mut warm = warm_start && self.settings.warm_start && finite_solution(sol);
         self.ws.load(qp);
         let s = &self.settings;
-        ipm::initialize(&mut self.ws, sol, warm, s.mu_warm, s);
+        ipm::initialize_primal(&mut self.ws, sol, warm);
+        let mut mu_warm = s.mu_warm;
         if warm {
             // A warm start must be closer to the dynamics than the cold one: a start
             // near the bounds with a wrong active set (the zero step an SQP hands over
@@ -147,14 +148,12 @@ impl QpSolver for RiccatiIpm {
             let cold = ipm::dynamics_defect(&mut self.ws, true);
             if defect > s.warm_start_defect_ratio * cold {
                 warm = false;
-                ipm::initialize(&mut self.ws, sol, warm, s.mu_warm, s);
+                ipm::initialize_primal(&mut self.ws, sol, warm);
             } else if s.mu_warm_defect_scale > 0.0 {
-                let mu = (s.mu_warm_defect_scale * defect).clamp(s.mu_warm, s.mu_warm_max);
-                if mu > s.mu_warm {
-                    ipm::initialize(&mut self.ws, sol, warm, mu, s);
-                }
+                mu_warm = (s.mu_warm_defect_scale * defect).clamp(s.mu_warm, s.mu_warm_max);
             }
         }
+        ipm::initialize_slacks(&mut self.ws, sol, warm, mu_warm, s);
         let out = ipm::run(&mut self.ws, &self.settings);
         let usable = matches!(out.status, QpStatus::Solved | QpStatus::MaxIterations);
         if usable {
