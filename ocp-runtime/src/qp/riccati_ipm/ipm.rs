@@ -20,12 +20,13 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
+use super::dense::{self, Isa};
 use super::kernels::axpy;
 use super::refinement;
 use super::residuals::{self, ResNorms};
 use super::riccati;
 use super::settings::IpmSettings;
-use super::workspace::{SideWs, Workspace, HARD};
+use super::workspace::{SideWs, StageWs, Workspace, HARD};
 use crate::qp::{QpSolution, QpStatus};
 
 /// Outcome of the loop.
@@ -203,6 +204,7 @@ fn side_weights(side: &mut SideWs, soft_rows: &[usize], z2: &[f64]) {
 /// Builds `H~_k` in every stage's factor buffer, plus `reg` on the diagonal (a static
 /// primal regularisation, 0 unless a factorisation failed).
 fn assemble_hessians(ws: &mut Workspace, reg: f64) {
+    let isa = ws.isa;
     for st in ws.stages.iter_mut() {
         side_weights(&mut st.lo, &st.soft_rows, &st.zl2);
         side_weights(&mut st.up, &st.soft_rows, &st.zu2);
@@ -217,56 +219,50 @@ fn assemble_hessians(ws: &mut Workspace, reg: f64) {
         for i in 0..st.nv.min(st.nc) {
             st.h[i * nv + i] += st.lo.d_eff[i] + st.up.d_eff[i];
         }
-        // General rows: H += sum a d a', four rows at a time (one pass over each
-        // column of the lower triangle per four rows).
-        let mut group = [0usize; 4];
-        let mut weights = [0.0f64; 4];
-        let mut len = 0;
-        for i in nv..st.nc {
-            let d = st.lo.d_eff[i] + st.up.d_eff[i];
-            if d == 0.0 {
-                continue;
-            }
-            group[len] = i - nv;
-            weights[len] = d;
-            len += 1;
-            if len == 4 {
-                add_rank4_lower(&st.dc, nv, &group, &weights, &mut st.h);
-                len = 0;
-            }
-        }
-        if len > 0 {
-            // The rest as one group, the unused slots with weight 0.
-            for q in len..4 {
-                group[q] = group[0];
-                weights[q] = 0.0;
-            }
-            add_rank4_lower(&st.dc, nv, &group, &weights, &mut st.h);
+        if st.ng > 0 {
+            add_general_rows(isa, st, &mut ws.gen_a, &mut ws.gen_b, &mut ws.hdd);
         }
     }
 }
 
-/// Lower triangle of `H += sum_q w_q a_q a_q'` for the four general rows `a_q = dc[rows[q]]`
-/// (row-major, length `nv`); `H` is nv x nv column-major.
-fn add_rank4_lower(dc: &[f64], nv: usize, rows: &[usize; 4], w: &[f64; 4], h: &mut [f64]) {
-    let r0 = &dc[rows[0] * nv..(rows[0] + 1) * nv];
-    let r1 = &dc[rows[1] * nv..(rows[1] + 1) * nv];
-    let r2 = &dc[rows[2] * nv..(rows[2] + 1) * nv];
-    let r3 = &dc[rows[3] * nv..(rows[3] + 1) * nv];
-    for j in 0..nv {
-        let c = [w[0] * r0[j], w[1] * r1[j], w[2] * r2[j], w[3] * r3[j]];
-        if c == [0.0; 4] {
+/// Lower triangle of `H += [D C]' diag(d) [D C]` over the general rows with a nonzero
+/// weight `d = lam_l / t_l + lam_u / t_u` (condensed soft weights included): the weighted
+/// rows are packed (`a`: the rows as columns, nv x m; `b`: the weighted rows, m x nv) and
+/// multiplied by the register-blocked kernel into the scratch `hdd`, whose lower
+/// triangle is then added (the kernel also writes a few entries above the diagonal,
+/// which must not reach `H`'s unused upper triangle).
+fn add_general_rows(isa: Isa, st: &mut StageWs, a: &mut [f64], b: &mut [f64], hdd: &mut [f64]) {
+    let nv = st.nv;
+    let mut m = 0;
+    for r in 0..st.ng {
+        let d = st.lo.d_eff[nv + r] + st.up.d_eff[nv + r];
+        if d == 0.0 {
             continue;
         }
-        let col = &mut h[j * nv + j..(j + 1) * nv];
-        let it = col
-            .iter_mut()
-            .zip(&r0[j..])
-            .zip(&r1[j..])
-            .zip(&r2[j..])
-            .zip(&r3[j..]);
-        for ((((hv, &a0), &a1), &a2), &a3) in it {
-            *hv += c[0] * a0 + c[1] * a1 + c[2] * a2 + c[3] * a3;
+        a[m * nv..(m + 1) * nv].copy_from_slice(&st.dc[r * nv..(r + 1) * nv]);
+        m += 1;
+    }
+    if m == 0 {
+        return;
+    }
+    // b (m x nv, column-major): b[j m + q] = d_q a_q[j], from the packed rows.
+    let mut q = 0;
+    for r in 0..st.ng {
+        let d = st.lo.d_eff[nv + r] + st.up.d_eff[nv + r];
+        if d == 0.0 {
+            continue;
+        }
+        let row = &a[q * nv..(q + 1) * nv];
+        for j in 0..nv {
+            b[j * m + q] = d * row[j];
+        }
+        q += 1;
+    }
+    dense::gemm(isa, true, nv, nv, m, 1.0, a, nv, b, m, false, hdd, nv);
+    for j in 0..nv {
+        let c = j * nv;
+        for (hv, &e) in st.h[c + j..c + nv].iter_mut().zip(&hdd[c + j..c + nv]) {
+            *hv += e;
         }
     }
 }
@@ -373,6 +369,17 @@ fn max_step(ws: &Workspace) -> f64 {
         }
     }
     alpha
+}
+
+/// The step taken for the longest feasible step `m` (HPIPM's fraction-to-boundary rule):
+/// `m >= 1` in full, a shorter one scaled by a factor from `fraction_to_boundary` (short
+/// steps) to `fraction_to_boundary_max` (steps near 1).
+fn step_length(m: f64, s: &IpmSettings) -> f64 {
+    if m >= 1.0 {
+        1.0
+    } else {
+        m * ((1.0 - m) * s.fraction_to_boundary + m * s.fraction_to_boundary_max)
+    }
 }
 
 /// Mean complementarity after a step `alpha` along the current direction.
@@ -539,7 +546,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
             directions(ws);
             refinement::restore(ws, true);
         }
-        let mut alpha = (s.fraction_to_boundary * max_step(ws)).min(1.0);
+        let mut alpha = step_length(max_step(ws), s);
         // Mehrotra's step can raise the complementarity through its second-order term
         // (a^2 mean(dt dlam)) and then cycle (seen on warm starts whose multipliers sit
         // at a large L1 penalty on rows the start moved off). Once only the

@@ -22,6 +22,14 @@ pub enum IpmSettingsError {
     /// The fraction-to-boundary factor is not in (0, 1).
     #[error("setting `fraction_to_boundary` must lie in (0, 1), got {0}")]
     FractionToBoundary(f64),
+    /// The largest fraction-to-boundary factor is below the smallest or not below 1.
+    #[error("setting `fraction_to_boundary_max` must lie in [fraction_to_boundary, 1) = [{min}, 1), got {max}")]
+    FractionToBoundaryMax {
+        /// `fraction_to_boundary`.
+        min: f64,
+        /// `fraction_to_boundary_max`.
+        max: f64,
+    },
     /// The iteration cap is zero.
     #[error("setting `max_iter` must be at least 1")]
     ZeroIterations,
@@ -73,9 +81,18 @@ pub struct IpmSettings {
     /// `|B u + A x + b - x+|_inf` is at most this fraction of the cold start's (`v = 0`);
     /// otherwise the solve starts cold. Default 0.5.
     pub warm_start_defect_ratio: f64,
-    /// Fraction-to-boundary factor of the step length (HPIPM's `alpha_min` analogue).
-    /// Default 0.995.
+    /// Fraction-to-boundary factor of a short step. With `m` the longest step keeping
+    /// the slacks and multipliers nonnegative, a step `m < 1` is shortened to
+    /// `m ((1 - m) fraction_to_boundary + m fraction_to_boundary_max)` (HPIPM's rule); a
+    /// step `m >= 1` is taken in full. Default 0.99.
     pub fraction_to_boundary: f64,
+    /// Fraction-to-boundary factor approached as the step `m` nears 1 (see
+    /// `fraction_to_boundary`). Default 0.9999999: near the solution, where the blocking
+    /// component is a slack or multiplier of an active / inactive row heading to zero,
+    /// the step is all but full, so the linear residuals drop by about 1e-7 instead of
+    /// the 5e-3 a fixed factor of 0.995 leaves (on the tray MPC's warm starts this ends
+    /// two thirds of the solves one iteration earlier, 3 -> 2).
+    pub fraction_to_boundary_max: f64,
     /// Multiplier size above which the Farkas infeasibility test is run. Default 1e6.
     pub infeasibility_lambda: f64,
     /// Relative tolerance of the Farkas certificate. Default 1e-6.
@@ -108,7 +125,8 @@ impl Default for IpmSettings {
             t_min_init: 1.0,
             warm_start: true,
             warm_start_defect_ratio: 0.5,
-            fraction_to_boundary: 0.995,
+            fraction_to_boundary: 0.99,
+            fraction_to_boundary_max: 0.9999999,
             infeasibility_lambda: 1e6,
             infeasibility_tol: 1e-6,
             pivot_tol: 1e-13,
@@ -161,6 +179,10 @@ impl IpmSettings {
         if !(f > 0.0 && f < 1.0) {
             return Err(IpmSettingsError::FractionToBoundary(f));
         }
+        let f_max = self.fraction_to_boundary_max;
+        if !(f_max >= f && f_max < 1.0) {
+            return Err(IpmSettingsError::FractionToBoundaryMax { min: f, max: f_max });
+        }
         Ok(())
     }
 }
@@ -183,6 +205,22 @@ mod tests {
             ..IpmSettings::default()
         };
         assert_eq!(s.validate(), Err(IpmSettingsError::FractionToBoundary(1.0)));
+        let s = IpmSettings {
+            fraction_to_boundary_max: 1.0,
+            ..IpmSettings::default()
+        };
+        assert_eq!(
+            s.validate(),
+            Err(IpmSettingsError::FractionToBoundaryMax {
+                min: 0.99,
+                max: 1.0
+            })
+        );
+        let s = IpmSettings {
+            fraction_to_boundary_max: 0.9,
+            ..IpmSettings::default()
+        };
+        assert!(s.validate().is_err());
         let s = IpmSettings {
             max_iter: 0,
             ..IpmSettings::default()

@@ -313,6 +313,10 @@ pub(crate) struct Workspace {
     pub(crate) hdd: Vec<f64>,
     /// `L_xu'` of the stage being factorised (nu x nx).
     pub(crate) lxu_t: Vec<f64>,
+    /// General rows with a nonzero weight, packed as columns (nv x ng capacity).
+    pub(crate) gen_a: Vec<f64>,
+    /// The same rows scaled by their weights (ng x nv capacity).
+    pub(crate) gen_b: Vec<f64>,
     /// Number of complementarity pairs (active sides plus soft slacks).
     pub(crate) n_pairs: usize,
 }
@@ -328,6 +332,8 @@ impl Workspace {
             tmp: vec![0.0; nx],
             hdd: vec![0.0; nv * nv],
             lxu_t: vec![0.0; nx * dims.nu],
+            gen_a: vec![0.0; dims.ng.iter().copied().max().unwrap_or(0) * nv],
+            gen_b: vec![0.0; dims.ng.iter().copied().max().unwrap_or(0) * nv],
             n_pairs: 0,
         }
     }
