@@ -189,8 +189,11 @@ pub(crate) fn dynamics_defect(ws: &mut Workspace, cold: bool) -> f64 {
 /// Condensed Hessian terms of one side (sets `d_eff` and the soft `w`): `lam / t` per row
 /// (0 on inactive sides, which hold `lam = 0`, `t = 1`), then the soft rows' correction.
 fn side_weights(side: &mut SideWs, soft_rows: &[usize], z2: &[f64]) {
-    for ((d, &lam), &t) in side.d_eff.iter_mut().zip(&side.lam).zip(&side.t) {
-        *d = lam / t;
+    for (ti, &t) in side.t_inv.iter_mut().zip(&side.t) {
+        *ti = 1.0 / t;
+    }
+    for ((d, &lam), &ti) in side.d_eff.iter_mut().zip(&side.lam).zip(&side.t_inv) {
+        *d = lam * ti;
     }
     for (j, &i) in soft_rows.iter().enumerate() {
         let d = side.d_eff[i];
@@ -272,11 +275,11 @@ fn add_general_rows(isa: Isa, st: &mut StageWs, a: &mut [f64], b: &mut [f64], hd
 /// then the soft rows' correction.
 fn side_rhs(side: &mut SideWs, soft_rows: &[usize]) {
     for i in 0..side.gam.len() {
-        side.gam[i] = (side.r_m[i] + side.lam[i] * side.r_c[i]) / side.t[i];
+        side.gam[i] = (side.r_m[i] + side.lam[i] * side.r_c[i]) * side.t_inv[i];
     }
     for (j, &i) in soft_rows.iter().enumerate() {
         let base = side.gam[i];
-        let d = side.lam[i] / side.t[i];
+        let d = side.lam[i] * side.t_inv[i];
         let rho = -side.r_s[j] - base - side.r_mn[j] / side.sig[j];
         side.rho[j] = rho;
         side.gam[i] = base + d * rho / side.w[j];
@@ -319,11 +322,11 @@ fn side_directions(side: &mut SideWs, soft_rows: &[usize], drow: &[f64], sign: f
             0.0
         };
         side.dt[i] = dt;
-        side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) / side.t[i];
+        side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) * side.t_inv[i];
     }
     for (j, &i) in soft_rows.iter().enumerate() {
         let adv = sign * drow[i];
-        let d = side.lam[i] / side.t[i];
+        let d = side.lam[i] * side.t_inv[i];
         let ds = (side.rho[j] - d * adv) / side.w[j];
         side.dsig[j] = ds;
         side.dnu[j] = -(side.r_mn[j] + side.nu[j] * ds) / side.sig[j];
@@ -333,7 +336,7 @@ fn side_directions(side: &mut SideWs, soft_rows: &[usize], drow: &[f64], sign: f
             0.0
         };
         side.dt[i] = dt;
-        side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) / side.t[i];
+        side.dlam[i] = -(side.r_m[i] + side.lam[i] * dt) * side.t_inv[i];
     }
 }
 

@@ -30,6 +30,9 @@ pub(crate) struct SideWs {
     /// `bound` on active sides, 0 on inactive ones (finite everywhere, for masked loops).
     pub(crate) bound_m: Vec<f64>,
     pub(crate) t: Vec<f64>,
+    /// `1 / t`, set with the barrier weights once per iteration (`t` is fixed within one),
+    /// so the right-hand sides and directions multiply instead of dividing.
+    pub(crate) t_inv: Vec<f64>,
     pub(crate) lam: Vec<f64>,
     pub(crate) dt: Vec<f64>,
     pub(crate) dlam: Vec<f64>,
@@ -65,6 +68,7 @@ impl SideWs {
             bound_m: z(nc),
             bound: z(nc),
             t: z(nc),
+            t_inv: z(nc),
             lam: z(nc),
             dt: z(nc),
             dlam: z(nc),
