@@ -257,12 +257,26 @@ impl ControllerSettings {
 ///   it, 17.9 / 68 without (12.2 / 19 at the default 1e-4, which costs 8.4 instead of 5.5
 ///   on the clean runs); over the rectangle reference of the bench 4.8 with it, 4.3
 ///   without. A scale of 1e-5 gives 12.8 / 29 under noise but 5.4 on the bench.
+///   (Counts measured with the earlier fixed fraction-to-boundary 0.995; with HPIPM's
+///   adaptive rule, now the default, the bench needs 4.0 and the closed loop 4.9 / 21,
+///   13.9 / 40 under 0.1 N noise. A smaller push, `mu_warm = 1e-12` without the
+///   defect scale, ends two thirds of the bench's steps after a single iteration (mean
+///   2.6) but stalls under noise: 32 / 70, warm solves running into the iteration cap
+///   and a cold retry, so it is not the default.)
+///
+/// And without iterative refinement (`refinement_steps = 0`, HPIPM's speed mode rather
+/// than its robust mode): on every tray run measured (the bench's rectangle reference in
+/// both formulations, the closed loop on both trajectories, with 0.05 and 0.1 N wrench
+/// noise) the refined and unrefined solves take the same iterations to the same
+/// trajectories, the refinement never triggering, so its check (one pass over every
+/// stage per iteration, ~4 % of a step) is skipped.
 pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
     ocp_runtime::qp::IpmSettings {
         warm_start_defect_ratio: 1.0,
         mu_warm: 1e-8,
         mu_warm_defect_scale: 1e-6,
         mu_warm_max: 1e-4,
+        refinement_steps: 0,
         ..Default::default()
     }
 }
