@@ -21,7 +21,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::dense::{self, Isa};
-use super::kernels::axpy;
+use super::kernels::{axpy, row_values};
 use super::refinement;
 use super::residuals::{self, ResNorms};
 use super::riccati;
@@ -93,9 +93,7 @@ pub(crate) fn initialize_slacks(
     };
     for k in 0..=n {
         let st = &mut ws.stages[k];
-        for i in 0..st.nc {
-            st.row[i] = st.row_value(i, &st.v);
-        }
+        row_values(st.nv, &st.dc, &st.v, &mut st.row);
         for upper in [false, true] {
             let (side, z1, z2) = if upper {
                 (&mut st.up, &st.zu, &st.zu2)
@@ -342,9 +340,7 @@ fn side_directions(side: &mut SideWs, soft_rows: &[usize], drow: &[f64], sign: f
 
 fn directions(ws: &mut Workspace) {
     for st in ws.stages.iter_mut() {
-        for i in 0..st.nc {
-            st.drow[i] = st.row_value(i, &st.dv);
-        }
+        row_values(st.nv, &st.dc, &st.dv, &mut st.drow);
         side_directions(&mut st.lo, &st.soft_rows, &st.drow, 1.0);
         side_directions(&mut st.up, &st.soft_rows, &st.drow, -1.0);
     }

@@ -88,6 +88,19 @@ pub(crate) fn cholesky_lower(
 /// With `L` (n x n lower, at `h[0..]`) factored, the block below it (rows `n..n + m`,
 /// columns `0..n`, i.e. `H_xu`) becomes `L_xu = H_xu L^{-T}` and the trailing block's
 /// lower triangle (`H_xx`, rows and columns `n..n + m`) becomes `H_xx - L_xu L_xu'`.
+/// Values of a stage's constraint rows at `v` (`[u; x]`), into `out` (nc): the box rows,
+/// the first `min(nv, nc)`, are `v` itself (one slice copy), the general rows the dot
+/// products with `[D C]` (row-major `dc`, leading dimension `nv`). The same values as
+/// `StageWs::row_value` row by row, without its per-row dispatch.
+pub(crate) fn row_values(nv: usize, dc: &[f64], v: &[f64], out: &mut [f64]) {
+    let nb = nv.min(out.len());
+    out[..nb].copy_from_slice(&v[..nb]);
+    for (r, o) in out[nb..].iter_mut().enumerate() {
+        let row = &dc[r * nv..(r + 1) * nv];
+        *o = row.iter().zip(v).map(|(a, b)| a * b).sum();
+    }
+}
+
 #[cfg(test)]
 pub(crate) fn schur_lower(h: &mut [f64], ld: usize, n: usize, m: usize) {
     solve_lxu(h, ld, n, m);
@@ -173,6 +186,21 @@ pub(crate) fn mirror_lower(p: &mut [f64], n: usize) {
 mod tests {
     use super::*;
     use nalgebra::DMatrix;
+
+    #[test]
+    fn row_values_are_the_box_rows_and_the_general_rows() {
+        // nv = 3, two general rows; every box row is a variable.
+        let dc = [1.0, 2.0, 3.0, -1.0, 0.5, 0.0];
+        let v = [0.5, -2.0, 4.0];
+        let mut out = [f64::NAN; 5];
+        row_values(3, &dc, &v, &mut out);
+        assert_eq!(out, [0.5, -2.0, 4.0, 0.5 - 4.0 + 12.0, -0.5 - 1.0]);
+        // Without general rows only the copy.
+        let mut out = [f64::NAN; 3];
+        row_values(3, &[], &v, &mut out);
+        assert_eq!(out, v);
+    }
+
     #[test]
     fn cholesky_and_schur_match_nalgebra() {
         // SPD 5x5: (2 + 3) block split.

@@ -22,7 +22,7 @@
 // Index loops mirror the equations above.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::{axpy, hess_mul_add};
+use super::kernels::{axpy, hess_mul_add, row_values};
 use super::workspace::{SideWs, StageWs, Workspace, HARD};
 
 /// `|e|_inf` of `e = J d + r` on the stationarity rows and the slack stationarity (the
@@ -112,9 +112,7 @@ pub(crate) fn residual_of_direction(ws: &mut Workspace) {
         // (also for a sum of a direction and its corrections) this row holds to rounding.
         st.r_pi.fill(0.0);
         // Constraint rows: row directions of the current (possibly refined) dv.
-        for i in 0..st.nc {
-            st.drow[i] = st.row_value(i, &st.dv);
-        }
+        row_values(st.nv, &st.dc, &st.dv, &mut st.drow);
         let (sr, rows) = (&st.soft_of_row, &st.soft_rows);
         side_residual(&mut st.lo, sr, rows, &st.drow, 1.0, &st.zl2);
         side_residual(&mut st.up, sr, rows, &st.drow, -1.0, &st.zu2);

@@ -28,7 +28,7 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::{axpy, hess_mul_add};
+use super::kernels::{axpy, hess_mul_add, row_values};
 use super::workspace::{Workspace, HARD};
 
 /// Norms of the residuals of one iterate.
@@ -123,9 +123,7 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
             }
         }
         // Inequalities and soft slacks.
-        for i in 0..st.nc {
-            st.row[i] = st.row_value(i, &st.v);
-        }
+        row_values(st.nv, &st.dc, &st.v, &mut st.row);
         // Branch-free over all rows (an inactive side has mask 0, bound_m 0, lam 0,
         // t = 1), then the soft slacks.
         for (upper, side) in [(false, &mut st.lo), (true, &mut st.up)] {

@@ -290,17 +290,6 @@ impl StageWs {
             self.rsq_last[j] = j + col.iter().rposition(|&e| e != 0.0).unwrap_or(0);
         }
     }
-
-    /// Value of constraint row `i` at the vector `v` (`[u; x]` layout).
-    pub(crate) fn row_value(&self, i: usize, v: &[f64]) -> f64 {
-        if i < self.nv {
-            v[i]
-        } else {
-            let r = i - self.nv;
-            let row = &self.dc[r * self.nv..(r + 1) * self.nv];
-            row.iter().zip(v).map(|(a, b)| a * b).sum()
-        }
-    }
 }
 
 /// All memory of the solver.
