@@ -169,6 +169,50 @@ fn pendulum_soft_bound_warm_started_along_a_sequence() {
     }
 }
 
+/// The same sequence with the tray controller's current real-time settings: a warm start
+/// pushed only to `mu_warm = 1e-12`, rebuilt with `mu_warm_max` when its steps stall
+/// (`warm_restart_step`), no iterative refinement. The x0 moves of this sequence change
+/// the active set, so the rescue runs, and every solve still matches Clarabel; without
+/// the rescue the same tiny push needs more iterations in total.
+#[test]
+fn pendulum_soft_bound_sequence_with_warm_restarts() {
+    let settings = |restart: f64| IpmSettings {
+        warm_start_defect_ratio: 1.0,
+        mu_warm: 1e-12,
+        mu_warm_max: 1e-4,
+        warm_restart_step: restart,
+        refinement_steps: 0,
+        ..IpmSettings::default()
+    };
+    for z1 in [1e3, 1e5] {
+        let mut total = [0usize; 2];
+        let mut restarts = [0usize; 2];
+        for (v, restart) in [0.01, 0.0].into_iter().enumerate() {
+            let mut qp = pendulum(15, z1, 10.0);
+            let mut sol = QpSolution::new(&qp.dims);
+            let mut ipm = RiccatiIpm::new(&qp.dims, settings(restart)).unwrap();
+            for step in 0..8 {
+                qp.x0[1] = 4.0 - 0.4 * step as f64;
+                qp.x0[0] = 0.05 * step as f64;
+                let info = ipm.solve(&qp, &mut sol, step > 0);
+                let case = format!("z1 {z1:e} step {step} restart {restart}");
+                assert_eq!(info.status, QpStatus::Solved, "{case}: {info:?}");
+                let reference = clarabel_reference(&qp);
+                let d = primal_rel_diff(&sol, &reference);
+                assert!(d <= 3e-5, "{case}: solutions differ by {d:e}");
+                total[v] += info.iterations;
+            }
+            restarts[v] = ipm.warm_restarts();
+        }
+        eprintln!(
+            "z1 {z1:e}: iterations with / without the rescue {total:?}, restarts {restarts:?}"
+        );
+        assert!(restarts[0] > 0, "z1 {z1:e}: the rescue never ran");
+        assert_eq!(restarts[1], 0);
+        assert!(total[0] <= total[1], "z1 {z1:e}: {total:?}");
+    }
+}
+
 /// Random QPs with soft rows, L1 penalties `10^e` for `e` in 2..5 and a state bound of
 /// stage 1 made soft and violated by `gap` at the unconstrained reach.
 fn soft_heavy(sh: &Shape, log_z1: f64, gap: f64) -> OcpQp {

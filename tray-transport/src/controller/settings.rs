@@ -241,28 +241,28 @@ impl ControllerSettings {
 
 /// Riccati interior-point settings for the tray MPC's real-time iterations.
 ///
-/// The defaults, except for the warm start:
-/// - it is kept when its dynamics defect is no worse than a cold start's
+/// The defaults, except for the warm start and the refinement:
+/// - the warm start is kept when its dynamics defect is no worse than a cold start's
 ///   (`warm_start_defect_ratio = 1`): each RTI step hands the QP a zero primal step with
 ///   the shifted multipliers and slacks, whose defect equals the cold start's after the
-///   jump of x0; the default ratio 0.5 would start every step cold (17.1 instead of 11.5
-///   iterations a step on the rectangle, measured with the old mu_warm);
-/// - it is pushed into the interior only to `mu_warm = 1e-8` (default 1e-4): the shifted
-///   multipliers and slacks of the previous solution are already near the central path
-///   of the new QP, and lifting every product to 1e-4 undid most of that (on the
-///   rectangle reference 4.1 instead of 8.6 QP iterations a step, the same tracking);
-/// - unless the start is far off: with `mu_warm_defect_scale = 1e-6` the push grows with
-///   the start's dynamics defect up to 1e-4. QP iterations a step, mean / max: closed loop
-///   on the rectangle 5.5 / 21 with or without it; with 0.1 N wrench noise 14.3 / 41 with
-///   it, 17.9 / 68 without (12.2 / 19 at the default 1e-4, which costs 8.4 instead of 5.5
-///   on the clean runs); over the rectangle reference of the bench 4.8 with it, 4.3
-///   without. A scale of 1e-5 gives 12.8 / 29 under noise but 5.4 on the bench.
-///   (Counts measured with the earlier fixed fraction-to-boundary 0.995; with HPIPM's
-///   adaptive rule, now the default, the bench needs 4.0 and the closed loop 4.9 / 21,
-///   13.9 / 40 under 0.1 N noise. A smaller push, `mu_warm = 1e-12` without the
-///   defect scale, ends two thirds of the bench's steps after a single iteration (mean
-///   2.6) but stalls under noise: 32 / 70, warm solves running into the iteration cap
-///   and a cold retry, so it is not the default.)
+///   jump of x0; the default ratio 0.5 would start every step cold;
+/// - it is pushed into the interior only to `mu_warm = 1e-12` (default 1e-4): the shifted
+///   multipliers and slacks of the previous solution are already on the central path of
+///   the new QP wherever the active set stays, and a start that close converges in one
+///   iteration (two thirds of the steps over the rectangle reference of the bench);
+/// - where the active set changes, such a start stalls (steps of 1e-3 and shorter, up to
+///   the iteration cap under wrench noise), so a warm solve whose step falls below 1 %
+///   is restarted once from the same primal start pushed to `mu_warm_max = 1e-4`
+///   (`warm_restart_step = 0.01`).
+///
+/// QP iterations a step, mean / max, against the previous settings (mu_warm 1e-8 pushed
+/// up with the start's defect, `mu_warm_defect_scale = 1e-6`, no restart), both with
+/// HPIPM's adaptive fraction to the boundary: the bench's rectangle reference 2.6 vs 4.0
+/// (paper's formulation), 4.2 vs 4.7 (reduced); closed loop on the rectangle 4.1 / 18 vs
+/// 4.9 / 21, lemniscate 3.1 / 16 vs 3.9 / 14, with 0.1 N wrench noise 12.8 / 26 vs
+/// 13.9 / 40, with 0.05 N 8.7 / 31 vs 8.7 / 26; the same trajectories in every clean run.
+/// Without the restart the tiny push alone stalls under noise (32 / 70: warm solves at
+/// the cap, then a cold retry).
 ///
 /// And without iterative refinement (`refinement_steps = 0`, HPIPM's speed mode rather
 /// than its robust mode): on every tray run measured (the bench's rectangle reference in
@@ -273,9 +273,9 @@ impl ControllerSettings {
 pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
     ocp_runtime::qp::IpmSettings {
         warm_start_defect_ratio: 1.0,
-        mu_warm: 1e-8,
-        mu_warm_defect_scale: 1e-6,
+        mu_warm: 1e-12,
         mu_warm_max: 1e-4,
+        warm_restart_step: 0.01,
         refinement_steps: 0,
         ..Default::default()
     }

@@ -35,6 +35,9 @@ pub(crate) struct LoopResult {
     pub(crate) status: QpStatus,
     pub(crate) iterations: usize,
     pub(crate) res: ResNorms,
+    /// The loop gave up on its start: an iteration could step less than the
+    /// `restart_below` it was given (the step not taken; `iterations` counts it).
+    pub(crate) blocked: bool,
 }
 
 /// Starting point. Cold: `v = 0` (`x_0` fixed), `pi = 0`, `t = max(c(v) + sig, t_min)`,
@@ -466,15 +469,23 @@ fn converged(res: &ResNorms, s: &IpmSettings) -> bool {
         && res.comp_max <= s.tol_complementarity
 }
 
-/// Runs the interior-point iterations on the loaded and initialised workspace.
-pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
+/// Runs up to `max_iter` interior-point iterations on the loaded and initialised
+/// workspace. With `restart_below > 0` it stops, `blocked`, at the first iteration whose
+/// step would be shorter (see [`IpmSettings::warm_restart_step`]).
+pub(crate) fn run(
+    ws: &mut Workspace,
+    s: &IpmSettings,
+    max_iter: usize,
+    restart_below: f64,
+) -> LoopResult {
     let mut res = residuals::compute(ws);
-    for it in 0..s.max_iter {
+    for it in 0..max_iter {
         if !res.is_finite() {
             return LoopResult {
                 status: QpStatus::NumericalFailure,
                 iterations: it,
                 res,
+                blocked: false,
             };
         }
         if converged(&res, s) {
@@ -482,6 +493,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
                 status: QpStatus::Solved,
                 iterations: it,
                 res,
+                blocked: false,
             };
         }
         if res.max_multiplier >= s.infeasibility_lambda
@@ -491,6 +503,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
                 status: QpStatus::PrimalInfeasible,
                 iterations: it,
                 res,
+                blocked: false,
             };
         }
         assemble_hessians(ws, 0.0);
@@ -504,6 +517,7 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
                     status: QpStatus::NumericalFailure,
                     iterations: it,
                     res,
+                    blocked: false,
                 };
             }
         }
@@ -561,6 +575,14 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
             }
             alpha *= 0.5;
         }
+        if alpha < restart_below {
+            return LoopResult {
+                status: QpStatus::MaxIterations,
+                iterations: it + 1,
+                res,
+                blocked: true,
+            };
+        }
         take_step(ws, alpha);
         res = residuals::compute(ws);
     }
@@ -575,8 +597,9 @@ pub(crate) fn run(ws: &mut Workspace, s: &IpmSettings) -> LoopResult {
     };
     LoopResult {
         status,
-        iterations: s.max_iter,
+        iterations: max_iter,
         res,
+        blocked: false,
     }
 }
 

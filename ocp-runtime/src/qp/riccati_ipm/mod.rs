@@ -80,6 +80,8 @@ pub struct RiccatiIpm {
     dims: QpDims,
     settings: IpmSettings,
     ws: Workspace,
+    /// Warm starts rebuilt by the rescue of `IpmSettings::warm_restart_step`.
+    warm_restarts: usize,
 }
 
 impl RiccatiIpm {
@@ -93,6 +95,7 @@ impl RiccatiIpm {
             dims: dims.clone(),
             settings,
             ws: Workspace::new(dims),
+            warm_restarts: 0,
         })
     }
 
@@ -106,6 +109,12 @@ impl RiccatiIpm {
         settings.validate()?;
         self.settings = settings;
         Ok(())
+    }
+
+    /// Number of solves since construction whose warm start was rebuilt because its
+    /// steps stalled ([`IpmSettings::warm_restart_step`]).
+    pub fn warm_restarts(&self) -> usize {
+        self.warm_restarts
     }
 
     /// The dimensions the solver was built for.
@@ -154,7 +163,18 @@ impl QpSolver for RiccatiIpm {
             }
         }
         ipm::initialize_slacks(&mut self.ws, sol, warm, mu_warm, s);
-        let out = ipm::run(&mut self.ws, &self.settings);
+        let restart_below = if warm { s.warm_restart_step } else { 0.0 };
+        let mut out = ipm::run(&mut self.ws, s, s.max_iter, restart_below);
+        if out.blocked {
+            // The warm start's slacks and multipliers stall the steps: rebuilt once
+            // around the same primal start with the larger push, then solved on.
+            ipm::initialize_primal(&mut self.ws, sol, true);
+            ipm::initialize_slacks(&mut self.ws, sol, true, s.mu_warm_max, s);
+            self.warm_restarts += 1;
+            let spent = out.iterations;
+            out = ipm::run(&mut self.ws, s, s.max_iter - spent, 0.0);
+            out.iterations += spent;
+        }
         let usable = matches!(out.status, QpStatus::Solved | QpStatus::MaxIterations);
         if usable {
             ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);

@@ -22,6 +22,9 @@ pub enum IpmSettingsError {
     /// The fraction-to-boundary factor is not in (0, 1).
     #[error("setting `fraction_to_boundary` must lie in (0, 1), got {0}")]
     FractionToBoundary(f64),
+    /// The warm-restart step length is not in [0, 1).
+    #[error("setting `warm_restart_step` must lie in [0, 1), got {0}")]
+    WarmRestartStep(f64),
     /// The largest fraction-to-boundary factor is below the smallest or not below 1.
     #[error("setting `fraction_to_boundary_max` must lie in [fraction_to_boundary, 1) = [{min}, 1), got {max}")]
     FractionToBoundaryMax {
@@ -101,6 +104,15 @@ pub struct IpmSettings {
     /// elimination (at least 1): smaller nonnegative pivots (rounding) are raised to it, a
     /// clearly negative pivot is a numerical failure. Default 1e-13.
     pub pivot_tol: f64,
+    /// Warm-start rescue: when an iteration of a warm-started solve can step less than
+    /// this fraction of its direction (a start whose small slacks and multipliers sit on
+    /// the wrong side of an active-set change: the steps stall at lengths of 1e-3 and
+    /// below), the slacks and multipliers are rebuilt once around the same primal start
+    /// with the larger push `mu_warm_max`, and the solve goes on from there (the
+    /// iterations already spent count). Lets `mu_warm` be tiny, so that a start on the
+    /// right active set converges in one or two iterations, without paying for it where
+    /// the active set changes. Default 0 (off).
+    pub warm_restart_step: f64,
     /// Iterative-refinement steps on the corrector direction (HPIPM's robust mode): taken
     /// while the unreduced Newton residual is above `tol_stationarity / 10`. Default 2.
     pub refinement_steps: usize,
@@ -123,6 +135,7 @@ impl Default for IpmSettings {
             mu_warm_defect_scale: 0.0,
             mu_warm_max: 1e-4,
             t_min_init: 1.0,
+            warm_restart_step: 0.0,
             warm_start: true,
             warm_start_defect_ratio: 0.5,
             fraction_to_boundary: 0.99,
@@ -175,6 +188,10 @@ impl IpmSettings {
                 value: self.mu_warm_max - self.mu_warm,
             });
         }
+        let r = self.warm_restart_step;
+        if !(0.0..1.0).contains(&r) {
+            return Err(IpmSettingsError::WarmRestartStep(r));
+        }
         let f = self.fraction_to_boundary;
         if !(f > 0.0 && f < 1.0) {
             return Err(IpmSettingsError::FractionToBoundary(f));
@@ -221,6 +238,16 @@ mod tests {
             ..IpmSettings::default()
         };
         assert!(s.validate().is_err());
+        for bad in [-0.1, 1.0, f64::NAN] {
+            let s = IpmSettings {
+                warm_restart_step: bad,
+                ..IpmSettings::default()
+            };
+            assert!(
+                matches!(s.validate(), Err(IpmSettingsError::WarmRestartStep(_))),
+                "{bad}"
+            );
+        }
         let s = IpmSettings {
             max_iter: 0,
             ..IpmSettings::default()
