@@ -56,6 +56,19 @@ pub trait DiscreteDynamics<M: OcpModel> {
         jac_x: &mut [f64],
         jac_u: &mut [f64],
     );
+
+    /// Whether `dF/dx` and `dF/du` at the parameters `p` are, bit for bit, the ones the
+    /// latest [`Self::simulate_with_sensitivities`] call wrote, at every `(x, u)`.
+    ///
+    /// When it answers `true`, a caller that kept the latest Jacobians may call
+    /// [`Self::simulate`] alone and reuse them (the SQP linearisation copies the previous
+    /// stage's `A_k`, `B_k` instead of integrating and transposing them again). The
+    /// default answers `false`: the Jacobians are recomputed at every call. Must not
+    /// allocate.
+    fn sensitivities_repeat(&self, p: &[f64]) -> bool {
+        let _ = p;
+        false
+    }
 }
 
 /// The Butcher tableau of an explicit Runge-Kutta method.
@@ -405,9 +418,28 @@ impl<M: OcpModel> AffineErk<M> {
     }
 }
 
+impl<M: OcpModel> AffineErk<M> {
+    /// Whether the cache holds the Jacobians of exactly `p` (bitwise comparison: the
+    /// same parameters, not merely close ones).
+    fn cache_hit(&self, p: &[f64]) -> bool {
+        self.valid
+            && self
+                .p_cached
+                .iter()
+                .zip(p)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+}
+
 impl<M: OcpModel> DiscreteDynamics<M> for AffineErk<M> {
     fn simulate(&mut self, model: &M, x: &[f64], u: &[f64], p: &[f64], x_next: &mut [f64]) {
         self.erk.simulate(model, x, u, p, x_next);
+    }
+
+    /// `true` exactly when `p` equals (bitwise) the parameters of the cached Jacobians:
+    /// every call writes the cached ones, and the cache changes only on a miss.
+    fn sensitivities_repeat(&self, p: &[f64]) -> bool {
+        self.cache_hit(p)
     }
 
     fn simulate_with_sensitivities(
@@ -420,14 +452,7 @@ impl<M: OcpModel> DiscreteDynamics<M> for AffineErk<M> {
         jac_x: &mut [f64],
         jac_u: &mut [f64],
     ) {
-        // Bitwise comparison: the same parameters, not merely close ones.
-        let hit = self.valid
-            && self
-                .p_cached
-                .iter()
-                .zip(p)
-                .all(|(a, b)| a.to_bits() == b.to_bits());
-        if hit {
+        if self.cache_hit(p) {
             self.erk.simulate(model, x, u, p, x_next);
         } else {
             self.erk.simulate_with_sensitivities(

@@ -4,6 +4,8 @@
 //! Everything is a flat, stage-major `Vec<f64>`: stage `k` of a quantity of size `m` is
 //! `[k * m .. (k + 1) * m]`; matrices are row-major within their stage.
 
+use super::hessian::HessianPattern;
+
 /// Plan and problem data, kept between calls.
 #[derive(Debug, Clone)]
 pub(crate) struct SqpMemory {
@@ -130,6 +132,14 @@ pub(crate) struct SqpWorkspace {
     pub nz_y: Vec<(usize, usize)>,
     /// Structural non-zeros of `dyN/dx`.
     pub nz_yn: Vec<(usize, usize)>,
+    /// Pattern of the stage Gauss-Newton Hessian for a diagonal `W_k`.
+    pub hess_y: HessianPattern,
+    /// Pattern of the terminal Gauss-Newton Hessian for a diagonal `W_N`.
+    pub hess_yn: HessianPattern,
+    /// Per stage (N + 1): whether the QP's `Q_k`, `S_k`, `R_k` were last written in
+    /// full (general `W`), so that entries outside the diagonal-W pattern may be
+    /// non-zero. Kept across calls (the pattern path relies on those entries being zero).
+    pub qp_blocks_dense: Vec<bool>,
 }
 
 /// Whether the row-major `m x m` matrix `w` has no non-zero off the diagonal.
@@ -141,9 +151,10 @@ pub fn is_diagonal(w: &[f64], m: usize) -> bool {
 }
 
 impl SqpWorkspace {
-    /// Workspace for the given sizes and residual sparsity.
+    /// Workspace for horizon `n`, the given sizes and residual sparsity.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
+        n: usize,
         nx: usize,
         nu: usize,
         ny: usize,
@@ -163,6 +174,9 @@ impl SqpWorkspace {
         nz_y.sort_unstable();
         // A repeated (row, column) would be counted twice in J' W J.
         nz_y.dedup();
+        let mut nz_yn = nz_yn.to_vec();
+        nz_yn.sort_unstable();
+        nz_yn.dedup();
         Self {
             f: vec![0.0; nx],
             jac_fx: vec![0.0; nx * nx],
@@ -178,36 +192,27 @@ impl SqpWorkspace {
             h: vec![0.0; nh],
             jac_hx: vec![0.0; nh * nx],
             jac_hu: vec![0.0; nh * nu],
+            hess_y: HessianPattern::new(&nz_y, nx, nu),
+            hess_yn: HessianPattern::new(&nz_yn, nx, 0),
+            qp_blocks_dense: vec![false; n + 1],
             nz_y,
-            nz_yn: {
-                let mut v = nz_yn.to_vec();
-                v.sort_unstable();
-                v.dedup();
-                v
-            },
+            nz_yn,
         }
     }
 
-    /// Gauss-Newton Hessian and gradient of `1/2 ||r + J d||^2_W` over `nv` variables:
-    /// `hess = J' W J`, `grad = J' W r`, with `J` (`ny x nv`, row-major in `jac_y`) read
-    /// only at its structural non-zeros `nz`, `W` (`ny x ny`, row-major, symmetric) and
-    /// `r` in `res`. Returns `1/2 r' W r`. Cost `O(nnz (ny + nv) + ny^2)`, no allocation.
-    pub fn gauss_newton(
-        &mut self,
-        ny: usize,
-        nv: usize,
-        w: &[f64],
-        w_diagonal: bool,
-        terminal: bool,
-    ) -> f64 {
+    /// Gauss-Newton Hessian and gradient of `1/2 ||r + J d||^2_W` over `nv` variables
+    /// for a general (not diagonal) weight: `hess = J' W J`, `grad = J' W r`, with `J`
+    /// (`ny x nv`, row-major in `jac_y`) read only at its structural non-zeros, `W`
+    /// (`ny x ny`, row-major, symmetric) and `r` in `res`. Returns `1/2 r' W r`. Cost
+    /// `O(nnz (ny + nv) + ny^2 + nv^2)`, no allocation. (A diagonal `W` goes through
+    /// [`super::hessian::HessianPattern`] instead, straight into the QP.)
+    /// `terminal` selects the terminal residual's non-zeros.
+    pub fn gauss_newton(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
+        // No residual (a model without a terminal cost, say): no cost, no curvature.
+        self.hess[..nv * nv].fill(0.0);
+        self.grad[..nv].fill(0.0);
         if ny == 0 {
-            // No residual (a model without a terminal cost, say): no cost, no curvature.
-            self.hess[..nv * nv].fill(0.0);
-            self.grad[..nv].fill(0.0);
             return 0.0;
-        }
-        if w_diagonal {
-            return self.gauss_newton_diagonal(ny, nv, w, terminal);
         }
         let nz = if terminal { &self.nz_yn } else { &self.nz_y };
         let (jac, wj, res, w_res) = (&self.jac_y, &mut self.wj, &self.res, &mut self.w_res);
@@ -228,8 +233,6 @@ impl SqpWorkspace {
             }
         }
         // hess = J' (W J), grad = J' (W r).
-        self.hess[..nv * nv].fill(0.0);
-        self.grad[..nv].fill(0.0);
         for &(r, a) in nz.iter() {
             let j = jac[r * nv + a];
             let src = &wj[r * nv..(r + 1) * nv];
@@ -237,43 +240,6 @@ impl SqpWorkspace {
                 *h += j * s;
             }
             self.grad[a] += j * w_res[r];
-        }
-        cost
-    }
-
-    /// [`Self::gauss_newton`] for a diagonal `W` (`w_diagonal`, which the caller keeps with
-    /// the weights: [`is_diagonal`]) (the common least-squares weighting):
-    /// `hess = sum_r w_r J_r' J_r` over the non-zeros of each row, `O(sum_r nnz_r^2)`.
-    fn gauss_newton_diagonal(&mut self, ny: usize, nv: usize, w: &[f64], terminal: bool) -> f64 {
-        let nz = if terminal { &self.nz_yn } else { &self.nz_y };
-        let (jac, res, w_res) = (&self.jac_y, &self.res, &mut self.w_res);
-        let mut cost = 0.0;
-        for i in 0..ny {
-            let v = w[i * ny + i] * res[i];
-            w_res[i] = v;
-            cost += 0.5 * res[i] * v;
-        }
-        self.hess[..nv * nv].fill(0.0);
-        self.grad[..nv].fill(0.0);
-        // `nz` is sorted by row: one group of non-zeros per residual row.
-        let mut start = 0;
-        while start < nz.len() {
-            let r = nz[start].0;
-            let mut end = start + 1;
-            while end < nz.len() && nz[end].0 == r {
-                end += 1;
-            }
-            let wr = w[r * ny + r];
-            for &(_, a) in &nz[start..end] {
-                let ja = jac[r * nv + a];
-                self.grad[a] += ja * w_res[r];
-                let wja = wr * ja;
-                let hrow = &mut self.hess[a * nv..(a + 1) * nv];
-                for &(_, b) in &nz[start..end] {
-                    hrow[b] += wja * jac[r * nv + b];
-                }
-            }
-            start = end;
         }
         cost
     }
@@ -289,12 +255,12 @@ mod tests {
         let (nx, nu, ny) = (2, 1, 2);
         let nz_x = [(0, 0), (0, 1), (1, 1)];
         let nz_u = [(1, 0)];
-        let mut ws = SqpWorkspace::new(nx, nu, ny, 1, 0, &nz_x, &nz_u, &[(0, 0)]);
+        let mut ws = SqpWorkspace::new(1, nx, nu, ny, 1, 0, &nz_x, &nz_u, &[(0, 0)]);
         let jac = [1.0, 2.0, 0.0, 0.0, 3.0, 4.0];
         ws.jac_y[..6].copy_from_slice(&jac);
         ws.res[..2].copy_from_slice(&[0.5, -1.0]);
         let w = [2.0, 0.5, 0.5, 1.0];
-        let cost = ws.gauss_newton(ny, 3, &w, is_diagonal(&w, ny), false);
+        let cost = ws.gauss_newton(ny, 3, &w, false);
         // Dense reference.
         let mut wj = [0.0; 6];
         for i in 0..2 {
@@ -315,15 +281,38 @@ mod tests {
         }
         let expect = 0.5 * (0.5 * (2.0 * 0.5 - 0.5) - (0.5 * 0.5 - 1.0));
         assert!((cost - expect).abs() < 1e-14);
-        // A diagonal W takes the row-wise path: the same as the general products with
-        // an off-diagonal entry of 1e-300 (which forces the general path).
+        // A diagonal W takes the pattern path into Q, S, R: the same as the general
+        // products with an off-diagonal entry of 1e-300.
         let diag = [2.0, 0.0, 0.0, 0.5];
-        let cost_d = ws.gauss_newton(ny, 3, &diag, is_diagonal(&diag, ny), false);
-        let (hess_d, grad_d) = (ws.hess[..9].to_vec(), ws.grad[..3].to_vec());
+        let (mut q, mut s, mut r) = ([0.0; 4], [0.0; 2], [0.0; 1]);
+        let (jac_y, res) = (ws.jac_y.clone(), ws.res.clone());
+        let cost_d = ws.hess_y.gauss_newton_into(
+            ny,
+            &jac_y,
+            &res,
+            &diag,
+            &mut ws.w_res,
+            &mut ws.grad,
+            &mut q,
+            &mut s,
+            &mut r,
+        );
+        let grad_d = ws.grad[..3].to_vec();
         let nearly = [2.0, 1e-300, 1e-300, 0.5];
-        let cost_g = ws.gauss_newton(ny, 3, &nearly, is_diagonal(&nearly, ny), false);
+        let cost_g = ws.gauss_newton(ny, 3, &nearly, false);
         assert!((cost_d - cost_g).abs() < 1e-14);
-        for (e, (a, b)) in hess_d.iter().zip(&ws.hess[..9]).enumerate() {
+        // Column-major Q (2 x 2), S (1 x 2), R (1 x 1) against the row-major 3 x 3 Hessian.
+        let h = &ws.hess[..9];
+        let blocks = [
+            (q[0], h[0]),
+            (q[1], h[1]),
+            (q[2], h[3]),
+            (q[3], h[4]),
+            (s[0], h[2]),
+            (s[1], h[5]),
+            (r[0], h[8]),
+        ];
+        for (e, (a, b)) in blocks.iter().enumerate() {
             assert!((a - b).abs() < 1e-14, "hess {e}");
         }
         for (e, (a, b)) in grad_d.iter().zip(&ws.grad[..3]).enumerate() {
@@ -331,18 +320,32 @@ mod tests {
         }
         // No residual: no cost, zero curvature (and no panic on the empty weight).
         ws.hess[0] = 7.0;
-        assert_eq!(ws.gauss_newton(0, 3, &[], true, true), 0.0);
+        assert_eq!(ws.gauss_newton(0, 3, &[], true), 0.0);
         assert!(ws.hess[..9].iter().all(|&h| h == 0.0));
     }
 
     /// A non-zero listed twice counts once.
     #[test]
     fn repeated_nonzeros_count_once() {
-        let mut ws = SqpWorkspace::new(2, 0, 1, 0, 0, &[(0, 1), (0, 1), (0, 0)], &[], &[]);
+        let mut ws = SqpWorkspace::new(1, 2, 0, 1, 0, 0, &[(0, 1), (0, 1), (0, 0)], &[], &[]);
         ws.jac_y[..2].copy_from_slice(&[1.0, 2.0]);
         ws.res[0] = 0.5;
-        ws.gauss_newton(1, 2, &[3.0], true, false);
+        ws.gauss_newton(1, 2, &[3.0], false);
         assert_eq!(&ws.hess[..4], &[3.0, 6.0, 6.0, 12.0]);
+        assert_eq!(&ws.grad[..2], &[1.5, 3.0]);
+        let (mut q, jac, res) = ([0.0; 4], ws.jac_y.clone(), ws.res.clone());
+        ws.hess_y.gauss_newton_into(
+            1,
+            &jac,
+            &res,
+            &[3.0],
+            &mut ws.w_res,
+            &mut ws.grad,
+            &mut q,
+            &mut [],
+            &mut [],
+        );
+        assert_eq!(q, [3.0, 6.0, 6.0, 12.0]);
         assert_eq!(&ws.grad[..2], &[1.5, 3.0]);
     }
 }

@@ -29,6 +29,7 @@
 //! does allocate per solve).
 
 mod feedback;
+mod hessian;
 mod memory;
 mod prepare;
 mod settings;
@@ -135,6 +136,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             soft: soft.to_vec(),
             mem: SqpMemory::new(n, nx, nu, np, ny, nyn, nh),
             ws: SqpWorkspace::new(
+                n,
                 nx,
                 nu,
                 ny,

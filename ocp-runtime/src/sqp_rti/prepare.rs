@@ -65,20 +65,28 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             let p = &mem.p[k * np..(k + 1) * np];
 
             // Dynamics: A_k, B_k and the defect b_k = F(x_k, u_k) - x_{k+1}.
-            self.dynamics.simulate_with_sensitivities(
-                &self.model,
-                x,
-                u,
-                p,
-                &mut ws.f,
-                &mut ws.jac_fx,
-                &mut ws.jac_fu,
-            );
+            if k > 0 && self.dynamics.sensitivities_repeat(p) {
+                // The map's latest Jacobians are stage k-1's, already in the QP: a
+                // contiguous copy instead of an integration and a strided transpose.
+                self.dynamics.simulate(&self.model, x, u, p, &mut ws.f);
+                copy_from_previous(&mut qp.a, k);
+                copy_from_previous(&mut qp.b, k);
+            } else {
+                self.dynamics.simulate_with_sensitivities(
+                    &self.model,
+                    x,
+                    u,
+                    p,
+                    &mut ws.f,
+                    &mut ws.jac_fx,
+                    &mut ws.jac_fu,
+                );
+                // Row-major sensitivities into the column-major QP matrices.
+                transpose_into(&ws.jac_fx[..nx * nx], nx, nx, qp.a[k].as_mut_slice());
+                transpose_into(&ws.jac_fu[..nx * nu], nx, nu, qp.b[k].as_mut_slice());
+            }
             let x_next = &mem.x[(k + 1) * nx..(k + 2) * nx];
-            // Row-major sensitivities into the column-major QP matrices.
-            let (a, b, b_off) = (&mut qp.a[k], &mut qp.b[k], &mut qp.b_offset[k]);
-            transpose_into(&ws.jac_fx[..nx * nx], nx, nx, a.as_mut_slice());
-            transpose_into(&ws.jac_fu[..nx * nu], nx, nu, b.as_mut_slice());
+            let b_off = &mut qp.b_offset[k];
             for i in 0..nx {
                 let d = ws.f[i] - x_next[i];
                 b_off[i] = d;
@@ -105,28 +113,51 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                 ws.jac_y[r * nv + nx + c] = ws.jac_yu[r * nu + c];
             }
             let w = &mem.w[k * ny * ny..(k + 1) * ny * ny];
-            cost += ws.gauss_newton(ny, nv, w, mem.w_diag[k], false);
-            // The Gauss-Newton Hessian (row-major [x; u] blocks) into the QP's column-major
-            // Q, S (nu x nx) and R.
             let (qh, rh, sc) = (&mut qp.q_hess[k], &mut qp.r_hess[k], &mut qp.s_cross[k]);
-            let hess = &ws.hess[..nv * nv];
+            if mem.w_diag[k] {
+                // Straight into Q, S, R at the Hessian's structural non-zeros.
+                if ws.qp_blocks_dense[k] {
+                    qh.fill(0.0);
+                    rh.fill(0.0);
+                    sc.fill(0.0);
+                    ws.qp_blocks_dense[k] = false;
+                }
+                cost += ws.hess_y.gauss_newton_into(
+                    ny,
+                    &ws.jac_y,
+                    &ws.res,
+                    w,
+                    &mut ws.w_res,
+                    &mut ws.grad,
+                    qh.as_mut_slice(),
+                    sc.as_mut_slice(),
+                    rh.as_mut_slice(),
+                );
+            } else {
+                cost += ws.gauss_newton(ny, nv, w, false);
+                ws.qp_blocks_dense[k] = true;
+                // The Gauss-Newton Hessian (row-major [x; u] blocks) into the QP's
+                // column-major Q, S (nu x nx) and R.
+                let hess = &ws.hess[..nv * nv];
+                for i in 0..nx {
+                    // Column i of Q is row i of the symmetric Hessian; column i of S is
+                    // the u-part.
+                    let row = &hess[i * nv..(i + 1) * nv];
+                    qh.as_mut_slice()[i * nx..(i + 1) * nx].copy_from_slice(&row[..nx]);
+                    sc.as_mut_slice()[i * nu..(i + 1) * nu].copy_from_slice(&row[nx..]);
+                }
+                for i in 0..nu {
+                    let row = &hess[(nx + i) * nv..(nx + i + 1) * nv];
+                    rh.as_mut_slice()[i * nu..(i + 1) * nu].copy_from_slice(&row[nx..]);
+                }
+            }
             for i in 0..nx {
-                let row = &hess[i * nv..(i + 1) * nv];
-                // Column i of Q is row i of the symmetric Hessian; column i of S is the u-part.
-                qh.as_mut_slice()[i * nx..(i + 1) * nx].copy_from_slice(&row[..nx]);
                 qh[(i, i)] += lm;
                 qp.q_grad[k][i] = ws.grad[i];
             }
             for i in 0..nu {
-                let row = &hess[(nx + i) * nv..(nx + i + 1) * nv];
-                rh.as_mut_slice()[i * nu..(i + 1) * nu].copy_from_slice(&row[nx..]);
                 rh[(i, i)] += lm;
                 qp.r_grad[k][i] = ws.grad[nx + i];
-            }
-            for j in 0..nx {
-                // S[:, j] = hess[j, nx..] (the x-row j, u-columns).
-                sc.as_mut_slice()[j * nu..(j + 1) * nu]
-                    .copy_from_slice(&hess[j * nv + nx..(j + 1) * nv]);
             }
 
             // Bounds in step variables.
@@ -170,11 +201,30 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         for &(r, c) in M::TERMINAL_RESIDUAL_JAC_X.nonzeros {
             ws.jac_y[r * nx + c] = ws.jac_yx[r * nx + c];
         }
-        cost += ws.gauss_newton(nyn, nx, &mem.w_n, mem.w_n_diag, true);
         let qh = &mut qp.q_hess[n];
-        for i in 0..nx {
+        if mem.w_n_diag {
+            if ws.qp_blocks_dense[n] {
+                qh.fill(0.0);
+                ws.qp_blocks_dense[n] = false;
+            }
+            cost += ws.hess_yn.gauss_newton_into(
+                nyn,
+                &ws.jac_y,
+                &ws.res,
+                &mem.w_n,
+                &mut ws.w_res,
+                &mut ws.grad,
+                qh.as_mut_slice(),
+                &mut [],
+                &mut [],
+            );
+        } else {
+            cost += ws.gauss_newton(nyn, nx, &mem.w_n, true);
+            ws.qp_blocks_dense[n] = true;
             // Column i of Q_N is row i of the symmetric Hessian.
-            qh.as_mut_slice()[i * nx..(i + 1) * nx].copy_from_slice(&ws.hess[i * nx..(i + 1) * nx]);
+            qh.as_mut_slice().copy_from_slice(&ws.hess[..nx * nx]);
+        }
+        for i in 0..nx {
             qh[(i, i)] += lm;
             qp.q_grad[n][i] = ws.grad[i];
             qp.lbx[n][i] = mem.lbx[n * nx + i] - x[i];
@@ -186,6 +236,14 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         self.mem.prepared = true;
         self.stats.time_linearization += t0.elapsed().as_secs_f64();
     }
+}
+
+/// Copies matrix `k - 1` of `mats` into matrix `k` (same shape; `k >= 1`).
+fn copy_from_previous(mats: &mut [nalgebra::DMatrix<f64>], k: usize) {
+    let (prev, cur) = mats.split_at_mut(k);
+    cur[0]
+        .as_mut_slice()
+        .copy_from_slice(prev[k - 1].as_slice());
 }
 
 /// Copies the row-major `rows x cols` matrix `src` into the column-major `dst`.
