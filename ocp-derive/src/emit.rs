@@ -478,6 +478,10 @@ fn model_impl() -> TokenStream {
                 jac_u.fill(0.0);
                 __ocp_dynamics_jacobian(x, u, p, f, jac_x, jac_u)
             }
+            fn dynamics_jacobian_nonzeros(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                // The core writes exactly the structural non-zeros (DYNAMICS_JAC_*).
+                __ocp_dynamics_jacobian(x, u, p, f, jac_x, jac_u)
+            }
             fn stage_residual(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64]) {
                 __ocp_stage_residual_value(x, u, p, y)
             }
@@ -486,11 +490,17 @@ fn model_impl() -> TokenStream {
                 jac_u.fill(0.0);
                 __ocp_stage_residual_jacobian(x, u, p, y, jac_x, jac_u)
             }
+            fn stage_residual_jacobian_nonzeros(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                __ocp_stage_residual_jacobian(x, u, p, y, jac_x, jac_u)
+            }
             fn terminal_residual(&self, x: &[f64], p: &[f64], y: &mut [f64]) {
                 __ocp_terminal_residual_value(x, p, y)
             }
             fn terminal_residual_jacobian(&self, x: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64]) {
                 jac_x.fill(0.0);
+                __ocp_terminal_residual_jacobian(x, p, y, jac_x)
+            }
+            fn terminal_residual_jacobian_nonzeros(&self, x: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64]) {
                 __ocp_terminal_residual_jacobian(x, p, y, jac_x)
             }
             fn constraints(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64]) {

@@ -147,6 +147,10 @@ pub struct Erk<M: OcpModel> {
     fx: Vec<f64>,
     /// `f_u` at the stage point (NX x NU).
     fu: Vec<f64>,
+    /// Columns of the structural non-zeros of `f_x`, row by row (sorted, no repeats).
+    nz_x: Vec<usize>,
+    /// Start of each row's columns in `nz_x` (NX + 1 entries).
+    nz_x_start: Vec<usize>,
     _model: PhantomData<fn() -> M>,
 }
 
@@ -171,6 +175,16 @@ impl<M: OcpModel> Erk<M> {
         let (nx, nu) = (M::NX, M::NU);
         let nv = nx + nu;
         let ns = method.stages();
+        let mut nz_x = M::DYNAMICS_JAC_X.nonzeros.to_vec();
+        nz_x.sort_unstable();
+        nz_x.dedup();
+        let mut nz_x_start = vec![0; nx + 1];
+        for &(r, _) in &nz_x {
+            nz_x_start[r + 1] += 1;
+        }
+        for r in 0..nx {
+            nz_x_start[r + 1] += nz_x_start[r];
+        }
         Ok(Self {
             method,
             dt,
@@ -183,6 +197,8 @@ impl<M: OcpModel> Erk<M> {
             dk: vec![0.0; ns * nx * nv],
             fx: vec![0.0; nx * nx],
             fu: vec![0.0; nx * nu],
+            nz_x: nz_x.iter().map(|&(_, c)| c).collect(),
+            nz_x_start,
             _model: PhantomData,
         })
     }
@@ -263,29 +279,39 @@ impl<M: OcpModel> DiscreteDynamics<M> for Erk<M> {
         let nv = nx + nu;
         let ns = self.method.stages();
         let h = self.dt / self.num_steps as f64;
-        let nz_x = M::DYNAMICS_JAC_X.nonzeros;
         let nz_u = M::DYNAMICS_JAC_U.nonzeros;
 
         self.x.copy_from_slice(x);
-        self.s.fill(0.0);
-        for i in 0..nx {
-            self.s[i * nv + i] = 1.0;
+        // S = [I 0], row by row.
+        for (r, row) in self.s.chunks_exact_mut(nv.max(1)).enumerate() {
+            row.fill(0.0);
+            row[r] = 1.0;
         }
         for step in 0..self.num_steps {
             for i in 0..ns {
-                // Stage point and its sensitivity.
+                // Stage point and its sensitivity S_stage = S + h sum_j a_ij dK_j (S
+                // itself when no a_ij is non-zero: read in place, not copied).
                 self.stage_state(i, h);
-                self.s_stage.copy_from_slice(&self.s);
+                let mut stage_is_s = true;
                 for j in 0..i {
                     let a = self.method.a(i, j);
-                    if a != 0.0 {
-                        let dkj = &self.dk[j * nx * nv..(j + 1) * nx * nv];
+                    if a == 0.0 {
+                        continue;
+                    }
+                    let dkj = &self.dk[j * nx * nv..(j + 1) * nx * nv];
+                    if stage_is_s {
+                        for ((sv, s), dv) in self.s_stage.iter_mut().zip(&self.s).zip(dkj) {
+                            *sv = s + h * a * dv;
+                        }
+                        stage_is_s = false;
+                    } else {
                         for (sv, dv) in self.s_stage.iter_mut().zip(dkj) {
                             *sv += h * a * dv;
                         }
                     }
                 }
-                model.dynamics_jacobian(
+                // Only the structural non-zeros of f_x, f_u are read.
+                model.dynamics_jacobian_nonzeros(
                     &self.x_stage,
                     u,
                     p,
@@ -293,20 +319,35 @@ impl<M: OcpModel> DiscreteDynamics<M> for Erk<M> {
                     &mut self.fx,
                     &mut self.fu,
                 );
-                // dK_i = f_x S_stage + [0 f_u], over the structural non-zeros only.
+                let s_stage = if stage_is_s { &self.s } else { &self.s_stage };
+                // dK_i = f_x S_stage + [0 f_u], over the structural non-zeros only, row by
+                // row: the first non-zero of a row sets it (as `0 + v s`, the sum the
+                // zeroed row would give), the others add.
                 let dki = &mut self.dk[i * nx * nv..(i + 1) * nx * nv];
-                dki.fill(0.0);
-                if step == 0 && i == 0 {
-                    // S_stage = [I 0]: the product is f_x itself.
-                    for &(r, c) in nz_x {
-                        dki[r * nv + c] = self.fx[r * nx + c];
-                    }
-                } else {
-                    for &(r, c) in nz_x {
-                        let v = self.fx[r * nx + c];
-                        let src = &self.s_stage[c * nv..(c + 1) * nv];
-                        for (d, s) in dki[r * nv..(r + 1) * nv].iter_mut().zip(src) {
-                            *d += v * s;
+                let first_stage = step == 0 && i == 0; // S_stage = [I 0]: f_x itself
+                for (r, drow) in dki.chunks_exact_mut(nv.max(1)).enumerate() {
+                    let nz_row = &self.nz_x[self.nz_x_start[r]..self.nz_x_start[r + 1]];
+                    let fx_row = &self.fx[r * nx..(r + 1) * nx];
+                    match nz_row.split_first() {
+                        Some((&c0, rest)) if !first_stage => {
+                            let (v, src) = (fx_row[c0], &s_stage[c0 * nv..(c0 + 1) * nv]);
+                            for (d, s) in drow.iter_mut().zip(src) {
+                                *d = 0.0 + v * s;
+                            }
+                            for &c in rest {
+                                let (v, src) = (fx_row[c], &s_stage[c * nv..(c + 1) * nv]);
+                                for (d, s) in drow.iter_mut().zip(src) {
+                                    *d += v * s;
+                                }
+                            }
+                        }
+                        _ => {
+                            drow.fill(0.0);
+                            if first_stage {
+                                for &c in nz_row {
+                                    drow[c] = fx_row[c];
+                                }
+                            }
                         }
                     }
                 }

@@ -108,6 +108,23 @@ pub trait OcpModel {
         jac_u: &mut [f64],
     );
 
+    /// [`Self::dynamics_jacobian`] for callers that read the Jacobians only at their
+    /// structural non-zeros ([`Self::DYNAMICS_JAC_X`], [`Self::DYNAMICS_JAC_U`]): every
+    /// non-zero and `f` are written, the other entries may keep whatever the buffers held.
+    /// The generated models skip the zero fill (two `NX x (NX + NU)` memsets per call);
+    /// the default is the full evaluation.
+    fn dynamics_jacobian_nonzeros(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        f: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    ) {
+        self.dynamics_jacobian(x, u, p, f, jac_x, jac_u);
+    }
+
     /// Stage residual `y(x, u, p)` (NY) into `y`.
     fn stage_residual(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64]);
 
@@ -122,11 +139,39 @@ pub trait OcpModel {
         jac_u: &mut [f64],
     );
 
+    /// [`Self::stage_residual_jacobian`] writing `y` and the Jacobians' structural
+    /// non-zeros only ([`Self::STAGE_RESIDUAL_JAC_X`], [`Self::STAGE_RESIDUAL_JAC_U`]);
+    /// other entries may keep whatever the buffers held. Default: the full evaluation.
+    fn stage_residual_jacobian_nonzeros(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        y: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    ) {
+        self.stage_residual_jacobian(x, u, p, y, jac_x, jac_u);
+    }
+
     /// Terminal residual `yN(x, p)` (NYN) into `y`.
     fn terminal_residual(&self, x: &[f64], p: &[f64], y: &mut [f64]);
 
     /// Terminal residual and Jacobian: `y` (NYN), `jac_x` (NYN x NX).
     fn terminal_residual_jacobian(&self, x: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64]);
+
+    /// [`Self::terminal_residual_jacobian`] writing `y` and the structural non-zeros of
+    /// `jac_x` only ([`Self::TERMINAL_RESIDUAL_JAC_X`]); other entries may keep whatever
+    /// the buffer held. Default: the full evaluation.
+    fn terminal_residual_jacobian_nonzeros(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        y: &mut [f64],
+        jac_x: &mut [f64],
+    ) {
+        self.terminal_residual_jacobian(x, p, y, jac_x);
+    }
 
     /// Path constraints `h(x, u, p)` (NH) into `h`. Models without constraints (NH = 0)
     /// write nothing.

@@ -115,3 +115,49 @@ fn macro_declared_cartpole_swings_up_and_a_soft_track_limit_acts() {
     assert!(p_lim < 1.05, "soft limit of 1 m: cart went to {p_lim}");
     assert!(slack > 1e-3, "no slack reported: {slack}");
 }
+
+/// The `_nonzeros` evaluations the linearisation uses write the value and exactly the
+/// structural non-zeros (equal, bitwise, to the full evaluation's), and nothing else.
+#[test]
+fn nonzero_jacobians_write_exactly_the_structural_nonzeros() {
+    use ocp_runtime::{OcpModel, Sparsity};
+    type M = cartpole::Model;
+    let m = cartpole::Model;
+    let (x, u, p) = ([0.3, -2.0, 0.7, 1.1], [4.0], [1.0, 0.2, 0.5, 9.81]);
+    let untouched = |full: &[f64], sparse: &[f64], s: Sparsity, what: &str| {
+        for r in 0..s.rows {
+            for c in 0..s.cols {
+                let (f, g) = (full[r * s.cols + c], sparse[r * s.cols + c]);
+                if s.contains(r, c) {
+                    assert_eq!(f.to_bits(), g.to_bits(), "{what} ({r}, {c})");
+                } else {
+                    assert_eq!(f, 0.0, "{what} ({r}, {c}) is a structural zero");
+                    assert_eq!(g, 7.5, "{what} ({r}, {c}) was written");
+                }
+            }
+        }
+    };
+    let (nx, nu, ny, nyn) = (M::NX, M::NU, M::NY, M::NYN);
+    let (mut v, mut jx, mut ju) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
+    let (mut v2, mut jx2, mut ju2) = (vec![0.0; nx], vec![7.5; nx * nx], vec![7.5; nx * nu]);
+    m.dynamics_jacobian(&x, &u, &p, &mut v, &mut jx, &mut ju);
+    m.dynamics_jacobian_nonzeros(&x, &u, &p, &mut v2, &mut jx2, &mut ju2);
+    assert_eq!(v, v2);
+    untouched(&jx, &jx2, M::DYNAMICS_JAC_X, "f_x");
+    untouched(&ju, &ju2, M::DYNAMICS_JAC_U, "f_u");
+
+    let (mut y, mut jx, mut ju) = (vec![0.0; ny], vec![0.0; ny * nx], vec![0.0; ny * nu]);
+    let (mut y2, mut jx2, mut ju2) = (vec![0.0; ny], vec![7.5; ny * nx], vec![7.5; ny * nu]);
+    m.stage_residual_jacobian(&x, &u, &p, &mut y, &mut jx, &mut ju);
+    m.stage_residual_jacobian_nonzeros(&x, &u, &p, &mut y2, &mut jx2, &mut ju2);
+    assert_eq!(y, y2);
+    untouched(&jx, &jx2, M::STAGE_RESIDUAL_JAC_X, "y_x");
+    untouched(&ju, &ju2, M::STAGE_RESIDUAL_JAC_U, "y_u");
+
+    let (mut y, mut jx) = (vec![0.0; nyn], vec![0.0; nyn * nx]);
+    let (mut y2, mut jx2) = (vec![0.0; nyn], vec![7.5; nyn * nx]);
+    m.terminal_residual_jacobian(&x, &p, &mut y, &mut jx);
+    m.terminal_residual_jacobian_nonzeros(&x, &p, &mut y2, &mut jx2);
+    assert_eq!(y, y2);
+    untouched(&jx, &jx2, M::TERMINAL_RESIDUAL_JAC_X, "yN_x");
+}

@@ -94,7 +94,8 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             }
 
             // Gauss-Newton cost of the stage residual.
-            self.model.stage_residual_jacobian(
+            // Only the structural non-zeros are read below.
+            self.model.stage_residual_jacobian_nonzeros(
                 x,
                 u,
                 p,
@@ -193,8 +194,12 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         // Terminal stage.
         let x = &mem.x[n * nx..(n + 1) * nx];
         let p = &mem.p[n * np..(n + 1) * np];
-        self.model
-            .terminal_residual_jacobian(x, p, &mut ws.res[..nyn], &mut ws.jac_yx[..nyn * nx]);
+        self.model.terminal_residual_jacobian_nonzeros(
+            x,
+            p,
+            &mut ws.res[..nyn],
+            &mut ws.jac_yx[..nyn * nx],
+        );
         for (r, yr) in ws.res[..nyn].iter_mut().zip(&mem.y_ref_n) {
             *r -= yr;
         }
