@@ -509,7 +509,16 @@ impl<M: OcpModel> DiscreteDynamics<M> for AffineErk<M> {
             self.valid = true;
             self.misses += 1;
         }
-        jac_x.copy_from_slice(&self.jac_x);
-        jac_u.copy_from_slice(&self.jac_u);
+        copy_rows(jac_x, &self.jac_x, M::NX);
+        copy_rows(jac_u, &self.jac_u, M::NU);
+    }
+}
+
+/// `dst.copy_from_slice(src)` in rows of `len` entries: copies below glibc's `rep movsb`
+/// threshold (2 KiB) take the vector path, about as fast as one long copy and a small
+/// fraction of its instruction count.
+fn copy_rows(dst: &mut [f64], src: &[f64], len: usize) {
+    for (d, s) in dst.chunks_mut(len.max(1)).zip(src.chunks(len.max(1))) {
+        d.copy_from_slice(s);
     }
 }

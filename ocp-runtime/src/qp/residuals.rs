@@ -176,11 +176,19 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &QpSolution) -> KktResiduals {
 /// other entry is finite): the allocation-free form of [`OcpQp::first_bad_entry`], for
 /// the solve path.
 pub fn data_is_usable(qp: &OcpQp) -> bool {
-    // Branch-free integer folds (associative, so they vectorise; a floating-point sum is
-    // a serial chain): `e * 0` is +-0.0 for finite `e` and NaN otherwise, so its bits
-    // without the sign are zero exactly when `e` is finite.
+    // `e * 0` is +-0.0 for finite `e` and NaN otherwise: eight independent partial sums
+    // of it (they vectorise; one sum would be a serial chain) are all zero exactly when
+    // every entry is finite. Branch-free within the slice.
     fn finite(s: &[f64]) -> bool {
-        s.iter().fold(0u64, |a, &e| a | ((e * 0.0).to_bits() << 1)) == 0
+        let chunks = s.chunks_exact(8);
+        let tail = chunks.remainder().iter().fold(0.0, |a, &e| a + e * 0.0);
+        let mut acc = [tail; 8];
+        for c in chunks {
+            for l in 0..8 {
+                acc[l] += c[l] * 0.0;
+            }
+        }
+        acc.iter().all(|&a| a == 0.0)
     }
     fn no_nan(s: &[f64]) -> bool {
         s.iter().fold(0u64, |a, &e| a | u64::from(e.is_nan())) == 0

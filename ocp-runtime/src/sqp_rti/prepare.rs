@@ -243,12 +243,16 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     }
 }
 
-/// Copies matrix `k - 1` of `mats` into matrix `k` (same shape; `k >= 1`).
+/// Copies matrix `k - 1` of `mats` into matrix `k` (same shape; `k >= 1`), column by
+/// column: pieces below glibc's `rep movsb` threshold (2 KiB) take the vector copy, about
+/// as fast as one long copy and a small fraction of its instruction count.
 fn copy_from_previous(mats: &mut [nalgebra::DMatrix<f64>], k: usize) {
     let (prev, cur) = mats.split_at_mut(k);
-    cur[0]
-        .as_mut_slice()
-        .copy_from_slice(prev[k - 1].as_slice());
+    let rows = prev[k - 1].nrows().max(1);
+    let (src, dst) = (prev[k - 1].as_slice(), cur[0].as_mut_slice());
+    for (d, s) in dst.chunks_mut(rows).zip(src.chunks(rows)) {
+        d.copy_from_slice(s);
+    }
 }
 
 /// Copies the row-major `rows x cols` matrix `src` into the column-major `dst`.

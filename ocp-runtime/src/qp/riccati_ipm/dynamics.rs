@@ -23,6 +23,26 @@ use nalgebra::DMatrix;
 
 use super::dense::{self, Isa};
 
+/// Whether `a` and `b` hold the same bits (so `-0.0` differs from `0.0`). Branch-free
+/// within blocks of 8 (which vectorise), an early exit between them.
+pub(crate) fn bitwise_equal(a: &[f64], b: &[f64]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .all(|(x, y)| x.to_bits() == y.to_bits());
+    tail && ca.zip(cb).all(|(x, y)| {
+        x.iter()
+            .zip(y)
+            .fold(0u64, |acc, (p, q)| acc | (p.to_bits() ^ q.to_bits()))
+            == 0
+    })
+}
+
 /// How column `j` of `[B A]` is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Column {
@@ -111,6 +131,35 @@ impl StageDynamics {
                 }
                 Column::Dense(d)
             };
+        }
+    }
+
+    /// Copies the classification and packed columns of `other`, a matrix of the same
+    /// shape whose `[B A]` equals, bit for bit, the one this stage would classify (the
+    /// caller compares: [`bitwise_equal`]). Cheaper than [`Self::fill_from`]: no
+    /// classification, no strided transpose writes, and only the packed part is copied.
+    pub(crate) fn copy_structure_from(&mut self, other: &StageDynamics) {
+        let (n, nd, ldt) = (self.nrows, other.nd(), self.ncols);
+        self.class.copy_from_slice(&other.class);
+        self.dense_idx.clear();
+        self.dense_idx.extend_from_slice(&other.dense_idx);
+        self.unit_idx.clear();
+        self.unit_idx.extend_from_slice(&other.unit_idx);
+        self.unit_row.clear();
+        self.unit_row.extend_from_slice(&other.unit_row);
+        // Column by column and row by row: the used part only, in pieces short enough
+        // for the vector copy (not the byte loop of a long `memcpy`).
+        for (dst, src) in self.dense[..n * nd]
+            .chunks_exact_mut(n)
+            .zip(other.dense[..n * nd].chunks_exact(n))
+        {
+            dst.copy_from_slice(src);
+        }
+        if nd > 0 {
+            for i in 0..n {
+                self.dense_t[i * ldt..i * ldt + nd]
+                    .copy_from_slice(&other.dense_t[i * ldt..i * ldt + nd]);
+            }
         }
     }
 
@@ -238,6 +287,26 @@ impl StageDynamics {
 mod tests {
     use super::super::test_util::lcg;
     use super::*;
+
+    #[test]
+    fn bitwise_equal_compares_bits() {
+        let a: Vec<f64> = (0..19).map(|i| i as f64 * 0.25).collect();
+        assert!(bitwise_equal(&a, &a.clone()));
+        assert!(!bitwise_equal(&a, &a[..18]));
+        for i in [0, 7, 8, 15, 16, 18] {
+            let mut b = a.clone();
+            b[i] += 1e-300;
+            assert_eq!(bitwise_equal(&a, &b), b[i] == a[i], "entry {i}");
+            b[i] = a[i];
+            b[i] = if a[i] == 0.0 {
+                -0.0
+            } else {
+                a[i] * (1.0 + f64::EPSILON)
+            };
+            assert!(!bitwise_equal(&a, &b), "entry {i}");
+        }
+        assert!(bitwise_equal(&[], &[]));
+    }
 
     /// A tray-like `[B A]`: dense, unit (in and out of order), zero and one-entry
     /// non-unit columns; every product against the dense matrix.

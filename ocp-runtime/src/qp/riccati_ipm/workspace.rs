@@ -10,7 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::dense::{self, Isa};
-use super::dynamics::StageDynamics;
+use super::dynamics::{bitwise_equal, StageDynamics};
 use crate::qp::{OcpQp, QpDims};
 
 /// Sentinel of `soft_of_row` for a hard row.
@@ -225,65 +225,141 @@ impl StageWs {
         self.soft_rows.len()
     }
 
-    /// Copies stage `k` of `qp` into the stage buffers (once per solve).
-    pub(crate) fn load(&mut self, qp: &OcpQp, k: usize) {
+    /// Copies stage `k` of `qp` into the stage buffers (once per solve). `prev` is stage
+    /// `k - 1`'s (already loaded) dynamics: when `[B_k A_k]` equals `[B_{k-1} A_{k-1}]`
+    /// bit for bit (an SQP with parameters held over the horizon), its classification is
+    /// copied instead of recomputed.
+    pub(crate) fn load(&mut self, qp: &OcpQp, k: usize, prev: Option<&StageDynamics>) {
         let (nx, nu, nv) = (self.nx, self.nu, self.nv);
         let n = qp.dims.n;
-        // Hessian lower triangle in [u; x] order.
-        for j in 0..nu {
-            for i in j..nu {
-                self.rsq[j * nv + i] = 0.5 * (qp.r_hess[k][(i, j)] + qp.r_hess[k][(j, i)]);
-            }
-            for i in 0..nx {
-                self.rsq[j * nv + nu + i] = qp.s_cross[k][(j, i)];
-            }
-            self.grad[j] = qp.r_grad[k][j];
-        }
-        let q = qp.q_hess[k].as_slice(); // column-major nx x nx
-        for j in 0..nx {
-            let col = &mut self.rsq[(nu + j) * nv + nu + j..(nu + j + 1) * nv];
-            for (m, c) in col.iter_mut().enumerate() {
-                let i = j + m;
-                *c = 0.5 * (q[j * nx + i] + q[i * nx + j]);
-            }
+        self.load_hessian(qp, k);
+        if nu > 0 {
+            self.grad[..nu].copy_from_slice(qp.r_grad[k].as_slice());
         }
         self.grad[nu..].copy_from_slice(qp.q_grad[k].as_slice());
         if k < n {
-            self.ba.fill_from(&qp.b[k], &qp.a[k]);
+            let same = k > 0
+                && bitwise_equal(qp.a[k].as_slice(), qp.a[k - 1].as_slice())
+                && bitwise_equal(qp.b[k].as_slice(), qp.b[k - 1].as_slice());
+            match prev {
+                Some(p) if same => self.ba.copy_structure_from(p),
+                _ => self.ba.fill_from(&qp.b[k], &qp.a[k]),
+            }
             self.b_off.copy_from_slice(qp.b_offset[k].as_slice());
         }
-        for r in 0..self.ng {
-            for j in 0..nu {
-                self.dc[r * nv + j] = qp.d[k][(r, j)];
-            }
-            for j in 0..nx {
-                self.dc[r * nv + nu + j] = qp.c[k][(r, j)];
+        if self.ng > 0 {
+            // Column-major C (ng x nx) and D (ng x nu) into the row-major [D C].
+            let (c, d) = (qp.c[k].as_slice(), qp.d[k].as_slice());
+            for (r, row) in self.dc.chunks_exact_mut(nv).enumerate() {
+                for j in 0..nu {
+                    row[j] = d[j * self.ng + r];
+                }
+                for j in 0..nx {
+                    row[nu + j] = c[j * self.ng + r];
+                }
             }
         }
-        for i in 0..self.nc {
-            let (lb, ub) = qp.row_bounds(k, i);
-            let fixed_state = k == 0 && i >= nu && i < nu + nx;
-            self.lo.active[i] = lb.is_finite() && !fixed_state;
-            self.up.active[i] = ub.is_finite() && !fixed_state;
-            self.lo.mask[i] = f64::from(u8::from(self.lo.active[i]));
-            self.up.mask[i] = f64::from(u8::from(self.up.active[i]));
+        // Rows in HPIPM's order: input bounds, state bounds (not at stage 0: x_0 is
+        // fixed), general rows.
+        let nb = if k == 0 { nu } else { nu + nx };
+        let (lbu, ubu): (&[f64], &[f64]) = if k < n {
+            (qp.lbu[k].as_slice(), qp.ubu[k].as_slice())
+        } else {
+            (&[], &[]) // no inputs at stage N
+        };
+        let bounds = lbu
+            .iter()
+            .chain(qp.lbx[k].iter())
+            .chain(qp.lg[k].iter())
+            .zip(ubu.iter().chain(qp.ubx[k].iter()).chain(qp.ug[k].iter()));
+        for (i, (&lb, &ub)) in bounds.enumerate() {
+            let fixed_state = i >= nb && i < nu + nx;
+            let lo = lb.is_finite() && !fixed_state;
+            let up = ub.is_finite() && !fixed_state;
+            self.lo.active[i] = lo;
+            self.up.active[i] = up;
+            self.lo.mask[i] = f64::from(u8::from(lo));
+            self.up.mask[i] = f64::from(u8::from(up));
             self.lo.bound[i] = lb;
             self.up.bound[i] = ub;
-            self.lo.bound_m[i] = if self.lo.active[i] { lb } else { 0.0 };
-            self.up.bound_m[i] = if self.up.active[i] { ub } else { 0.0 };
+            self.lo.bound_m[i] = if lo { lb } else { 0.0 };
+            self.up.bound_m[i] = if up { ub } else { 0.0 };
         }
-        for j in 0..self.ns() {
-            self.zl2[j] = qp.zl2[k][j];
-            self.zl[j] = qp.zl[k][j];
-            self.zu2[j] = qp.zu2[k][j];
-            self.zu[j] = qp.zu[k][j];
-        }
+        let ns = self.ns();
+        self.zl2.copy_from_slice(&qp.zl2[k].as_slice()[..ns]);
+        self.zl.copy_from_slice(&qp.zl[k].as_slice()[..ns]);
+        self.zu2.copy_from_slice(&qp.zu2[k].as_slice()[..ns]);
+        self.zu.copy_from_slice(&qp.zu[k].as_slice()[..ns]);
         if k == 0 {
             self.v[nu..].copy_from_slice(qp.x0.as_slice());
         }
+    }
+
+    /// Lower triangle of the symmetrised stage Hessian `[R S; S' Q]` (`[u; x]` order)
+    /// into `rsq`, and its profile `rsq_last`.
+    ///
+    /// `Q` is symmetrised as `(Q + Q') / 2` over 2 x 2 tiles: both tiles are read as
+    /// contiguous column pairs (the transposed one without strided reads), which the
+    /// compiler turns into packed loads and shuffles.
+    fn load_hessian(&mut self, qp: &OcpQp, k: usize) {
+        let (nx, nu, nv) = (self.nx, self.nu, self.nv);
+        // R (column-major nu x nu) and S (column-major nu x nx); no inputs at stage N.
+        let (r, s): (&[f64], &[f64]) = if nu > 0 {
+            (qp.r_hess[k].as_slice(), qp.s_cross[k].as_slice())
+        } else {
+            (&[], &[])
+        };
+        for j in 0..nu {
+            let col = &mut self.rsq[j * nv..(j + 1) * nv];
+            for i in j..nu {
+                col[i] = 0.5 * (r[j * nu + i] + r[i * nu + j]);
+            }
+            for i in 0..nx {
+                col[nu + i] = s[i * nu + j];
+            }
+        }
+        let q = qp.q_hess[k].as_slice(); // column-major nx x nx
+        let at = |j: usize| (nu + j) * nv + nu; // start of Q's column j in rsq
+        let mut j = 0;
+        while j + 1 < nx {
+            // Columns j, j + 1: the 2 x 2 diagonal tile, then the tiles below it.
+            let (c0, c1) = (&q[j * nx..(j + 1) * nx], &q[(j + 1) * nx..(j + 2) * nx]);
+            let (left, right) = self.rsq.split_at_mut(at(j + 1));
+            let (d0, d1) = (&mut left[at(j) + j..at(j) + nx], &mut right[j..nx]);
+            d0[0] = 0.5 * (c0[j] + c0[j]);
+            d0[1] = 0.5 * (c0[j + 1] + c1[j]);
+            d1[1] = 0.5 * (c1[j + 1] + c1[j + 1]);
+            // Rows i, i + 1 (from j + 2): Q[i.., j..] from columns j, j + 1 and
+            // Q[j.., i..] from columns i, i + 1 (`t`), all contiguous pairs.
+            let (d0, d1) = (&mut d0[2..], &mut d1[2..]);
+            let (a0, a1) = (&c0[j + 2..], &c1[j + 2..]);
+            let t = &q[(j + 2) * nx..];
+            let pairs = d0
+                .chunks_exact_mut(2)
+                .zip(d1.chunks_exact_mut(2))
+                .zip(a0.chunks_exact(2).zip(a1.chunks_exact(2)))
+                .zip(t.chunks_exact(2 * nx));
+            for (((e0, e1), (p0, p1)), cols) in pairs {
+                let (t0, t1) = (&cols[j..j + 2], &cols[nx + j..nx + j + 2]);
+                e0[0] = 0.5 * (p0[0] + t0[0]);
+                e0[1] = 0.5 * (p0[1] + t1[0]);
+                e1[0] = 0.5 * (p1[0] + t0[1]);
+                e1[1] = 0.5 * (p1[1] + t1[1]);
+            }
+            if (nx - j) % 2 == 1 {
+                let i = nx - 1;
+                d0[i - j - 2] = 0.5 * (c0[i] + q[i * nx + j]);
+                d1[i - j - 2] = 0.5 * (c1[i] + q[i * nx + j + 1]);
+            }
+            j += 2;
+        }
+        if j < nx {
+            self.rsq[at(j) + j] = 0.5 * (q[j * nx + j] + q[j * nx + j]);
+        }
+        // Profile: the last non-zero of each column, found from the end in blocks of 4.
         for j in 0..nv {
             let col = &self.rsq[j * nv + j..(j + 1) * nv];
-            self.rsq_last[j] = j + col.iter().rposition(|&e| e != 0.0).unwrap_or(0);
+            self.rsq_last[j] = j + last_nonzero(col).unwrap_or(0);
         }
     }
 
@@ -297,6 +373,22 @@ impl StageWs {
             row.iter().zip(v).map(|(a, b)| a * b).sum()
         }
     }
+}
+
+/// Index of the last non-zero of `v`, if any: blocks of 4 tested from the end without
+/// branches inside a block.
+fn last_nonzero(v: &[f64]) -> Option<usize> {
+    let full = v.len() - v.len() % 4;
+    if let Some(i) = v[full..].iter().rposition(|&e| e != 0.0) {
+        return Some(full + i);
+    }
+    let b = v[..full]
+        .chunks_exact(4)
+        .rposition(|c| (c[0] != 0.0) | (c[1] != 0.0) | (c[2] != 0.0) | (c[3] != 0.0))?;
+    v[4 * b..4 * b + 4]
+        .iter()
+        .rposition(|&e| e != 0.0)
+        .map(|i| 4 * b + i)
 }
 
 /// All memory of the solver.
@@ -335,13 +427,172 @@ impl Workspace {
     /// Loads `qp` into all stages and counts the complementarity pairs.
     pub(crate) fn load(&mut self, qp: &OcpQp) {
         let mut pairs = 0;
-        for (k, st) in self.stages.iter_mut().enumerate() {
-            st.load(qp, k);
+        for k in 0..self.stages.len() {
+            let (done, rest) = self.stages.split_at_mut(k);
+            let st = &mut rest[0];
+            st.load(qp, k, done.last().map(|p| &p.ba));
             pairs += st.lo.active.iter().filter(|a| **a).count();
             pairs += st.up.active.iter().filter(|a| **a).count();
             pairs += 2 * st.ns();
         }
         // x_0 enters the general rows of stage 0 through the fixed x-part of v_0.
         self.n_pairs = pairs;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::dynamics::Column;
+    use super::super::test_util::lcg;
+    use super::*;
+
+    /// A QP with non-symmetric Hessians, unit and dense dynamics columns (stage 1 a copy
+    /// of stage 0), general rows and mixed finite / infinite bounds.
+    fn qp(nx: usize, nu: usize) -> OcpQp {
+        let mut dims = QpDims::new(3, nx, nu);
+        dims.ng = vec![1, 2, 0, 1];
+        let mut qp = OcpQp::new(dims).unwrap();
+        let mut seed = 11;
+        for k in 0..=3 {
+            for e in qp.q_hess[k].iter_mut() {
+                *e = if lcg(&mut seed) > 0.3 {
+                    lcg(&mut seed)
+                } else {
+                    0.0
+                };
+            }
+            for e in qp.c[k].iter_mut() {
+                *e = lcg(&mut seed);
+            }
+            for e in qp.q_grad[k].iter_mut() {
+                *e = lcg(&mut seed);
+            }
+            for i in 0..nx {
+                qp.lbx[k][i] = if i % 3 == 0 {
+                    f64::NEG_INFINITY
+                } else {
+                    -1.0 - i as f64
+                };
+                qp.ubx[k][i] = if i % 2 == 0 { 2.0 } else { f64::INFINITY };
+            }
+        }
+        for k in 0..3 {
+            for m in [
+                &mut qp.r_hess[k],
+                &mut qp.s_cross[k],
+                &mut qp.d[k],
+                &mut qp.b[k],
+            ] {
+                for e in m.iter_mut() {
+                    *e = lcg(&mut seed);
+                }
+            }
+            for i in 0..nx {
+                qp.a[k][(i, i)] = 1.0; // unit columns, then dense ones
+                if i % 2 == 1 {
+                    qp.a[k][((i + 1) % nx, i)] = lcg(&mut seed);
+                }
+            }
+            qp.lbu[k].fill(-0.5);
+            if nu > 0 {
+                qp.ubu[k][0] = f64::INFINITY;
+            }
+        }
+        qp.a[1] = qp.a[0].clone();
+        qp.b[1] = qp.b[0].clone();
+        qp
+    }
+
+    #[test]
+    fn load_symmetrises_classifies_and_flags_bounds() {
+        for (nx, nu) in [(5, 2), (6, 3), (1, 1), (4, 0)] {
+            let qp = qp(nx, nu);
+            let mut ws = Workspace::new(&qp.dims);
+            ws.load(&qp);
+            for (k, st) in ws.stages.iter().enumerate() {
+                let (nu, nv) = (st.nu, st.nv);
+                // [R S; S' Q] in [u; x] order, symmetrised, lower triangle.
+                let h = |i: usize, j: usize| match (i < nu, j < nu) {
+                    (true, true) => qp.r_hess[k][(i, j)],
+                    (false, false) => qp.q_hess[k][(i - nu, j - nu)],
+                    (false, true) => qp.s_cross[k][(j, i - nu)],
+                    (true, false) => qp.s_cross[k][(i, j - nu)],
+                };
+                for j in 0..nv {
+                    let mut last = j;
+                    for i in j..nv {
+                        let want = 0.5 * (h(i, j) + h(j, i));
+                        let got = st.rsq[j * nv + i];
+                        assert_eq!(
+                            got.to_bits(),
+                            want.to_bits(),
+                            "{nx} {nu} stage {k} ({i}, {j})"
+                        );
+                        if want != 0.0 {
+                            last = i;
+                        }
+                    }
+                    assert_eq!(st.rsq_last[j], last, "{nx} {nu} stage {k} column {j}");
+                }
+                for r in 0..st.ng {
+                    for j in 0..nv {
+                        let want = if j < nu {
+                            qp.d[k][(r, j)]
+                        } else {
+                            qp.c[k][(r, j - nu)]
+                        };
+                        assert_eq!(st.dc[r * nv + j], want);
+                    }
+                }
+                for i in 0..st.nc {
+                    let (lb, ub) = qp.row_bounds(k, i);
+                    let fixed = k == 0 && i >= nu && i < nu + nx;
+                    assert_eq!(
+                        st.lo.active[i],
+                        lb.is_finite() && !fixed,
+                        "stage {k} row {i}"
+                    );
+                    assert_eq!(
+                        st.up.active[i],
+                        ub.is_finite() && !fixed,
+                        "stage {k} row {i}"
+                    );
+                    assert_eq!(st.lo.mask[i], f64::from(u8::from(st.lo.active[i])));
+                    assert_eq!(st.up.bound_m[i], if st.up.active[i] { ub } else { 0.0 });
+                }
+            }
+            // Stage 1 repeats stage 0's [B A] (copied classification), stage 2 does not:
+            // both as a fresh classification would have them.
+            for k in 0..3 {
+                let st = &ws.stages[k];
+                let mut fresh = StageDynamics::new(nx, nx + nu);
+                fresh.fill_from(&qp.b[k], &qp.a[k]);
+                assert_eq!(st.ba.class, fresh.class, "{nx} {nu} stage {k}");
+                assert_eq!(st.ba.unit_row, fresh.unit_row);
+                let nd = fresh.nd();
+                assert_eq!(st.ba.dense[..nx * nd], fresh.dense[..nx * nd]);
+                for i in 0..nx {
+                    let row = i * (nx + nu);
+                    assert_eq!(st.ba.dense_t[row..row + nd], fresh.dense_t[row..row + nd]);
+                }
+                assert!(st.ba.class.iter().any(|c| matches!(c, Column::Unit(_))));
+            }
+        }
+    }
+
+    #[test]
+    fn last_nonzero_finds_the_last_entry() {
+        assert_eq!(last_nonzero(&[]), None);
+        assert_eq!(last_nonzero(&[0.0; 9]), None);
+        for len in 1..11 {
+            for pos in 0..len {
+                let mut v = vec![0.0; len];
+                v[pos] = -0.5;
+                if pos > 0 {
+                    v[0] = 1.0;
+                }
+                assert_eq!(last_nonzero(&v), Some(pos), "len {len} pos {pos}");
+            }
+        }
     }
 }
