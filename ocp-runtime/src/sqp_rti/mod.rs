@@ -510,6 +510,9 @@ pub(crate) fn first_non_finite(
     stage: usize,
     allow_inf: bool,
 ) -> Result<(), Error> {
+    if !allow_inf && crate::qp::residuals::all_finite(v) {
+        return Ok(()); // the common case, in one vectorised pass
+    }
     match v
         .iter()
         .position(|e| e.is_nan() || (!allow_inf && e.is_infinite()))

@@ -23,24 +23,15 @@ use nalgebra::DMatrix;
 
 use super::dense::{self, Isa};
 
-/// Whether `a` and `b` hold the same bits (so `-0.0` differs from `0.0`). Branch-free
-/// within blocks of 8 (which vectorise), an early exit between them.
+/// Whether `a` and `b` hold the same bits (so `-0.0` differs from `0.0`): one
+/// branch-free integer fold over both (it vectorises; the equal case, the one that
+/// matters, reads everything anyway).
 pub(crate) fn bitwise_equal(a: &[f64], b: &[f64]) -> bool {
-    if a.len() != b.len() {
-        return false;
-    }
-    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
-    let tail = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .all(|(x, y)| x.to_bits() == y.to_bits());
-    tail && ca.zip(cb).all(|(x, y)| {
-        x.iter()
-            .zip(y)
-            .fold(0u64, |acc, (p, q)| acc | (p.to_bits() ^ q.to_bits()))
+    a.len() == b.len()
+        && a.iter()
+            .zip(b)
+            .fold(0u64, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()))
             == 0
-    })
 }
 
 /// How column `j` of `[B A]` is stored.

@@ -314,8 +314,8 @@ impl StageWs {
             for i in j..nu {
                 col[i] = 0.5 * (r[j * nu + i] + r[i * nu + j]);
             }
-            for i in 0..nx {
-                col[nu + i] = s[i * nu + j];
+            for (c, &v) in col[nu..].iter_mut().zip(s[j..].iter().step_by(nu)) {
+                *c = v; // S[j, i], row j of the column-major S
             }
         }
         let q = qp.q_hess[k].as_slice(); // column-major nx x nx
