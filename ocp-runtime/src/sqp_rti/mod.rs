@@ -29,6 +29,7 @@
 //! does allocate per solve).
 
 mod feedback;
+mod hessian;
 mod memory;
 mod prepare;
 mod settings;
@@ -135,6 +136,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             soft: soft.to_vec(),
             mem: SqpMemory::new(n, nx, nu, np, ny, nyn, nh),
             ws: SqpWorkspace::new(
+                n,
                 nx,
                 nu,
                 ny,
@@ -508,6 +510,9 @@ pub(crate) fn first_non_finite(
     stage: usize,
     allow_inf: bool,
 ) -> Result<(), Error> {
+    if !allow_inf && crate::qp::residuals::all_finite(v) {
+        return Ok(()); // the common case, in one vectorised pass
+    }
     match v
         .iter()
         .position(|e| e.is_nan() || (!allow_inf && e.is_infinite()))
