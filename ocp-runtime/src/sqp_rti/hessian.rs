@@ -8,6 +8,9 @@
 //! QP blocks stays the zero it was allocated as. The tray's Hessian (diagonal plus one
 //! 7 x 7 block) costs `O(nnz)` this way instead of `O(nv^2)` memsets and copies.
 
+/// Column range `[lo, hi)` of a run of consecutive non-zeros of a row, if it is one.
+type Run = Option<(usize, usize)>;
+
 /// Structural non-zeros of a residual Jacobian `J` (`ny x nv`, `nv = nx + nu`) grouped by
 /// row, and the entries of the QP blocks `Q` (nx x nx), `S` (nu x nx) and `R` (nu x nu)
 /// that `J' W J` can make non-zero. Allocated once at construction.
@@ -20,6 +23,10 @@ pub(crate) struct HessianPattern {
     /// One `(start, split, end)` per row with non-zeros: the row's entries are
     /// `nz[start..end]`, those in the x-columns `nz[start..split]`.
     groups: Vec<(usize, usize, usize)>,
+    /// Per group: the column range `[lo, hi)` of its x-columns, and of its u-columns, when
+    /// they are one run of at least 4 consecutive columns (a dense row): the products
+    /// then run over contiguous slices.
+    runs: Vec<(Run, Run)>,
     /// Column-major slice indices of the possibly non-zero entries of `Q` (the diagonal
     /// always included), of `R` (likewise) and of `S`.
     q_idx: Vec<usize>,
@@ -41,6 +48,15 @@ impl HessianPattern {
             groups.push((start, split, end));
             start = end;
         }
+        // Runs shorter than 4 gain nothing from the slice loop (its setup costs more).
+        let run = |g: &[(usize, usize)]| {
+            let consecutive = g.windows(2).all(|w| w[1].1 == w[0].1 + 1);
+            (g.len() >= 4 && consecutive).then(|| (g[0].1, g[g.len() - 1].1 + 1))
+        };
+        let runs = groups
+            .iter()
+            .map(|&(s, m, e)| (run(&nz[s..m]), run(&nz[m..e])))
+            .collect();
         let mut hit = vec![false; nv * nv];
         for i in 0..nv {
             hit[i * nv + i] = true;
@@ -73,6 +89,7 @@ impl HessianPattern {
             nu,
             nz: nz.to_vec(),
             groups,
+            runs,
             q_idx,
             r_idx,
             s_idx,
@@ -120,33 +137,66 @@ impl HessianPattern {
             r[i] = 0.0;
         }
         grad[..nv].fill(0.0);
-        for &(start, split, end) in &self.groups {
+        for (&(start, split, end), &(x_run, u_run)) in self.groups.iter().zip(&self.runs) {
             let row = self.nz[start].0;
             let jrow = &jac[row * nv..(row + 1) * nv];
             let wr = w[row * ny + row];
             let (xs, us) = (&self.nz[start..split], &self.nz[split..end]);
+            if end - start == 1 {
+                // One non-zero (the tray's rows): one diagonal entry.
+                let a = self.nz[start].1;
+                let ja = jrow[a];
+                grad[a] += ja * w_res[row];
+                let wja = wr * ja;
+                if a < nx {
+                    q[a * nx + a] += wja * ja;
+                } else {
+                    r[(a - nx) * nu + a - nx] += wja * ja;
+                }
+                continue;
+            }
             for &(_, a) in &self.nz[start..end] {
                 let ja = jrow[a];
                 grad[a] += ja * w_res[row];
                 let wja = wr * ja;
                 if a < nx {
                     let qcol = &mut q[a * nx..(a + 1) * nx];
-                    for &(_, b) in xs {
-                        qcol[b] += wja * jrow[b];
-                    }
+                    add_scaled(qcol, 0, jrow, xs, x_run, wja);
                     let scol = &mut s[a * nu..(a + 1) * nu];
-                    for &(_, b) in us {
-                        scol[b - nx] += wja * jrow[b];
-                    }
+                    add_scaled(scol, nx, jrow, us, u_run, wja);
                 } else {
                     let rcol = &mut r[(a - nx) * nu..(a - nx + 1) * nu];
-                    for &(_, b) in us {
-                        rcol[b - nx] += wja * jrow[b];
-                    }
+                    add_scaled(rcol, nx, jrow, us, u_run, wja);
                 }
             }
         }
         cost
+    }
+}
+
+/// `col[b - offset] += wja * jrow[b]` over the columns `b` of `nz`; over contiguous
+/// slices when `run` gives them as the range `[lo, hi)` (same operations in the same
+/// order, in a loop the compiler vectorises).
+#[inline(always)]
+fn add_scaled(
+    col: &mut [f64],
+    offset: usize,
+    jrow: &[f64],
+    nz: &[(usize, usize)],
+    run: Run,
+    wja: f64,
+) {
+    match run {
+        Some((lo, hi)) => {
+            for (d, j) in col[lo - offset..hi - offset].iter_mut().zip(&jrow[lo..hi]) {
+                *d += wja * j;
+            }
+        }
+        None => {
+            for &(_, b) in nz {
+                col[b - offset] += wja * jrow[b];
+            }
+        }
     }
 }
 
@@ -161,10 +211,11 @@ mod tests {
     /// outside the pattern are left as they were.
     #[test]
     fn matches_dense_gauss_newton_and_leaves_structural_zeros() {
-        // nx = 3, nu = 2; rows: x-only, mixed, u-only, empty, x-only again.
+        // nx = 3, nu = 2; rows: x-only (a gap), mixed, u-only (a run), x-only dense
+        // (a run), x-only again.
         let (nx, nu, ny) = (3, 2, 5);
         let nv = nx + nu;
-        let nz_x = [(0, 0), (0, 2), (1, 1), (4, 0)];
+        let nz_x = [(0, 0), (0, 2), (1, 1), (3, 0), (3, 1), (3, 2), (4, 0)];
         let nz_u = [(1, 0), (2, 0), (2, 1)];
         let mut ws = SqpWorkspace::new(1, nx, nu, ny, 0, 0, &nz_x, &nz_u, &[]);
         let nz = ws.nz_y.clone();
@@ -239,9 +290,10 @@ mod tests {
                 }
             }
         }
-        // Diagonal (5) plus the off-diagonal couplings (0, 2), (2, 0), (1, 3) and (3, 4), (4, 3)
-        // minus the unstored (u, x) one (3, 1).
-        assert_eq!(checked, 5 + 2 + 1 + 2);
+        // Diagonal (5) plus the off-diagonal couplings (0, 2), (2, 0), (1, 3), (3, 4), (4, 3)
+        // and those of the dense row, (0, 1), (1, 0), (1, 2), (2, 1); the (u, x) entry
+        // (3, 1) is not stored.
+        assert_eq!(checked, 5 + 2 + 1 + 2 + 4);
     }
 
     /// No residual rows: zero gradient, zero diagonal, zero cost.
