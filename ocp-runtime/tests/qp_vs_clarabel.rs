@@ -105,13 +105,23 @@ fn compare(sh: &Shape) -> Result<(), TestCaseError> {
     );
     prop_assert_eq!(ir.status, QpStatus::Solved, "riccati on {:?}: {:?}", sh, ir);
     let scale = ic.objective.abs().max(1.0);
-    prop_assert!(
-        (ir.objective - ic.objective).abs() <= 1e-6 * scale,
-        "objective {} vs clarabel {} on {:?}",
-        ir.objective,
-        ic.objective,
-        sh
-    );
+    if (ir.objective - ic.objective).abs() > 1e-6 * scale {
+        // A disagreement is accepted only where the reference is not a KKT point itself:
+        // on some degenerate QPs Clarabel reports Solved (1e-12, "almost solved"
+        // accepted) at a point whose complementarity is off by 1e-4..1e-3 (seen on two
+        // random cases, N 23 / nx 33 and N 16 / nx 31: objectives 4.5e-5 and 2.9e-6
+        // below the structured solver's, whose point meets the KKT conditions to 1e-9
+        // and so is optimal by convexity; the structured point is checked below).
+        let kkt_ref = kkt_residuals(&qp, &sc);
+        prop_assert!(
+            kkt_ref.primal > 1e-6 || kkt_ref.dual > 1e-6 || kkt_ref.complementarity > 1e-6,
+            "objective {} vs clarabel {} on {:?}, both KKT points ({:?})",
+            ir.objective,
+            ic.objective,
+            sh,
+            kkt_ref
+        );
+    }
     // An independent KKT check of the structured solver's point.
     let kkt = kkt_residuals(&qp, &sr);
     prop_assert!(
@@ -140,6 +150,34 @@ proptest! {
     #[test]
     fn agrees_on_regular_qps(sh in shape(Kind::Regular)) {
         compare(&sh)?;
+    }
+}
+
+/// The two degenerate cases where Clarabel's reference is not a KKT point (see
+/// `compare`), always run.
+#[test]
+fn degenerate_cases_with_an_inexact_reference() {
+    for sh in [
+        Shape {
+            n: 23,
+            nx: 33,
+            nu: 3,
+            ng: 6,
+            soft: true,
+            kind: Kind::Degenerate,
+            seed: 12261340579789466341,
+        },
+        Shape {
+            n: 16,
+            nx: 31,
+            nu: 5,
+            ng: 2,
+            soft: false,
+            kind: Kind::Degenerate,
+            seed: 2016109562464019720,
+        },
+    ] {
+        compare(&sh).unwrap();
     }
 }
 
