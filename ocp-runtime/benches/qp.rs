@@ -8,7 +8,7 @@
 //!    bench panics); the deviation at the plain 1e-6 tolerances is printed too;
 //! 2. statistics: the 200 initial states solved in sequence (warm: each from the previous
 //!    solution; cold: from scratch), tolerance 1e-6 (and, warm, with the complementarity
-//!    at 1e-7, the setting that matches HPIPM's solution to 1e-6), 5 passes (Clarabel: 1): median and
+//!    at 5e-8, the setting that matches HPIPM's solution to 1e-6), 5 passes (Clarabel: 1): median and
 //!    p99 of the per-solve wall time over all solves and of the best-of-passes time per
 //!    state (robust to preemption on a shared machine), and the iterations per solve;
 //! 3. criterion: one pass over the 200 states per iteration (time per solve = / 200).
@@ -42,12 +42,14 @@ fn accurate() -> IpmSettings {
     }
 }
 
-/// The 1e-6 tolerances with the complementarity at 1e-7: the loosest setting whose
-/// solution of the first state is within 1e-6 of HPIPM's stored one (at 1e-6 everywhere
-/// it is 3e-5 off on A, 2e-5 on B; one more iteration closes it).
+/// The 1e-6 tolerances with the complementarity at 5e-8: a setting whose solution of the
+/// first state is within 1e-6 of HPIPM's stored one with some margin (at 1e-6 everywhere
+/// it is 5.7e-6 off on A; with the complementarity at 1e-7 1.1e-6, 7e-8 9.5e-7, 5e-8
+/// 8.6e-7 on A and 3.1e-7 on B, the same 16 / 11 iterations from a cold start: the
+/// complementarity tolerance sets the centring target of the last iterations).
 fn matching() -> IpmSettings {
     IpmSettings {
-        tol_complementarity: 1e-7,
+        tol_complementarity: 5e-8,
         ..IpmSettings::default()
     }
 }
@@ -139,12 +141,12 @@ fn accuracy(name: &str, t: &tray::TrayQp) {
     let info7 = ipm7.solve(&t.qp, &mut sol, false);
     let dev7 = tray::deviation_from_hpipm(t, &sol);
     println!(
-        "{name}: riccati (tol 1e-6, complementarity 1e-7) {:?} in {} iterations, deviation from HPIPM {dev7:.2e}",
+        "{name}: riccati (tol 1e-6, complementarity 5e-8) {:?} in {} iterations, deviation from HPIPM {dev7:.2e}",
         info7.status, info7.iterations
     );
     assert!(
         dev7 < 1e-6,
-        "{name}: riccati at complementarity 1e-7 does not match HPIPM"
+        "{name}: riccati at complementarity 5e-8 does not match HPIPM"
     );
     let mut cl = ClarabelQp::new(dims, ClarabelSettings::default()).expect("valid dims");
     let ic = cl.solve(&t.qp, &mut sol, false);
@@ -225,7 +227,7 @@ fn benches(c: &mut Criterion) {
         );
         let mut ipm7 = RiccatiIpm::new(&dims, matching()).expect("valid dims");
         report(
-            &format!("{name} riccati warm comp 1e-7"),
+            &format!("{name} riccati warm comp 5e-8"),
             sequence_stats(&mut ipm7, &t, true, PASSES),
             t.x0seq.len(),
         );
