@@ -463,12 +463,7 @@ impl<M: OcpModel> AffineErk<M> {
     /// Whether the cache holds the Jacobians of exactly `p` (bitwise comparison: the
     /// same parameters, not merely close ones).
     fn cache_hit(&self, p: &[f64]) -> bool {
-        self.valid
-            && self
-                .p_cached
-                .iter()
-                .zip(p)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
+        self.valid && crate::slices::bitwise_equal(&self.p_cached, p)
     }
 }
 

@@ -17,6 +17,7 @@ pub mod error;
 pub mod integrator;
 pub mod model;
 pub mod qp;
+mod slices;
 pub mod sqp_rti;
 pub mod stats;
 

@@ -172,27 +172,11 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &QpSolution) -> KktResiduals {
     }
 }
 
-/// Whether every entry of `s` is finite (no NaN, no infinity).
-///
-/// `e * 0` is +-0.0 for finite `e` and NaN otherwise: eight independent partial sums of
-/// it (they vectorise; one sum would be a serial chain) are all zero exactly when every
-/// entry is finite. Branch-free within the slice, no allocation.
-pub(crate) fn all_finite(s: &[f64]) -> bool {
-    let chunks = s.chunks_exact(8);
-    let tail = chunks.remainder().iter().fold(0.0, |a, &e| a + e * 0.0);
-    let mut acc = [tail; 8];
-    for c in chunks {
-        for l in 0..8 {
-            acc[l] += c[l] * 0.0;
-        }
-    }
-    acc.iter().all(|&a| a == 0.0)
-}
-
 /// Whether every number of `qp` is usable (bounds may be infinite, nothing is NaN, every
 /// other entry is finite): the allocation-free form of [`OcpQp::first_bad_entry`], for
 /// the solve path.
 pub fn data_is_usable(qp: &OcpQp) -> bool {
+    use crate::slices::all_finite;
     fn no_nan(s: &[f64]) -> bool {
         s.iter().fold(0u64, |a, &e| a | u64::from(e.is_nan())) == 0
     }
@@ -238,21 +222,6 @@ mod tests {
 
     /// Negative and zero entries pass, infinite bounds pass, a NaN anywhere or an infinite
     /// non-bound entry fails.
-    #[test]
-    fn all_finite_finds_any_bad_entry() {
-        for len in 0..20 {
-            let v: Vec<f64> = (0..len).map(|i| -(i as f64) * 1e300).collect();
-            assert!(all_finite(&v), "len {len}");
-            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-                for i in 0..len {
-                    let mut w = v.clone();
-                    w[i] = bad;
-                    assert!(!all_finite(&w), "len {len}, entry {i} = {bad}");
-                }
-            }
-        }
-    }
-
     #[test]
     fn data_is_usable_separates_bounds_from_data() {
         let mut qp = OcpQp::new(QpDims::new(2, 3, 1)).unwrap();

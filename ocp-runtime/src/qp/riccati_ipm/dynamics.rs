@@ -23,17 +23,6 @@ use nalgebra::DMatrix;
 
 use super::dense::{self, Isa};
 
-/// Whether `a` and `b` hold the same bits (so `-0.0` differs from `0.0`): one
-/// branch-free integer fold over both (it vectorises; the equal case, the one that
-/// matters, reads everything anyway).
-pub(crate) fn bitwise_equal(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len()
-        && a.iter()
-            .zip(b)
-            .fold(0u64, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()))
-            == 0
-}
-
 /// How column `j` of `[B A]` is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Column {
@@ -278,26 +267,6 @@ impl StageDynamics {
 mod tests {
     use super::super::test_util::lcg;
     use super::*;
-
-    #[test]
-    fn bitwise_equal_compares_bits() {
-        let a: Vec<f64> = (0..19).map(|i| i as f64 * 0.25).collect();
-        assert!(bitwise_equal(&a, &a.clone()));
-        assert!(!bitwise_equal(&a, &a[..18]));
-        for i in [0, 7, 8, 15, 16, 18] {
-            let mut b = a.clone();
-            b[i] += 1e-300;
-            assert_eq!(bitwise_equal(&a, &b), b[i] == a[i], "entry {i}");
-            b[i] = a[i];
-            b[i] = if a[i] == 0.0 {
-                -0.0
-            } else {
-                a[i] * (1.0 + f64::EPSILON)
-            };
-            assert!(!bitwise_equal(&a, &b), "entry {i}");
-        }
-        assert!(bitwise_equal(&[], &[]));
-    }
 
     /// A tray-like `[B A]`: dense, unit (in and out of order), zero and one-entry
     /// non-unit columns; every product against the dense matrix.

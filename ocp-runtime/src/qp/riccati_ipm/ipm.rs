@@ -231,38 +231,29 @@ fn assemble_hessians(ws: &mut Workspace, reg: f64) {
 
 /// Lower triangle of `H += [D C]' diag(d) [D C]` over the general rows with a nonzero
 /// weight `d = lam_l / t_l + lam_u / t_u` (condensed soft weights included): the weighted
-/// rows are packed (`a`: the rows as columns, nv x m; `b`: the weighted rows, m x nv) and
-/// multiplied by the register-blocked kernel into the scratch `hdd`, whose lower
-/// triangle is then added (the kernel also writes a few entries above the diagonal,
-/// which must not reach `H`'s unused upper triangle).
+/// rows are packed (`a`: the rows as columns, nv x m; `b`: the weighted rows, m x nv with
+/// leading dimension ng) and multiplied by the register-blocked kernel into the scratch
+/// `hdd`, whose lower triangle is then added (the kernel also writes a few entries above
+/// the diagonal, which must not reach `H`'s unused upper triangle).
 fn add_general_rows(isa: Isa, st: &mut StageWs, a: &mut [f64], b: &mut [f64], hdd: &mut [f64]) {
-    let nv = st.nv;
+    let (nv, ng) = (st.nv, st.ng);
     let mut m = 0;
-    for r in 0..st.ng {
+    for r in 0..ng {
         let d = st.lo.d_eff[nv + r] + st.up.d_eff[nv + r];
         if d == 0.0 {
             continue;
         }
-        a[m * nv..(m + 1) * nv].copy_from_slice(&st.dc[r * nv..(r + 1) * nv]);
+        let row = &st.dc[r * nv..(r + 1) * nv];
+        a[m * nv..(m + 1) * nv].copy_from_slice(row);
+        for j in 0..nv {
+            b[j * ng + m] = d * row[j];
+        }
         m += 1;
     }
     if m == 0 {
         return;
     }
-    // b (m x nv, column-major): b[j m + q] = d_q a_q[j], from the packed rows.
-    let mut q = 0;
-    for r in 0..st.ng {
-        let d = st.lo.d_eff[nv + r] + st.up.d_eff[nv + r];
-        if d == 0.0 {
-            continue;
-        }
-        let row = &a[q * nv..(q + 1) * nv];
-        for j in 0..nv {
-            b[j * m + q] = d * row[j];
-        }
-        q += 1;
-    }
-    dense::gemm(isa, true, nv, nv, m, 1.0, a, nv, b, m, false, hdd, nv);
+    dense::gemm(isa, true, nv, nv, m, 1.0, a, nv, b, ng, false, hdd, nv);
     for j in 0..nv {
         let c = j * nv;
         for (hv, &e) in st.h[c + j..c + nv].iter_mut().zip(&hdd[c + j..c + nv]) {

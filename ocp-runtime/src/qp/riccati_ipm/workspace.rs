@@ -10,8 +10,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::dense::{self, Isa};
-use super::dynamics::{bitwise_equal, StageDynamics};
+use super::dynamics::StageDynamics;
 use crate::qp::{OcpQp, QpDims};
+use crate::slices::bitwise_equal;
 
 /// Sentinel of `soft_of_row` for a hard row.
 pub(crate) const HARD: usize = usize::MAX;
@@ -410,6 +411,7 @@ impl Workspace {
     pub(crate) fn new(dims: &QpDims) -> Self {
         let nx = dims.nx;
         let nv = nx + dims.nu;
+        let ng_max = dims.ng.iter().copied().max().unwrap_or(0);
         Self {
             isa: dense::isa(),
             stages: (0..=dims.n).map(|k| StageWs::new(dims, k)).collect(),
@@ -417,8 +419,8 @@ impl Workspace {
             tmp: vec![0.0; nx],
             hdd: vec![0.0; nv * nv],
             lxu_t: vec![0.0; nx * dims.nu],
-            gen_a: vec![0.0; dims.ng.iter().copied().max().unwrap_or(0) * nv],
-            gen_b: vec![0.0; dims.ng.iter().copied().max().unwrap_or(0) * nv],
+            gen_a: vec![0.0; ng_max * nv],
+            gen_b: vec![0.0; ng_max * nv],
             n_pairs: 0,
         }
     }
