@@ -208,10 +208,19 @@ fn side_weights(side: &mut SideWs, soft_rows: &[usize], z2: &[f64]) {
 /// Builds `H~_k` in every stage's factor buffer, plus `reg` on the diagonal (a static
 /// primal regularisation, 0 unless a factorisation failed).
 fn assemble_hessians(ws: &mut Workspace, reg: f64) {
-    let isa = ws.isa;
     for st in ws.stages.iter_mut() {
         side_weights(&mut st.lo, &st.soft_rows, &st.zl2);
         side_weights(&mut st.up, &st.soft_rows, &st.zu2);
+    }
+    hessians_from_weights(ws, reg);
+}
+
+/// Builds `H~_k = H_k + sum a d_eff a' (+ reg I)` in every stage's factor buffer from the
+/// row weights `d_eff` as they stand (set by the barrier terms, or by the active-set
+/// phase).
+pub(crate) fn hessians_from_weights(ws: &mut Workspace, reg: f64) {
+    let isa = ws.isa;
+    for st in ws.stages.iter_mut() {
         let nv = st.nv;
         // The factorisation reads and writes only the lower triangle.
         for j in 0..nv {
@@ -283,6 +292,14 @@ fn assemble_rhs(ws: &mut Workspace) {
     for st in ws.stages.iter_mut() {
         side_rhs(&mut st.lo, &st.soft_rows);
         side_rhs(&mut st.up, &st.soft_rows);
+    }
+    rhs_from_terms(ws);
+}
+
+/// Builds `g~_k = r_z + sum a (gamma_l - gamma_u)` in every stage from the row terms
+/// `gam` as they stand.
+pub(crate) fn rhs_from_terms(ws: &mut Workspace) {
+    for st in ws.stages.iter_mut() {
         let nv = st.nv;
         st.g.copy_from_slice(&st.r_z);
         for i in 0..st.nc {
@@ -453,7 +470,7 @@ fn take_step(ws: &mut Workspace, alpha: f64) {
 }
 
 /// Whether `res` meets all four tolerances.
-fn converged(res: &ResNorms, s: &IpmSettings) -> bool {
+pub(crate) fn converged(res: &ResNorms, s: &IpmSettings) -> bool {
     res.stationarity <= s.tol_stationarity
         && res.equality <= s.tol_equality
         && res.inequality <= s.tol_inequality

@@ -35,6 +35,7 @@
 //! stalls near `1e-10 z`. Ask for `tol_stationarity >= 1e-9 z` (or complementarity no
 //! tighter than ~1e-8) on such problems; the defaults (1e-6) are fine up to `z = 1e5`.
 
+mod active_set;
 mod dense;
 mod dynamics;
 mod ipm;
@@ -82,6 +83,10 @@ pub struct RiccatiIpm {
     ws: Workspace,
     /// Warm starts rebuilt by the rescue of `IpmSettings::warm_restart_step`.
     warm_restarts: usize,
+    /// Warm solves the active-set phase finished.
+    active_set_solves: usize,
+    /// Warm solves where the active-set phase gave up and the interior-point loop ran.
+    active_set_fallbacks: usize,
 }
 
 impl RiccatiIpm {
@@ -96,6 +101,8 @@ impl RiccatiIpm {
             settings,
             ws: Workspace::new(dims),
             warm_restarts: 0,
+            active_set_solves: 0,
+            active_set_fallbacks: 0,
         })
     }
 
@@ -115,6 +122,18 @@ impl RiccatiIpm {
     /// steps stalled ([`IpmSettings::warm_restart_step`]).
     pub fn warm_restarts(&self) -> usize {
         self.warm_restarts
+    }
+
+    /// Warm solves finished by the active-set phase
+    /// ([`IpmSettings::active_set_iterations`]).
+    pub fn active_set_solves(&self) -> usize {
+        self.active_set_solves
+    }
+
+    /// Warm solves in which the active-set phase gave up, so that the interior-point
+    /// loop solved them (its factorisations are counted in the solve's iterations).
+    pub fn active_set_fallbacks(&self) -> usize {
+        self.active_set_fallbacks
     }
 
     /// The dimensions the solver was built for.
@@ -149,6 +168,7 @@ impl QpSolver for RiccatiIpm {
         let s = &self.settings;
         ipm::initialize_primal(&mut self.ws, sol, warm);
         let mut mu_warm = s.mu_warm;
+        let mut spent_active = 0;
         if warm {
             // A warm start must be closer to the dynamics than the cold one: a start
             // near the bounds with a wrong active set (the zero step an SQP hands over
@@ -161,6 +181,25 @@ impl QpSolver for RiccatiIpm {
             } else if s.mu_warm_defect_scale > 0.0 {
                 mu_warm = (s.mu_warm_defect_scale * defect).clamp(s.mu_warm, s.mu_warm_max);
             }
+        }
+        if warm && s.active_set_iterations > 0 {
+            let phase = active_set::solve(&mut self.ws, sol, s);
+            if let (true, Some(res)) = (phase.solved, phase.res) {
+                self.active_set_solves += 1;
+                ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);
+                return QpInfo {
+                    status: QpStatus::Solved,
+                    iterations: phase.iterations,
+                    objective: qp.objective(sol),
+                    primal_residual: res.equality.max(res.inequality),
+                    dual_residual: res.stationarity,
+                    complementarity: res.mu,
+                    solve_time: start.elapsed().as_secs_f64(),
+                };
+            }
+            self.active_set_fallbacks += 1;
+            spent_active = phase.iterations;
+            ipm::initialize_primal(&mut self.ws, sol, true);
         }
         ipm::initialize_slacks(&mut self.ws, sol, warm, mu_warm, s);
         let restart_below = if warm { s.warm_restart_step } else { 0.0 };
@@ -175,6 +214,7 @@ impl QpSolver for RiccatiIpm {
             out = ipm::run(&mut self.ws, s, s.max_iter - spent, 0.0);
             out.iterations += spent;
         }
+        out.iterations += spent_active;
         let usable = matches!(out.status, QpStatus::Solved | QpStatus::MaxIterations);
         if usable {
             ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);

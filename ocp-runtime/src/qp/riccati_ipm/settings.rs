@@ -113,6 +113,18 @@ pub struct IpmSettings {
     /// right active set converges in one or two iterations, without paying for it where
     /// the active set changes. Default 0 (off).
     pub warm_restart_step: f64,
+    /// Active-set phase of warm-started solves: up to this many working-set guesses
+    /// (one factorisation each) of a primal-dual active-set method on the Riccati
+    /// recursion before the interior-point loop, which starts from the warm start as
+    /// usual when the phase does not end at a point passing the termination test (see
+    /// the `active_set` module). Where the warm start's active set is right or a few
+    /// rows off, as between the samples of an SQP real-time iteration, this replaces the
+    /// interior-point iterations an active-set change costs. Default 0 (off).
+    pub active_set_iterations: usize,
+    /// Penalty weight `rho` holding the active-set phase's pinned rows at their bounds
+    /// (its multiplier updates make the pin exact; larger is fewer updates, up to the
+    /// conditioning the factorisation tolerates). Default 1e8.
+    pub active_set_penalty: f64,
     /// Iterative-refinement steps on the corrector direction (HPIPM's robust mode): taken
     /// while the unreduced Newton residual is above `tol_stationarity / 10`. Default 2.
     pub refinement_steps: usize,
@@ -143,6 +155,8 @@ impl Default for IpmSettings {
             infeasibility_lambda: 1e6,
             infeasibility_tol: 1e-6,
             pivot_tol: 1e-13,
+            active_set_iterations: 0,
+            active_set_penalty: 1e8,
             refinement_steps: 2,
             regularization: 1e-8,
         }
@@ -169,6 +183,7 @@ impl IpmSettings {
             ("pivot_tol", self.pivot_tol),
             ("regularization", self.regularization),
             ("warm_start_defect_ratio", self.warm_start_defect_ratio),
+            ("active_set_penalty", self.active_set_penalty),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {

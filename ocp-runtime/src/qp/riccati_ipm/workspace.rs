@@ -58,6 +58,20 @@ pub(crate) struct SideWs {
     pub(crate) w: Vec<f64>,
     /// Right-hand side of the eliminated slack.
     pub(crate) rho: Vec<f64>,
+    /// Working set of the active-set phase, per row (`active_set`).
+    pub(crate) set: Vec<RowSet>,
+}
+
+/// Where the active-set phase holds a row's side: off its bound, pinned to it, or (soft
+/// rows) past it with the slack's penalty on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum RowSet {
+    /// The bound is not in the working set.
+    Free,
+    /// The row is held at its bound (an equality, by an augmented-Lagrangian penalty).
+    Pinned,
+    /// A soft row past its bound: the slack `sig = -c` carries its L1 and L2 penalty.
+    Penalised,
 }
 
 impl SideWs {
@@ -85,6 +99,7 @@ impl SideWs {
             r_mn: z(ns),
             w: z(ns),
             rho: z(ns),
+            set: vec![RowSet::Free; nc],
         }
     }
 }
