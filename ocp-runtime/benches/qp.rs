@@ -54,6 +54,14 @@ fn matching() -> IpmSettings {
     }
 }
 
+/// The defaults plus the active-set phase of warm starts (six guesses).
+fn with_active_set() -> IpmSettings {
+    IpmSettings {
+        active_set_iterations: 6,
+        ..IpmSettings::default()
+    }
+}
+
 /// Per-solve wall times (s) and iterations over `PASSES` passes of the sequence.
 fn sequence_stats(
     solver: &mut dyn QpSolver,
@@ -230,6 +238,18 @@ fn benches(c: &mut Criterion) {
             &format!("{name} riccati warm comp 5e-8"),
             sequence_stats(&mut ipm7, &t, true, PASSES),
             t.x0seq.len(),
+        );
+        let mut ipm_as = RiccatiIpm::new(&dims, with_active_set()).expect("valid dims");
+        report(
+            &format!("{name} riccati warm + active set"),
+            sequence_stats(&mut ipm_as, &t, true, PASSES),
+            t.x0seq.len(),
+        );
+        println!(
+            "{:<30} phase finished {} warm solves, gave up on {}",
+            "",
+            ipm_as.active_set_solves(),
+            ipm_as.active_set_fallbacks()
         );
         report(
             &format!("{name} clarabel (no warm start)"),

@@ -272,6 +272,10 @@ fn soft_pendulum_sequence_matches_clarabel() {
             ipm.active_set_solves() > 0,
             "z1 {z1:e}: the phase never finished"
         );
+        // Where it gave up, the loop started at the rescue's mu_warm_max at once: the
+        // rescue itself never had to run.
+        assert!(ipm.active_set_fallbacks() > 0);
+        assert_eq!(ipm.warm_restarts(), 0);
     }
 }
 

@@ -264,6 +264,17 @@ impl ControllerSettings {
 /// Without the restart the tiny push alone stalls under noise (32 / 70: warm solves at
 /// the cap, then a cold retry).
 ///
+/// With the active-set phase (`active_set_iterations = 6`, see its docs): a warm solve
+/// first tries the working set of the shifted solution, one factorisation per guess, and
+/// only where that fails (the active set changed, mostly at the corners of the path) runs
+/// the interior-point loop, started at once at `mu_warm_max`. QP iterations a step (each
+/// counting one factorisation), mean / max, with / without the phase: the bench's
+/// rectangle reference 2.1 / 18 vs 2.6 / 18 (paper's formulation; the phase finishes 521 of
+/// the 563 warm solves), 4.2 / 22 vs 4.2 / 21 (reduced, 414 of 563); closed loop on the rectangle
+/// 2.9 / 18 vs 4.1 / 18, lemniscate 2.1 / 17 vs 3.1 / 16, with 0.1 N wrench noise
+/// 12.7 / 19 vs 12.8 / 26, with 0.05 N 7.6 / 19 vs 8.7 / 31; the same trajectories (position
+/// error RMS equal to 1e-4 mm).
+///
 /// And without iterative refinement (`refinement_steps = 0`, HPIPM's speed mode rather
 /// than its robust mode): on every tray run measured (the bench's rectangle reference in
 /// both formulations, the closed loop on both trajectories, with 0.05 and 0.1 N wrench
@@ -277,6 +288,7 @@ pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
         mu_warm_max: 1e-4,
         warm_restart_step: 0.01,
         refinement_steps: 0,
+        active_set_iterations: 6,
         ..Default::default()
     }
 }

@@ -19,17 +19,28 @@
 //!   a pinned row whose multiplier is negative is freed, one of a soft row whose
 //!   multiplier exceeds the L1 penalty `z` is penalised; a penalised row back inside
 //!   its bound is pinned;
-//! - when no row moves, the point is written in the interior-point form (`t = 0` on
-//!   pinned and penalised rows, `t = c` on free ones, soft multipliers `nu = z - lam`)
-//!   and must pass the interior-point solver's own termination test (every residual
-//!   within its tolerance); otherwise, or after `active_set_iterations` guesses, or on a
-//!   failed factorisation, the phase gives up and the interior-point loop starts from the
-//!   warm start as if the phase had not run.
+//! - when no row moves, the pinned box rows take their exact multipliers from their own
+//!   stationarity entries (the penalty's `lam - rho c` carries `rho` times the rounding of
+//!   `c`), the point is written in the interior-point form (`t = 0` on pinned and
+//!   penalised rows, `t = c` on free ones, soft multipliers `nu = z - lam`) and must pass
+//!   the interior-point solver's own termination test (every residual within its
+//!   tolerance);
+//! - otherwise the phase gives up, and the interior-point loop starts from the warm start
+//!   as if the phase had not run: after `active_set_iterations` guesses, on a failed
+//!   factorisation, or as soon as a guess moves at least as many rows as the one before.
+//!   That last rule catches the method's known failure: nearly dependent rows pinned
+//!   together (on the tray, friction-cone edges of the four contacts at a corner of the
+//!   path: 16 coefficients of a 6-dimensional wrench) get huge multipliers of both signs,
+//!   and ever more rows move; the interior point handles such degenerate sets, an
+//!   active-set method without a proper independence test does not.
 //!
-//! The initial working set: a soft row whose warm slack is positive is penalised; a row
-//! whose warm multiplier exceeds its slack at the start (`lam > c`, the interior-point
-//! solution's `lam t = mu` read the way round that says "active") is pinned with that
-//! multiplier; a row the start violates is pinned with a zero multiplier.
+//! What is measured on the tray MPC (README): the phase finishes 521 of the 563 warm
+//! solves of the bench's rectangle reference in the paper's formulation (414 in the
+//! reduced one, whose general rows are the same 16 cone coefficients), 473 of them in one
+//! factorisation, and cuts the mean QP iterations of the clean closed loops by about a
+//! third; where it gives up, at the corners of the path, those steps cost the
+//! factorisations it spent on top of the interior-point loop's (which the solver then
+//! starts at `mu_warm_max`, the failure being the evidence of an active-set change).
 
 // Index loops over the rows of both sides mirror the notation above.
 #![allow(clippy::needless_range_loop)]

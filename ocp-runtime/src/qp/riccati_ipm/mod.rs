@@ -13,6 +13,10 @@
 //! - `ipm`: starting point, predictor-corrector loop, condensing of the bound, general and
 //!   soft constraints into the stage Hessians.
 //! - `refinement`: iterative refinement of the Newton direction on the unreduced system.
+//! - `active_set`: the opt-in active-set phase of warm starts
+//!   ([`IpmSettings::active_set_iterations`]): a primal-dual active-set method on the same
+//!   Riccati recursion, run before the interior-point loop, whose result is kept only
+//!   when it passes the same termination test.
 //! - `residuals`: KKT residuals, termination and the Farkas infeasibility test.
 //!
 //! Cost per iteration: one factorisation (`O(N (nx + nu)^3)` dense, less with sparse
@@ -197,12 +201,19 @@ impl QpSolver for RiccatiIpm {
                     solve_time: start.elapsed().as_secs_f64(),
                 };
             }
+            // The phase failing says the active set changed: the start the rescue of
+            // `warm_restart_step` would rebuild after a stalled step is taken at once.
             self.active_set_fallbacks += 1;
             spent_active = phase.iterations;
+            mu_warm = mu_warm.max(s.mu_warm_max);
             ipm::initialize_primal(&mut self.ws, sol, true);
         }
         ipm::initialize_slacks(&mut self.ws, sol, warm, mu_warm, s);
-        let restart_below = if warm { s.warm_restart_step } else { 0.0 };
+        let restart_below = if warm && spent_active == 0 {
+            s.warm_restart_step
+        } else {
+            0.0
+        };
         let mut out = ipm::run(&mut self.ws, s, s.max_iter, restart_below);
         if out.blocked {
             // The warm start's slacks and multipliers stall the steps: rebuilt once

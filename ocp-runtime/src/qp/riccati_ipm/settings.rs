@@ -119,7 +119,11 @@ pub struct IpmSettings {
     /// usual when the phase does not end at a point passing the termination test (see
     /// the `active_set` module). Where the warm start's active set is right or a few
     /// rows off, as between the samples of an SQP real-time iteration, this replaces the
-    /// interior-point iterations an active-set change costs. Default 0 (off).
+    /// interior-point iterations an active-set change costs. After the phase gives up,
+    /// the interior-point loop starts with the warm start pushed to `mu_warm_max` (the
+    /// failure says the active set changed: the start the rescue of `warm_restart_step`
+    /// would build after a stalled step). The solve's iterations count the phase's
+    /// factorisations too. Default 0 (off).
     pub active_set_iterations: usize,
     /// Penalty weight `rho` holding the active-set phase's pinned rows at their bounds
     /// (its multiplier updates make the pin exact; larger is fewer updates, up to the
