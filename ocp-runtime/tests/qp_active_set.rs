@@ -6,14 +6,16 @@
 
 mod qp_common;
 
-use nalgebra::{DMatrix, DVector};
 use ocp_runtime::qp::riccati_ipm::IpmSettingsError;
 use ocp_runtime::qp::{
-    kkt_residuals, ClarabelQp, ClarabelSettings, IpmSettings, OcpQp, QpDims, QpSolution, QpSolver,
+    kkt_residuals, ClarabelQp, ClarabelSettings, IpmSettings, OcpQp, QpSolution, QpSolver,
     QpStatus, RiccatiIpm,
 };
 use proptest::prelude::*;
-use qp_common::{primal_rel_diff, random_qp, strict_complementarity_margin, Kind, Shape};
+use qp_common::{
+    primal_rel_diff, random_qp, soft_pendulum as pendulum, strict_complementarity_margin, Kind,
+    Shape,
+};
 
 /// Tolerances of the comparison: tight enough that both paths land within 1e-6 of each
 /// other, with the phase on or off.
@@ -195,38 +197,6 @@ fn the_phase_finishes_most_small_moves() {
         "phase finished only {finished} of {total}"
     );
     assert!(it_with < it_without, "{it_with} vs {it_without} iterations");
-}
-
-const DT: f64 = 0.05;
-
-/// The pendulum of `qp_soft_penalty`: `|u| <= 1`, `|omega| <= 1` soft (L1 `z1`, L2
-/// `z2`) at stages 1..N, started at `omega = 4`.
-fn pendulum(n: usize, z1: f64, z2: f64) -> OcpQp {
-    let mut dims = QpDims::new(n, 2, 1);
-    for k in 1..=n {
-        dims.soft_idx[k] = vec![dims.nu_at(k) + 1];
-    }
-    let mut qp = OcpQp::new(dims).unwrap();
-    for k in 0..n {
-        qp.a[k] = DMatrix::from_row_slice(2, 2, &[1.0, DT, -9.81 * DT, 1.0 - 0.1 * DT]);
-        qp.b[k] = DMatrix::from_row_slice(2, 1, &[0.0, DT]);
-        qp.r_hess[k][(0, 0)] = 0.01;
-        qp.lbu[k].fill(-1.0);
-        qp.ubu[k].fill(1.0);
-    }
-    for k in 0..=n {
-        qp.q_hess[k] = DMatrix::from_diagonal(&DVector::from_row_slice(&[1.0, 0.1]));
-        if k > 0 {
-            qp.lbx[k][1] = -1.0;
-            qp.ubx[k][1] = 1.0;
-            qp.zl[k].fill(z1);
-            qp.zu[k].fill(z1);
-            qp.zl2[k].fill(z2);
-            qp.zu2[k].fill(z2);
-        }
-    }
-    qp.x0 = DVector::from_row_slice(&[0.0, 4.0]);
-    qp
 }
 
 /// A sequence whose x0 moves change which stages need slack (penalised rows) and which

@@ -298,3 +298,40 @@ pub fn strict_complementarity_margin(qp: &OcpQp, sol: &ocp_runtime::qp::QpSoluti
     }
     margin
 }
+
+/// Time step of [`soft_pendulum`] (s).
+const DT: f64 = 0.05;
+
+/// Pendulum `theta'' = -g/l sin(theta) - d omega + u`, linearised at the bottom and
+/// discretised with explicit Euler; `|u| <= 1`, `|omega| <= 1` soft (both sides, L1 `z1`,
+/// L2 `z2`) at stages 1..N, `x0 = (0, 4)`: the upper bound is violated by about 3 at
+/// `x_1` and needs slack for several stages.
+pub fn soft_pendulum(n: usize, z1: f64, z2: f64) -> OcpQp {
+    let mut dims = QpDims::new(n, 2, 1);
+    for k in 1..=n {
+        // Row numbering: input bounds (nu), then state bounds; omega is state 1.
+        dims.soft_idx[k] = vec![dims.nu_at(k) + 1];
+    }
+    let mut qp = OcpQp::new(dims).unwrap();
+    let (g_l, damping) = (9.81, 0.1);
+    for k in 0..n {
+        qp.a[k] = DMatrix::from_row_slice(2, 2, &[1.0, DT, -g_l * DT, 1.0 - damping * DT]);
+        qp.b[k] = DMatrix::from_row_slice(2, 1, &[0.0, DT]);
+        qp.r_hess[k][(0, 0)] = 0.01;
+        qp.lbu[k].fill(-1.0);
+        qp.ubu[k].fill(1.0);
+    }
+    for k in 0..=n {
+        qp.q_hess[k] = DMatrix::from_diagonal(&DVector::from_row_slice(&[1.0, 0.1]));
+        if k > 0 {
+            qp.lbx[k][1] = -1.0;
+            qp.ubx[k][1] = 1.0;
+            qp.zl[k].fill(z1);
+            qp.zu[k].fill(z1);
+            qp.zl2[k].fill(z2);
+            qp.zu2[k].fill(z2);
+        }
+    }
+    qp.x0 = DVector::from_row_slice(&[0.0, 4.0]);
+    qp
+}
