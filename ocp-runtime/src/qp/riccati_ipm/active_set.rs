@@ -59,11 +59,10 @@ const MAX_UPDATES: usize = 4;
 /// Result of the phase.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Outcome {
-    /// Whether the iterate in the workspace is a solution (passed the termination test).
-    pub(crate) solved: bool,
     /// Factorisations spent.
     pub(crate) iterations: usize,
-    /// Residual norms of the solution (when `solved`).
+    /// Residual norms of the iterate in the workspace when it is a solution (passed the
+    /// termination test); `None` when the phase gave up.
     pub(crate) res: Option<ResNorms>,
 }
 
@@ -92,7 +91,7 @@ pub(crate) fn solve(ws: &mut Workspace, sol: &QpSolution, s: &IpmSettings) -> Ou
         let mut moved = 0;
         for st in ws.stages.iter_mut() {
             for (side, z1, sign) in [(&mut st.lo, &st.zl, 1.0), (&mut st.up, &st.zu, -1.0)] {
-                moved += move_rows(side, &st.row, &st.soft_of_row, z1, sign, tol, s);
+                moved += move_rows(side, &st.row, &st.soft_of_row, z1, sign, s);
             }
         }
         if moved >= moved_before {
@@ -109,11 +108,9 @@ pub(crate) fn solve(ws: &mut Workspace, sol: &QpSolution, s: &IpmSettings) -> Ou
                 finish_side(&mut st.up, rows, &st.soft_of_row, &st.zu, &st.zu2, -1.0);
             }
             let res = residuals::compute(ws);
-            let solved = res.is_finite() && converged(&res, s);
             return Outcome {
-                solved,
                 iterations: it + 1,
-                res: Some(res),
+                res: (res.is_finite() && converged(&res, s)).then_some(res),
             };
         }
     }
@@ -123,7 +120,6 @@ pub(crate) fn solve(ws: &mut Workspace, sol: &QpSolution, s: &IpmSettings) -> Ou
 impl Outcome {
     fn failed(iterations: usize) -> Self {
         Self {
-            solved: false,
             iterations,
             res: None,
         }
@@ -237,17 +233,16 @@ fn update_pinned(ws: &mut Workspace, rho: f64) -> f64 {
 }
 
 /// Moves the rows of one side whose sign conditions fail (module docs); returns how many
-/// moved. The multiplier tolerance is the stationarity tolerance.
+/// moved. Tolerances: the inequality one on `c`, the stationarity one on multipliers.
 fn move_rows(
     side: &mut SideWs,
     rows: &[f64],
     soft_of_row: &[usize],
     z1: &[f64],
     sign: f64,
-    tol: f64,
     s: &IpmSettings,
 ) -> usize {
-    let tol_lam = s.tol_stationarity;
+    let (tol, tol_lam) = (s.tol_inequality, s.tol_stationarity);
     let mut moved = 0;
     for i in 0..side.set.len() {
         if !side.active[i] {

@@ -56,6 +56,7 @@ pub use settings::{IpmSettings, IpmSettingsError};
 
 use super::residuals::data_is_usable;
 use super::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+use ipm::LoopResult;
 use workspace::Workspace;
 
 /// Error constructing a [`RiccatiIpm`].
@@ -172,7 +173,6 @@ impl QpSolver for RiccatiIpm {
         let s = &self.settings;
         ipm::initialize_primal(&mut self.ws, sol, warm);
         let mut mu_warm = s.mu_warm;
-        let mut spent_active = 0;
         if warm {
             // A warm start must be closer to the dynamics than the cold one: a start
             // near the bounds with a wrong active set (the zero step an SQP hands over
@@ -186,46 +186,48 @@ impl QpSolver for RiccatiIpm {
                 mu_warm = (s.mu_warm_defect_scale * defect).clamp(s.mu_warm, s.mu_warm_max);
             }
         }
-        if warm && s.active_set_iterations > 0 {
+        // The interior-point loop from the loaded start, with the stall rescue when
+        // `restart_below > 0`.
+        let warm_restarts = &mut self.warm_restarts;
+        let mut interior_point =
+            |ws: &mut Workspace, warm: bool, mu_warm: f64, restart_below: f64| {
+                ipm::initialize_slacks(ws, sol, warm, mu_warm, s);
+                let mut out = ipm::run(ws, s, s.max_iter, restart_below);
+                if out.blocked {
+                    // The warm start's slacks and multipliers stall the steps: rebuilt once
+                    // around the same primal start with the larger push, then solved on.
+                    ipm::initialize_primal(ws, sol, true);
+                    ipm::initialize_slacks(ws, sol, true, s.mu_warm_max, s);
+                    *warm_restarts += 1;
+                    let spent = out.iterations;
+                    out = ipm::run(ws, s, s.max_iter - spent, 0.0);
+                    out.iterations += spent;
+                }
+                out
+            };
+        let out = if warm && s.active_set_iterations > 0 {
             let phase = active_set::solve(&mut self.ws, sol, s);
-            if let (true, Some(res)) = (phase.solved, phase.res) {
+            if let Some(res) = phase.res {
                 self.active_set_solves += 1;
-                ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);
-                return QpInfo {
+                LoopResult {
                     status: QpStatus::Solved,
                     iterations: phase.iterations,
-                    objective: qp.objective(sol),
-                    primal_residual: res.equality.max(res.inequality),
-                    dual_residual: res.stationarity,
-                    complementarity: res.mu,
-                    solve_time: start.elapsed().as_secs_f64(),
-                };
+                    res,
+                    blocked: false,
+                }
+            } else {
+                // The phase failing says the active set changed: the start the rescue of
+                // `warm_restart_step` would rebuild after a stalled step is taken at once.
+                self.active_set_fallbacks += 1;
+                ipm::initialize_primal(&mut self.ws, sol, true);
+                let mut out = interior_point(&mut self.ws, true, mu_warm.max(s.mu_warm_max), 0.0);
+                out.iterations += phase.iterations;
+                out
             }
-            // The phase failing says the active set changed: the start the rescue of
-            // `warm_restart_step` would rebuild after a stalled step is taken at once.
-            self.active_set_fallbacks += 1;
-            spent_active = phase.iterations;
-            mu_warm = mu_warm.max(s.mu_warm_max);
-            ipm::initialize_primal(&mut self.ws, sol, true);
-        }
-        ipm::initialize_slacks(&mut self.ws, sol, warm, mu_warm, s);
-        let restart_below = if warm && spent_active == 0 {
-            s.warm_restart_step
         } else {
-            0.0
+            let restart_below = if warm { s.warm_restart_step } else { 0.0 };
+            interior_point(&mut self.ws, warm, mu_warm, restart_below)
         };
-        let mut out = ipm::run(&mut self.ws, s, s.max_iter, restart_below);
-        if out.blocked {
-            // The warm start's slacks and multipliers stall the steps: rebuilt once
-            // around the same primal start with the larger push, then solved on.
-            ipm::initialize_primal(&mut self.ws, sol, true);
-            ipm::initialize_slacks(&mut self.ws, sol, true, s.mu_warm_max, s);
-            self.warm_restarts += 1;
-            let spent = out.iterations;
-            out = ipm::run(&mut self.ws, s, s.max_iter - spent, 0.0);
-            out.iterations += spent;
-        }
-        out.iterations += spent_active;
         let usable = matches!(out.status, QpStatus::Solved | QpStatus::MaxIterations);
         if usable {
             ipm::write_solution(&self.ws, qp.x0.as_slice(), sol);
