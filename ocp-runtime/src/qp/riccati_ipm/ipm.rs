@@ -40,12 +40,27 @@ pub(crate) struct LoopResult {
     pub(crate) blocked: bool,
 }
 
+/// Smallest soft-slack floor of a warm start relative to `sqrt(mu_warm)`. Measured on the
+/// tray MPC (bench rectangle reference, interior-point loops after the active-set phase
+/// gives up): the floor `sqrt(mu_warm)` took 14.0 iterations a loop, `mu_warm / nu`
+/// unclamped 11.8 but stalled at the iteration cap on two steps of the closed loop with
+/// 0.1 N wrench noise (every pair at the barrier level, slacks of 5e-8, steps of 1e-2),
+/// a tenth of `sqrt(mu_warm)` 12.0 with no such stall (at most 24 iterations there).
+const SOFT_FLOOR_MIN: f64 = 0.1;
+
 /// Starting point. Cold: `v = 0` (`x_0` fixed), `pi = 0`, `t = max(c(v) + sig, t_min)`,
 /// `lam = mu0 / t`, soft slacks `sig = max(t_min, -c(v) + t_min)`.
 /// Warm: `v, pi, lam, sig` from `sol`, then pushed into the interior: every slack at
 /// least `sqrt(mu_warm)` (`mu_warm` as given: the setting, or scaled with the start's
 /// defect) (a soft slack at least `-c(v) + sqrt(mu_warm)`, so that it
 /// absorbs a violation of the start) and every multiplier at least `mu_warm / slack`.
+/// A soft slack the start does not need (its row inside the bound by at least the
+/// floor), whose multiplier `nu` is the L1 penalty left over (`Z2 sig + z - lam`, about
+/// `z`), is pushed only to `clamp(mu_warm / nu, SOFT_FLOOR_MIN sqrt(mu_warm),
+/// sqrt(mu_warm))`: with `sqrt(mu_warm)` its product was `z sqrt(mu_warm)`, 20 on the
+/// tray's soft `Lambda >= 0` (`z = 2e3`, `mu_warm = 1e-4`), 1e5 times the barrier level,
+/// in every stage, and the loop spent its first iterations bringing those products down
+/// (see [`SOFT_FLOOR_MIN`] for why not all the way to `mu_warm / nu`).
 /// Both: the soft multiplier `nu = max(Z2 sig + z - lam, mu / sig)` satisfies the slack
 /// stationarity `Z2 sig + z - lam - nu = 0` whenever it can; `nu` is not part of
 /// [`QpSolution`], and with `nu = mu / sig` the whole L1 penalty `z` (1e3..1e5 on the
@@ -123,12 +138,25 @@ pub(crate) fn initialize_slacks(
                     } else {
                         0.0
                     };
+                    // The multiplier the slack stationarity gives it (the row's own
+                    // multiplier only on an active side).
+                    let lam_row = if warm && side.active[i] && lam_prev[i].is_finite() {
+                        lam_prev[i]
+                    } else {
+                        0.0
+                    };
+                    let nu_est = z2[js] * given + z1[js] - lam_row;
+                    let floor = if warm && nu_est > 0.0 && (c >= t_floor || !side.active[i]) {
+                        (mu / nu_est).clamp(SOFT_FLOOR_MIN * t_floor, t_floor)
+                    } else {
+                        t_floor
+                    };
                     let sig = if side.active[i] {
                         given.max(t_floor - c)
                     } else {
                         given
                     }
-                    .max(t_floor);
+                    .max(floor);
                     side.sig[js] = sig;
                     side.nu[js] = mu / sig;
                 }
@@ -630,5 +658,52 @@ pub(crate) fn write_solution(ws: &Workspace, x0: &[f64], sol: &mut QpSolution) {
         }
         sol.sl[k].as_mut_slice().copy_from_slice(&st.lo.sig);
         sol.su[k].as_mut_slice().copy_from_slice(&st.up.sig);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::{OcpQp, QpDims};
+    use nalgebra::DMatrix;
+
+    /// A warm start's soft slacks: one the start does not need (its row 0.5 inside the
+    /// bound, no multiplier) starts with its pair near the barrier level, within the
+    /// clamp; one at its bound, or violated, keeps the `sqrt(mu_warm)` floor (and absorbs
+    /// the violation).
+    #[test]
+    fn warm_soft_slacks_start_near_the_barrier_level() {
+        let mut dims = QpDims::new(1, 3, 1);
+        // Rows of stage 1: the three state bounds; all soft.
+        dims.soft_idx[1] = vec![0, 1, 2];
+        let mut qp = OcpQp::new(dims.clone()).unwrap();
+        qp.a[0] = DMatrix::identity(3, 3);
+        qp.b[0].fill(0.0);
+        qp.lbx[1].fill(0.0);
+        qp.zl[1].fill(2e3);
+        qp.zu[1].fill(2e3);
+        let mut ws = Workspace::new(&dims);
+        ws.load(&qp);
+        let mut sol = QpSolution::new(&dims);
+        // x_1 = (0.5, 0, -0.2): inside, at the bound, violated.
+        sol.x[1] = nalgebra::DVector::from_row_slice(&[0.5, 0.0, -0.2]);
+        initialize_primal(&mut ws, &sol, true);
+        let mu = 1e-4;
+        initialize_slacks(&mut ws, &sol, true, mu, &IpmSettings::default());
+        let (lo, floor) = (&ws.stages[1].lo, mu.sqrt());
+        // Inside: the pair at mu / nu = 5e-8 would be below the clamp's lower end.
+        assert_eq!(lo.sig[0], SOFT_FLOOR_MIN * floor);
+        assert!(lo.nu[0] * lo.sig[0] <= 2e3 * SOFT_FLOOR_MIN * floor * (1.0 + 1e-12));
+        assert!(lo.nu[0] * lo.sig[0] >= mu);
+        // At the bound: the old floor.
+        assert_eq!(lo.sig[1], floor);
+        // Violated by 0.2: the slack absorbs it, t stays at the floor.
+        assert!((lo.sig[2] - (0.2 + floor)).abs() < 1e-15);
+        assert!((lo.t[2] - floor).abs() < 1e-12);
+        // Cold starts are untouched by the rule.
+        initialize_primal(&mut ws, &sol, false);
+        initialize_slacks(&mut ws, &sol, false, mu, &IpmSettings::default());
+        let s = IpmSettings::default();
+        assert!(ws.stages[1].lo.sig.iter().all(|&v| v >= s.t_min_init));
     }
 }
