@@ -188,7 +188,7 @@ fn set_weights(side: &mut SideWs, soft_of_row: &[usize], z1: &[f64], z2: &[f64],
 /// iterate (exact: the subproblem is quadratic), with the row terms `d_eff c` on top of
 /// the stationarity residual of the current multiplier estimates; row values updated.
 fn newton_step(ws: &mut Workspace) {
-    residuals::compute(ws);
+    residuals::stationarity_and_dynamics(ws);
     for st in ws.stages.iter_mut() {
         for (side, sign) in [(&mut st.lo, 1.0), (&mut st.up, -1.0)] {
             for i in 0..st.nc {
@@ -286,7 +286,7 @@ fn move_rows(
 /// entry of the stationarity residual is exactly what is left. General rows keep the
 /// estimate.
 fn recover_box_multipliers(ws: &mut Workspace) {
-    residuals::compute(ws);
+    residuals::stationarity_and_dynamics(ws);
     for st in ws.stages.iter_mut() {
         for i in 0..st.nv.min(st.nc) {
             if st.lo.set[i] == RowSet::Pinned {

@@ -29,7 +29,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::kernels::{axpy, hess_mul_add, row_values};
-use super::workspace::{Workspace, HARD};
+use super::workspace::{StageWs, Workspace, HARD};
 
 /// Norms of the residuals of one iterate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,6 +71,66 @@ fn add_constraint_gradient(nv: usize, dc: &[f64], lam_l: &[f64], lam_u: &[f64], 
     }
 }
 
+/// Stationarity `r_z` and dynamics `r_pi` of one stage (`next` its successor, `prev`'s
+/// costate for `k > 0`), into the stage's buffers; returns their infinity norms and the
+/// largest `|pi_k|`.
+fn stage_stationarity_and_dynamics(
+    st: &mut StageWs,
+    k: usize,
+    n: usize,
+    prev_pi: Option<&[f64]>,
+    next_v: Option<(&[f64], usize)>,
+) -> (f64, f64, f64) {
+    let (nu, nx, nv) = (st.nu, st.nx, st.nv);
+    let (mut stat, mut eq, mut ymax) = (0.0_f64, 0.0_f64, 0.0_f64);
+    st.r_z.fill(0.0);
+    hess_mul_add(&st.rsq, nv, &st.rsq_last, &st.v, &mut st.r_z);
+    for j in 0..nv {
+        st.r_z[j] += st.grad[j];
+    }
+    if k < n {
+        st.ba.gemv_t_add(&st.pi, &mut st.r_z);
+        for &p in &st.pi {
+            ymax = ymax.max(p.abs());
+        }
+    }
+    if let Some(prev) = prev_pi {
+        for i in 0..nx {
+            st.r_z[nu + i] -= prev[i];
+        }
+    }
+    add_constraint_gradient(nv, &st.dc, &st.lo.lam, &st.up.lam, &mut st.r_z);
+    if k == 0 {
+        st.r_z[nu..].fill(0.0);
+    }
+    for &r in &st.r_z {
+        stat = stat.max(r.abs());
+    }
+    if let Some((v_next, nnu)) = next_v {
+        for i in 0..nx {
+            st.r_pi[i] = st.b_off[i] - v_next[nnu + i];
+        }
+        st.ba.gemv_add(&st.v, &mut st.r_pi);
+        for &r in &st.r_pi {
+            eq = eq.max(r.abs());
+        }
+    }
+    (stat, eq, ymax)
+}
+
+/// Only the stationarity `r_z` and dynamics `r_pi` residuals (what a Newton step of the
+/// active-set phase needs), into the workspace; the row residuals are left as they are.
+pub(crate) fn stationarity_and_dynamics(ws: &mut Workspace) {
+    let n = ws.stages.len() - 1;
+    for k in 0..=n {
+        let (head, tail) = ws.stages.split_at_mut(k);
+        let (cur, after) = tail.split_at_mut(1);
+        let prev_pi = head.last().map(|p| p.pi.as_slice());
+        let next_v = after.first().map(|nx| (nx.v.as_slice(), nx.nu));
+        stage_stationarity_and_dynamics(&mut cur[0], k, n, prev_pi, next_v);
+    }
+}
+
 /// Computes all residuals into the workspace and returns their norms.
 pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
     let n = ws.stages.len() - 1;
@@ -84,44 +144,12 @@ pub(crate) fn compute(ws: &mut Workspace) -> ResNorms {
         let (head, tail) = ws.stages.split_at_mut(k);
         let (cur, after) = tail.split_at_mut(1);
         let st = &mut cur[0];
-        let (nu, nx, nv) = (st.nu, st.nx, st.nv);
-        // Stationarity.
-        st.r_z.fill(0.0);
-        hess_mul_add(&st.rsq, nv, &st.rsq_last, &st.v, &mut st.r_z);
-        for j in 0..nv {
-            st.r_z[j] += st.grad[j];
-        }
-        if k < n {
-            st.ba.gemv_t_add(&st.pi, &mut st.r_z);
-            for &p in &st.pi {
-                ymax = ymax.max(p.abs());
-            }
-        }
-        if k > 0 {
-            let prev = &head[k - 1];
-            for i in 0..nx {
-                st.r_z[nu + i] -= prev.pi[i];
-            }
-        }
-        add_constraint_gradient(nv, &st.dc, &st.lo.lam, &st.up.lam, &mut st.r_z);
-        if k == 0 {
-            st.r_z[nu..].fill(0.0);
-        }
-        for &r in &st.r_z {
-            stat = stat.max(r.abs());
-        }
-        // Dynamics.
-        if k < n {
-            let next = &after[0];
-            let nnu = next.nu;
-            for i in 0..nx {
-                st.r_pi[i] = st.b_off[i] - next.v[nnu + i];
-            }
-            st.ba.gemv_add(&st.v, &mut st.r_pi);
-            for &r in &st.r_pi {
-                eq = eq.max(r.abs());
-            }
-        }
+        let prev_pi = head.last().map(|p| p.pi.as_slice());
+        let next_v = after.first().map(|nx| (nx.v.as_slice(), nx.nu));
+        let (s_k, e_k, y_k) = stage_stationarity_and_dynamics(st, k, n, prev_pi, next_v);
+        stat = stat.max(s_k);
+        eq = eq.max(e_k);
+        ymax = ymax.max(y_k);
         // Inequalities and soft slacks.
         row_values(st.nv, &st.dc, &st.v, &mut st.row);
         // Branch-free over all rows (an inactive side has mask 0, bound_m 0, lam 0,
