@@ -52,6 +52,12 @@ pub(crate) struct StageDynamics {
     /// Indices of the unit columns, increasing, and the row of their one.
     pub(crate) unit_idx: Vec<usize>,
     pub(crate) unit_row: Vec<usize>,
+    /// Per unit column `u`, the end of the run of unit columns from `u` on whose indices
+    /// and rows both go up by one (an integrator chain's block of the identity): the
+    /// products' scatters run over such runs as slices.
+    unit_run_end: Vec<usize>,
+    /// Per dense column `d`, the end of the run of consecutive dense column indices.
+    dense_run_end: Vec<usize>,
 }
 
 impl StageDynamics {
@@ -67,6 +73,34 @@ impl StageDynamics {
             dense_t: vec![0.0; nrows * ncols],
             unit_idx: Vec::with_capacity(ncols),
             unit_row: Vec::with_capacity(ncols),
+            unit_run_end: Vec::with_capacity(ncols),
+            dense_run_end: Vec::with_capacity(ncols),
+        }
+    }
+
+    /// Recomputes the run ends from the column classes (within capacity).
+    fn set_runs(&mut self) {
+        let nun = self.unit_idx.len();
+        self.unit_run_end.clear();
+        self.unit_run_end.resize(nun, nun);
+        for u in (0..nun.saturating_sub(1)).rev() {
+            let chained = self.unit_idx[u + 1] == self.unit_idx[u] + 1
+                && self.unit_row[u + 1] == self.unit_row[u] + 1;
+            self.unit_run_end[u] = if chained {
+                self.unit_run_end[u + 1]
+            } else {
+                u + 1
+            };
+        }
+        let nd = self.dense_idx.len();
+        self.dense_run_end.clear();
+        self.dense_run_end.resize(nd, nd);
+        for d in (0..nd.saturating_sub(1)).rev() {
+            self.dense_run_end[d] = if self.dense_idx[d + 1] == self.dense_idx[d] + 1 {
+                self.dense_run_end[d + 1]
+            } else {
+                d + 1
+            };
         }
     }
 
@@ -112,6 +146,7 @@ impl StageDynamics {
                 Column::Dense(d)
             };
         }
+        self.set_runs();
     }
 
     /// Copies the classification and packed columns of `other`, a matrix of the same
@@ -127,6 +162,10 @@ impl StageDynamics {
         self.unit_idx.extend_from_slice(&other.unit_idx);
         self.unit_row.clear();
         self.unit_row.extend_from_slice(&other.unit_row);
+        self.unit_run_end.clear();
+        self.unit_run_end.extend_from_slice(&other.unit_run_end);
+        self.dense_run_end.clear();
+        self.dense_run_end.extend_from_slice(&other.dense_run_end);
         // Column by column and row by row: the used part only, in pieces short enough
         // for the vector copy (not the byte loop of a long `memcpy`).
         for (dst, src) in self.dense[..n * nd]
@@ -232,8 +271,14 @@ impl StageDynamics {
         );
         for d2 in 0..nd {
             let hc = &mut h[self.dense_idx[d2] * ldh..];
-            for d1 in d2..nd {
-                hc[self.dense_idx[d1]] += hdd[d2 * nd + d1];
+            let hddc = &hdd[d2 * nd..(d2 + 1) * nd];
+            let mut d1 = d2;
+            while d1 < nd {
+                // Runs end at `nd` at the latest; `cols` may cut the last one short.
+                let e = self.dense_run_end[d1].min(nd);
+                let j = self.dense_idx[d1];
+                add_slice(&mut hc[j..j + e - d1], &hddc[d1..e]);
+                d1 = e;
             }
         }
         // Unit x dense: M_U' W_D = W[r_U, D] (and its transpose by the symmetry of P). The
@@ -247,19 +292,35 @@ impl StageDynamics {
                 h[ju * ldh + jd] += wcol[r];
             }
             let hc = &mut h[jd * ldh..(jd + 1) * ldh];
-            for u in split..nun {
-                hc[self.unit_idx[u]] += wcol[self.unit_row[u]];
+            let mut u = split;
+            while u < nun {
+                let e = self.unit_run_end[u].min(nun);
+                let (j, r) = (self.unit_idx[u], self.unit_row[u]);
+                add_slice(&mut hc[j..j + e - u], &wcol[r..r + e - u]);
+                u = e;
             }
         }
         // Unit x unit: P[r1, r2].
         for u2 in 0..nun {
             let (j2, r2) = (self.unit_idx[u2], self.unit_row[u2]);
             let pcol = &p[r2 * n..(r2 + 1) * n];
-            for u1 in u2..nun {
+            let hc = &mut h[j2 * ldh..(j2 + 1) * ldh];
+            let mut u1 = u2;
+            while u1 < nun {
+                let e = self.unit_run_end[u1].min(nun);
                 let (j1, r1) = (self.unit_idx[u1], self.unit_row[u1]);
-                h[j2 * ldh + j1] += pcol[r1];
+                add_slice(&mut hc[j1..j1 + e - u1], &pcol[r1..r1 + e - u1]);
+                u1 = e;
             }
         }
+    }
+}
+
+/// `dst += src` over equal-length slices.
+#[inline]
+fn add_slice(dst: &mut [f64], src: &[f64]) {
+    for (d, &x) in dst.iter_mut().zip(src) {
+        *d += x;
     }
 }
 

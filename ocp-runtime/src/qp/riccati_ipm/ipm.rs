@@ -390,11 +390,38 @@ fn directions(ws: &mut Workspace) {
 fn max_step(ws: &Workspace) -> f64 {
     // Inactive sides hold t = 1, lam = 0 and a zero direction (`side_directions`), so
     // they never limit the step: no branch on `active`, and the loops vectorise.
+    // Four running minima by compare-and-select (what the vector minimum computes; a
+    // fold with `f64::min` stays scalar). A NaN ratio never wins a comparison, as it
+    // never won `f64::min`.
     fn limit(x: &[f64], dx: &[f64]) -> f64 {
-        x.iter()
-            .zip(dx)
-            .map(|(&x, &d)| if d < 0.0 { -x / d } else { f64::INFINITY })
-            .fold(f64::INFINITY, f64::min)
+        #[inline(always)]
+        fn ratio(x: f64, d: f64) -> f64 {
+            if d < 0.0 {
+                -x / d
+            } else {
+                f64::INFINITY
+            }
+        }
+        let mut m = [f64::INFINITY; 4];
+        let (xc, dc) = (x.chunks_exact(4), dx.chunks_exact(4));
+        let (xr, dr) = (xc.remainder(), dc.remainder());
+        for (xs, ds) in xc.zip(dc) {
+            for l in 0..4 {
+                let r = ratio(xs[l], ds[l]);
+                m[l] = if r < m[l] { r } else { m[l] };
+            }
+        }
+        for (l, (&x, &d)) in xr.iter().zip(dr).enumerate() {
+            let r = ratio(x, d);
+            m[l] = if r < m[l] { r } else { m[l] };
+        }
+        let a = if m[1] < m[0] { m[1] } else { m[0] };
+        let b = if m[3] < m[2] { m[3] } else { m[2] };
+        if b < a {
+            b
+        } else {
+            a
+        }
     }
     let mut alpha = f64::INFINITY;
     for st in &ws.stages {
@@ -449,17 +476,21 @@ fn set_complementarity_rhs(ws: &mut Workspace, target: f64, corrector: bool) {
     for st in ws.stages.iter_mut() {
         let nc = st.nc;
         let ns = st.ns();
+        // Inactive sides masked to zero (their lam = 0, t = 1 and zero direction leave
+        // -target before the mask): no branch per row, and the loops vectorise.
         for side in [&mut st.lo, &mut st.up] {
-            for i in 0..nc {
-                if side.active[i] {
-                    let corr = if corrector {
-                        side.dt[i] * side.dlam[i]
-                    } else {
-                        0.0
-                    };
-                    side.r_m[i] = side.lam[i] * side.t[i] + corr - target;
-                } else {
-                    side.r_m[i] = 0.0;
+            let rows = side.r_m[..nc]
+                .iter_mut()
+                .zip(&side.mask[..nc])
+                .zip(side.lam[..nc].iter().zip(&side.t[..nc]));
+            if corrector {
+                let dir = side.dt[..nc].iter().zip(&side.dlam[..nc]);
+                for (((r, &m), (&lam, &t)), (&dt, &dlam)) in rows.zip(dir) {
+                    *r = m * (lam * t + dt * dlam - target);
+                }
+            } else {
+                for ((r, &m), (&lam, &t)) in rows {
+                    *r = m * (lam * t - target);
                 }
             }
             for j in 0..ns {
