@@ -406,4 +406,64 @@ mod tests {
                 .all(|(a, b)| (a - b).abs() < 1e-12));
         }
     }
+
+    /// Chains of unit columns (an identity block, as the integrator chains of the tray's
+    /// q and Lambda give), one of them running from the last column of B into A so that
+    /// the stage-0 product (B columns only) cuts it, and a run of dense columns: the
+    /// slice scatters match the dense product.
+    #[test]
+    fn unit_chains_match_dense() {
+        let (nx, nu) = (7, 3);
+        let mut seed = 11;
+        let mut b = DMatrix::from_fn(nx, nu, |_, _| lcg(&mut seed));
+        b.column_mut(1).fill(0.0);
+        b[(1, 1)] = 1.0; // B column 1 -> row 1 ...
+        b.column_mut(2).fill(0.0);
+        b[(2, 2)] = 1.0; // ... column 2 -> row 2 ...
+        let mut a = DMatrix::zeros(nx, nx);
+        a[(3, 0)] = 1.0; // ... A column 0 -> row 3: one chain across B and A
+        a[(4, 1)] = 1.0;
+        for i in 0..nx {
+            a[(i, 2)] = lcg(&mut seed); // dense, breaks the chain
+            a[(i, 3)] = lcg(&mut seed); // dense, a run with column 2
+        }
+        a[(5, 4)] = 1.0; // chain 5, 6
+        a[(6, 5)] = 1.0;
+        a[(0, 6)] = 1.0; // a unit column on its own
+        let mut m = StageDynamics::new(nx, nx + nu);
+        m.fill_from(&b, &a);
+        assert_eq!(m.unit_run_end, vec![4, 4, 4, 4, 6, 6, 7]);
+        let ba = DMatrix::from_fn(
+            nx,
+            nx + nu,
+            |i, j| if j < nu { b[(i, j)] } else { a[(i, j - nu)] },
+        );
+        let g = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
+        let p = &g * g.transpose();
+        let mut copy = StageDynamics::new(nx, nx + nu);
+        copy.copy_structure_from(&m);
+        for isa in [Isa::BASE, dense::isa()] {
+            for dyn_ in [&mut m, &mut copy] {
+                dyn_.isa = isa;
+                for cols in [nu, nx + nu] {
+                    let nv = nx + nu;
+                    let mut h = vec![0.0; nv * nv];
+                    let mut w = vec![0.0; nx * nv];
+                    let mut hdd = vec![0.0; nv * nv];
+                    dyn_.add_quadratic_lower(p.as_slice(), &mut w, &mut hdd, &mut h, nv, cols);
+                    let want = ba.transpose() * &p * &ba;
+                    for j in 0..nv {
+                        for i in j..nv {
+                            let expect = if i < cols { want[(i, j)] } else { 0.0 };
+                            let got = if j < cols { h[j * nv + i] } else { 0.0 };
+                            assert!(
+                                (got - expect).abs() < 1e-12,
+                                "{isa:?} cols {cols} ({i},{j})"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
