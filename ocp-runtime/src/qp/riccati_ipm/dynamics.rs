@@ -13,8 +13,12 @@
 //!   register-blocked kernels of [`super::dense`] run.
 //!
 //! The backward Riccati product `[B A]' P [B A]` then costs `nx^2 nd + nx nd^2 / 2`
-//! multiply-adds instead of `nx^2 (nu + nx) + nx (nu + nx)^2 / 2`. Capacity is the dense
-//! size, allocated once.
+//! multiply-adds instead of `nx^2 (nu + nx) + nx (nu + nx)^2 / 2`. Within the dense
+//! columns, the rows that few of them fill (the `dt` and the ones of the integrator
+//! chains) lie outside a dense row band and enter `P [B A]_dense` as single axpys, so
+//! that its kernel's inner dimension is the band's height (23 of 37 rows on the tray).
+//! Unit columns that continue each other (consecutive columns and rows: an identity
+//! block) are scattered as slices. Capacity is the dense size, allocated once.
 
 // Index loops mirror the column classes.
 #![allow(clippy::needless_range_loop)]
@@ -22,6 +26,7 @@
 use nalgebra::DMatrix;
 
 use super::dense::{self, Isa};
+use super::kernels::axpy;
 
 /// How column `j` of `[B A]` is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,6 +63,17 @@ pub(crate) struct StageDynamics {
     unit_run_end: Vec<usize>,
     /// Per dense column `d`, the end of the run of consecutive dense column indices.
     dense_run_end: Vec<usize>,
+    /// The dense columns' row band `band.0..band.1`: the rows from the first to the last
+    /// that more than a quarter of the dense columns fill. `W = P M_dense` runs over the
+    /// band as a dense kernel and over the entries outside it (`outside`) as single
+    /// axpys: in the tray's QP the torque and position rows of the 21 dense columns hold
+    /// only the `dt` and the ones of the integrator chains (2 and 1 entries), the
+    /// velocity and Lambda rows 14 (band 14..37: the product's inner dimension 37 -> 23).
+    band: (usize, usize),
+    /// Entries of the dense columns outside the band: (row, dense column, value).
+    outside: Vec<(usize, usize, f64)>,
+    /// Scratch of the classification: non-zeros per row of the dense block.
+    row_nnz: Vec<usize>,
 }
 
 impl StageDynamics {
@@ -75,6 +91,37 @@ impl StageDynamics {
             unit_row: Vec::with_capacity(ncols),
             unit_run_end: Vec::with_capacity(ncols),
             dense_run_end: Vec::with_capacity(ncols),
+            band: (0, nrows),
+            outside: Vec::with_capacity(nrows * ncols),
+            row_nnz: vec![0; nrows],
+        }
+    }
+
+    /// The dense block's row band and the entries outside it (within capacity).
+    fn set_band(&mut self) {
+        let (n, nd) = (self.nrows, self.dense_idx.len());
+        self.row_nnz.fill(0);
+        for d in 0..nd {
+            for (c, &v) in self.row_nnz.iter_mut().zip(&self.dense[d * n..(d + 1) * n]) {
+                *c += usize::from(v != 0.0);
+            }
+        }
+        let full = |c: usize| 4 * c > nd;
+        let lo = self.row_nnz.iter().position(|&c| full(c));
+        let hi = self.row_nnz.iter().rposition(|&c| full(c));
+        self.band = match (lo, hi) {
+            (Some(lo), Some(hi)) => (lo, hi + 1),
+            _ => (0, 0),
+        };
+        self.outside.clear();
+        let (b0, b1) = self.band;
+        for d in 0..nd {
+            let col = &self.dense[d * n..(d + 1) * n];
+            for i in (0..b0).chain(b1..n) {
+                if col[i] != 0.0 {
+                    self.outside.push((i, d, col[i]));
+                }
+            }
         }
     }
 
@@ -147,6 +194,7 @@ impl StageDynamics {
             };
         }
         self.set_runs();
+        self.set_band();
     }
 
     /// Copies the classification and packed columns of `other`, a matrix of the same
@@ -166,6 +214,9 @@ impl StageDynamics {
         self.unit_run_end.extend_from_slice(&other.unit_run_end);
         self.dense_run_end.clear();
         self.dense_run_end.extend_from_slice(&other.dense_run_end);
+        self.band = other.band;
+        self.outside.clear();
+        self.outside.extend_from_slice(&other.outside);
         // Column by column and row by row: the used part only, in pieces short enough
         // for the vector copy (not the byte loop of a long `memcpy`).
         for (dst, src) in self.dense[..n * nd]
@@ -250,9 +301,31 @@ impl StageDynamics {
         let cols = cols.min(self.ncols);
         let nd = self.dense_idx.partition_point(|&j| j < cols);
         let nun = self.unit_idx.partition_point(|&j| j < cols);
-        // W = P M_dense.
-        dense::gemm(isa, false, n, nd, n, 1.0, p, n, &self.dense, n, false, w, n);
-        // Dense x dense: H[D1, D2] += M_D1' W_D2 (lower triangle, then scattered).
+        // W = P M_dense: the band's rows by the kernel, the entries outside it as axpys
+        // with the matching column of P (= its row, P being symmetric).
+        let (b0, b1) = self.band;
+        dense::gemm(
+            isa,
+            false,
+            n,
+            nd,
+            b1 - b0,
+            1.0,
+            &p[b0 * n..],
+            n,
+            &self.dense[b0..],
+            n,
+            false,
+            w,
+            n,
+        );
+        for &(r, d, v) in &self.outside {
+            if d < nd {
+                axpy(v, &p[r * n..(r + 1) * n], &mut w[d * n..(d + 1) * n]);
+            }
+        }
+        // Dense x dense: H[D1, D2] += M_D1' W_D2 (lower triangle, then scattered), over
+        // all rows (the entries outside the band as rows of W would be strided reads).
         let ldt = self.ncols;
         dense::gemm(
             isa,
@@ -459,6 +532,78 @@ mod tests {
                             assert!(
                                 (got - expect).abs() < 1e-12,
                                 "{isa:?} cols {cols} ({i},{j})"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// A tray-like dense block: torque-like rows with one `dt` entry per column, a dense
+    /// band of velocity-like rows, one dense column that lives mostly outside the band,
+    /// and a row inside the band that is empty: the band product plus the entries
+    /// outside it match the dense product, for both operand widths.
+    #[test]
+    fn band_and_outside_entries_match_dense() {
+        let (nx, nu) = (9, 3);
+        let mut seed = 21;
+        let mut b = DMatrix::zeros(nx, nu);
+        let mut a = DMatrix::zeros(nx, nx);
+        for j in 0..nu {
+            b[(j, j)] = 0.008; // a dt on its own row
+            for i in 4..nx {
+                b[(i, j)] = lcg(&mut seed); // the band
+            }
+        }
+        for j in 0..3 {
+            for i in 4..nx {
+                a[(i, j)] = lcg(&mut seed);
+            }
+        }
+        b[(6, 1)] = 0.0; // a hole in the band
+        for j in 0..nu {
+            b[(7, j)] = 0.0;
+        }
+        for j in 0..3 {
+            a[(7, j)] = 0.0; // row 7 empty in every dense column but the next
+        }
+        a[(3, 3)] = 0.5; // outside the band ...
+        a[(5, 3)] = -0.7; // ... and inside it
+        a[(8, 4)] = 1.0; // a unit column
+        let mut m = StageDynamics::new(nx, nx + nu);
+        m.fill_from(&b, &a);
+        assert_eq!(m.nd(), nu + 4);
+        assert_eq!(m.band, (4, nx));
+        // The 3 dt entries and the 0.5.
+        assert_eq!(m.outside.len(), 4);
+        let ba = DMatrix::from_fn(
+            nx,
+            nx + nu,
+            |i, j| if j < nu { b[(i, j)] } else { a[(i, j - nu)] },
+        );
+        let g = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
+        let p = &g * g.transpose();
+        let mut copy = StageDynamics::new(nx, nx + nu);
+        copy.copy_structure_from(&m);
+        assert_eq!(copy.band, m.band);
+        for isa in [Isa::BASE, dense::isa()] {
+            for dyn_ in [&mut m, &mut copy] {
+                dyn_.isa = isa;
+                for cols in [nu, nx + nu] {
+                    let nv = nx + nu;
+                    let mut h = vec![0.0; nv * nv];
+                    let mut w = vec![0.0; nx * nv];
+                    let mut hdd = vec![0.0; nv * nv];
+                    dyn_.add_quadratic_lower(p.as_slice(), &mut w, &mut hdd, &mut h, nv, cols);
+                    let want = ba.transpose() * &p * &ba;
+                    for j in 0..cols {
+                        for i in j..cols {
+                            let got = h[j * nv + i];
+                            assert!(
+                                (got - want[(i, j)]).abs() < 1e-12,
+                                "{isa:?} cols {cols} ({i},{j}): {got} vs {}",
+                                want[(i, j)]
                             );
                         }
                     }
