@@ -506,38 +506,7 @@ mod tests {
         let mut m = StageDynamics::new(nx, nx + nu);
         m.fill_from(&b, &a);
         assert_eq!(m.unit_run_end, vec![4, 4, 4, 4, 6, 6, 7]);
-        let ba = DMatrix::from_fn(
-            nx,
-            nx + nu,
-            |i, j| if j < nu { b[(i, j)] } else { a[(i, j - nu)] },
-        );
-        let g = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
-        let p = &g * g.transpose();
-        let mut copy = StageDynamics::new(nx, nx + nu);
-        copy.copy_structure_from(&m);
-        for isa in [Isa::BASE, dense::isa()] {
-            for dyn_ in [&mut m, &mut copy] {
-                dyn_.isa = isa;
-                for cols in [nu, nx + nu] {
-                    let nv = nx + nu;
-                    let mut h = vec![0.0; nv * nv];
-                    let mut w = vec![0.0; nx * nv];
-                    let mut hdd = vec![0.0; nv * nv];
-                    dyn_.add_quadratic_lower(p.as_slice(), &mut w, &mut hdd, &mut h, nv, cols);
-                    let want = ba.transpose() * &p * &ba;
-                    for j in 0..nv {
-                        for i in j..nv {
-                            let expect = if i < cols { want[(i, j)] } else { 0.0 };
-                            let got = if j < cols { h[j * nv + i] } else { 0.0 };
-                            assert!(
-                                (got - expect).abs() < 1e-12,
-                                "{isa:?} cols {cols} ({i},{j})"
-                            );
-                        }
-                    }
-                }
-            }
-        }
+        quadratic_matches_dense(&m, &b, &a, &mut seed);
     }
 
     /// A tray-like dense block: torque-like rows with one `dt` entry per column, a dense
@@ -577,26 +546,40 @@ mod tests {
         assert_eq!(m.band, (4, nx));
         // The 3 dt entries and the 0.5.
         assert_eq!(m.outside.len(), 4);
+        quadratic_matches_dense(&m, &b, &a, &mut seed);
+    }
+
+    /// `add_quadratic_lower` of `m` (classified from `[b a]`) and of a structure copied from
+    /// it, both kernel variants, the stage-0 width (B's columns) and the full one, against
+    /// the dense `[B A]' P [B A]` for a random SPD `P`.
+    fn quadratic_matches_dense(
+        m: &StageDynamics,
+        b: &DMatrix<f64>,
+        a: &DMatrix<f64>,
+        seed: &mut u64,
+    ) {
+        let (nx, nu) = (a.nrows(), b.ncols());
+        let nv = nx + nu;
         let ba = DMatrix::from_fn(
             nx,
-            nx + nu,
+            nv,
             |i, j| if j < nu { b[(i, j)] } else { a[(i, j - nu)] },
         );
-        let g = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut seed));
+        let g = DMatrix::from_fn(nx, nx, |_, _| lcg(seed));
         let p = &g * g.transpose();
-        let mut copy = StageDynamics::new(nx, nx + nu);
-        copy.copy_structure_from(&m);
-        assert_eq!(copy.band, m.band);
+        let want = ba.transpose() * &p * &ba;
+        let mut copy = StageDynamics::new(nx, nv);
+        copy.copy_structure_from(m);
+        assert_eq!((copy.band, &copy.outside), (m.band, &m.outside));
+        let mut fresh = m.clone();
         for isa in [Isa::BASE, dense::isa()] {
-            for dyn_ in [&mut m, &mut copy] {
+            for dyn_ in [&mut fresh, &mut copy] {
                 dyn_.isa = isa;
-                for cols in [nu, nx + nu] {
-                    let nv = nx + nu;
+                for cols in [nu, nv] {
                     let mut h = vec![0.0; nv * nv];
                     let mut w = vec![0.0; nx * nv];
                     let mut hdd = vec![0.0; nv * nv];
                     dyn_.add_quadratic_lower(p.as_slice(), &mut w, &mut hdd, &mut h, nv, cols);
-                    let want = ba.transpose() * &p * &ba;
                     for j in 0..cols {
                         for i in j..cols {
                             let got = h[j * nv + i];
