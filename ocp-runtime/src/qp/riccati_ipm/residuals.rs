@@ -71,8 +71,9 @@ fn add_constraint_gradient(nv: usize, dc: &[f64], lam_l: &[f64], lam_u: &[f64], 
     }
 }
 
-/// Stationarity `r_z` and dynamics `r_pi` of one stage (`next` its successor, `prev`'s
-/// costate for `k > 0`), into the stage's buffers; returns their infinity norms and the
+/// Stationarity `r_z` and dynamics `r_pi` of stage `k` of `n`, into the stage's buffers;
+/// `prev_pi` is the costate `pi_{k-1}` (none at `k = 0`), `next_v` the next stage's
+/// iterate and input count (none at `k = N`). Returns the two infinity norms and the
 /// largest `|pi_k|`.
 fn stage_stationarity_and_dynamics(
     st: &mut StageWs,
