@@ -61,7 +61,8 @@ pub(crate) struct StageDynamics {
     /// and rows both go up by one (an integrator chain's block of the identity): the
     /// products' scatters run over such runs as slices.
     unit_run_end: Vec<usize>,
-    /// Per dense column `d`, the end of the run of consecutive dense column indices.
+    /// Per dense column `d`, the end of the run of consecutive dense column indices (one
+    /// kernel call per run in the products, one slice per run in the scatters).
     dense_run_end: Vec<usize>,
     /// The dense columns' row band `band.0..band.1`: the rows from the first to the last
     /// that more than a quarter of the dense columns fill. `W = P M_dense` runs over the
@@ -248,10 +249,7 @@ impl StageDynamics {
         let mut d = d0;
         while d < nd {
             // Longest run of consecutive column indices: one gemv call over it.
-            let mut e = d + 1;
-            while e < nd && self.dense_idx[e] == self.dense_idx[e - 1] + 1 {
-                e += 1;
-            }
+            let e = self.dense_run_end[d];
             let j = self.dense_idx[d];
             dense::gemv_add(isa, n, e - d, &self.dense[d * n..], n, &x[j..], y);
             d = e;
@@ -268,10 +266,7 @@ impl StageDynamics {
         let nd = self.nd();
         let mut d = 0;
         while d < nd {
-            let mut e = d + 1;
-            while e < nd && self.dense_idx[e] == self.dense_idx[e - 1] + 1 {
-                e += 1;
-            }
+            let e = self.dense_run_end[d];
             // Rows d..e of the stored transpose times x: column-oriented (axpy) passes,
             // no horizontal sums.
             let j = self.dense_idx[d];
@@ -350,7 +345,7 @@ impl StageDynamics {
                 // Runs end at `nd` at the latest; `cols` may cut the last one short.
                 let e = self.dense_run_end[d1].min(nd);
                 let j = self.dense_idx[d1];
-                add_slice(&mut hc[j..j + e - d1], &hddc[d1..e]);
+                axpy(1.0, &hddc[d1..e], &mut hc[j..j + e - d1]);
                 d1 = e;
             }
         }
@@ -369,7 +364,7 @@ impl StageDynamics {
             while u < nun {
                 let e = self.unit_run_end[u].min(nun);
                 let (j, r) = (self.unit_idx[u], self.unit_row[u]);
-                add_slice(&mut hc[j..j + e - u], &wcol[r..r + e - u]);
+                axpy(1.0, &wcol[r..r + e - u], &mut hc[j..j + e - u]);
                 u = e;
             }
         }
@@ -382,18 +377,10 @@ impl StageDynamics {
             while u1 < nun {
                 let e = self.unit_run_end[u1].min(nun);
                 let (j1, r1) = (self.unit_idx[u1], self.unit_row[u1]);
-                add_slice(&mut hc[j1..j1 + e - u1], &pcol[r1..r1 + e - u1]);
+                axpy(1.0, &pcol[r1..r1 + e - u1], &mut hc[j1..j1 + e - u1]);
                 u1 = e;
             }
         }
-    }
-}
-
-/// `dst += src` over equal-length slices.
-#[inline]
-fn add_slice(dst: &mut [f64], src: &[f64]) {
-    for (d, &x) in dst.iter_mut().zip(src) {
-        *d += x;
     }
 }
 
