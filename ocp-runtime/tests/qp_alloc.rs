@@ -1,4 +1,4 @@
-//! The Riccati interior-point solver allocates nothing per solve: a counting global
+//! The Riccati interior-point and the dual active-set solvers allocate nothing per solve: a counting global
 //! allocator (thread-local counter, so the multi-threaded test harness does not
 //! interfere) sees zero allocations over many cold and warm solves of the tray QP and of
 //! a random QP with general and soft constraints, including an infeasible and a NaN one.
@@ -8,7 +8,9 @@ mod qp_common;
 mod tray;
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
-use ocp_runtime::qp::{IpmSettings, QpSolution, QpSolver, QpStatus, RiccatiIpm};
+use ocp_runtime::qp::{
+    DasSettings, DualActiveSet, IpmSettings, QpSolution, QpSolver, QpStatus, RiccatiIpm,
+};
 use qp_common::{random_qp, Kind, Shape};
 
 #[global_allocator]
@@ -67,6 +69,63 @@ fn riccati_solves_allocate_nothing() {
     statuses[2] = ipm.solve(&rq, &mut sol, true).status;
     rq.x0[1] = 0.0;
     statuses[3] = ipm.solve(&rq, &mut sol, true).status;
+    assert_eq!(allocations() - before, 0, "random-QP solves allocated");
+    assert_eq!(
+        statuses,
+        [
+            QpStatus::Solved,
+            QpStatus::PrimalInfeasible,
+            QpStatus::NanInData,
+            QpStatus::Solved
+        ]
+    );
+}
+
+#[test]
+fn dual_active_set_solves_allocate_nothing() {
+    let t = tray::load("qp_tray_A.json");
+    let mut qp = t.qp.clone();
+    let mut das = DualActiveSet::new(&qp.dims, DasSettings::default()).unwrap();
+    let mut sol = QpSolution::new(&qp.dims);
+    let before = allocations();
+    let mut solved = 0;
+    for (i, x0) in t.x0seq.iter().take(50).enumerate() {
+        qp.x0.copy_from(x0);
+        solved += usize::from(das.solve(&qp, &mut sol, i % 5 != 0).status == QpStatus::Solved);
+    }
+    assert_eq!(allocations() - before, 0, "tray solves allocated");
+    assert_eq!(solved, 50);
+
+    let sh = Shape {
+        n: 6,
+        nx: 5,
+        nu: 3,
+        ng: 2,
+        soft: true,
+        kind: Kind::Regular,
+        seed: 11,
+    };
+    let (mut rq, _) = random_qp(&sh);
+    let mut das = DualActiveSet::new(&rq.dims, DasSettings::default()).unwrap();
+    let mut sol = QpSolution::new(&rq.dims);
+    let (infeasible, _) = random_qp(&Shape {
+        kind: Kind::Infeasible,
+        soft: false,
+        ..sh
+    });
+    let mut das_inf = DualActiveSet::new(&infeasible.dims, DasSettings::default()).unwrap();
+    let mut sol_inf = QpSolution::new(&infeasible.dims);
+    let before = allocations();
+    let mut statuses = [QpStatus::Solved; 4];
+    for i in 0..20 {
+        rq.x0[0] = 0.1 * i as f64;
+        statuses[0] = das.solve(&rq, &mut sol, i > 0).status;
+    }
+    statuses[1] = das_inf.solve(&infeasible, &mut sol_inf, false).status;
+    rq.x0[1] = f64::NAN;
+    statuses[2] = das.solve(&rq, &mut sol, true).status;
+    rq.x0[1] = 0.0;
+    statuses[3] = das.solve(&rq, &mut sol, true).status;
     assert_eq!(allocations() - before, 0, "random-QP solves allocated");
     assert_eq!(
         statuses,

@@ -7,7 +7,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm};
+use ocp_runtime::qp::{
+    ClarabelQp, ClarabelSettings, DasSettings, DualActiveSet, QpSolver, RiccatiIpm,
+};
 
 use tray_transport::controller::{
     ContactRates, ControllerSettings, Formulation, ParameterMode, TraySystem,
@@ -53,7 +55,11 @@ enum FormulationArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 enum Backend {
+    /// The structured Riccati interior-point solver.
     Riccati,
+    /// The dual active-set solver on the condensed QP, warm-started by working set.
+    DualActiveSet,
+    /// Clarabel on the sparse QP (reference).
     Clarabel,
 }
 
@@ -256,6 +262,15 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             &sim,
             progress,
             |qp| RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings()),
+        )?,
+        Backend::DualActiveSet => run_with(
+            &system,
+            &trajectory,
+            &q0,
+            &controller,
+            &sim,
+            progress,
+            |qp| DualActiveSet::new(&qp.dims, DasSettings::default()),
         )?,
         Backend::Clarabel => run_with(
             &system,

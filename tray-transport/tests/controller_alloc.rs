@@ -1,9 +1,10 @@
 //! The MPC step allocates nothing: 200 consecutive `TrayMpc::step` calls (parameters of
-//! (2)/(8), references, SQP-RTI with the Riccati IPM) along the rectangle, held and
-//! stage-varying parameters, paper and reduced formulation, counted by a global allocator with a thread-local counter.
+//! (2)/(8), references, SQP-RTI with the Riccati IPM or the dual active-set solver) along
+//! the rectangle, held and stage-varying parameters, paper and reduced formulation,
+//! counted by a global allocator with a thread-local counter.
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
-use ocp_runtime::qp::RiccatiIpm;
+use ocp_runtime::qp::{DasSettings, DualActiveSet, QpSolver, RiccatiIpm};
 use tray_transport::controller::{
     ControllerSettings, Formulation, ParameterBuilder, ParameterMode, StateReference, TrayMpc,
     TraySystem,
@@ -16,6 +17,19 @@ use tray_transport::sim::{desired_trajectory, TrajectoryKind};
 static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation) {
+    steps_allocate_nothing_with(mode, formulation, |qp| {
+        RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
+    });
+    steps_allocate_nothing_with(mode, formulation, |qp| {
+        DualActiveSet::new(&qp.dims, DasSettings::default())
+    });
+}
+
+fn steps_allocate_nothing_with<QS: QpSolver, E: std::fmt::Display>(
+    mode: ParameterMode,
+    formulation: Formulation,
+    make_qp: impl FnOnce(&ocp_runtime::qp::OcpQp) -> Result<QS, E>,
+) {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
     let q0 = level_start_configuration(&system).unwrap();
     let mut ws = system.workspace();
@@ -30,10 +44,7 @@ fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation) {
         joint_reference(&system, &traj, &q0, settings.dt, 20, &IkSettings::default()).unwrap();
     let params = ParameterBuilder::new(&system, &settings).unwrap();
     let reference = StateReference::new(&system, &joints, &params).unwrap();
-    let mut mpc = TrayMpc::new(system, params, reference.clone(), settings, |qp| {
-        RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
-    })
-    .unwrap();
+    let mut mpc = TrayMpc::new(system, params, reference.clone(), settings, make_qp).unwrap();
     mpc.initialize(reference.at(0), 0).unwrap();
     // Warm-up step outside the count (nothing is expected to be lazy, but be fair).
     mpc.step(0, reference.at(0)).unwrap();

@@ -23,6 +23,10 @@
 //! - [`RiccatiIpm`] ([`riccati_ipm`]): the structured primal-dual interior-point solver,
 //!   Mehrotra predictor-corrector with the Newton systems solved by a backward Riccati
 //!   recursion (HPIPM's approach); allocation-free after construction; warm starts.
+//! - [`DualActiveSet`] ([`dual_active_set`]): a dual active-set method (DAQP's scheme) on
+//!   the fully condensed QP, soft rows handled in the dual, warm-started from the previous
+//!   working set; allocation-free after construction. Few working-set changes per solve
+//!   along an MPC trajectory, where the interior point needs 10 or more iterations.
 //! - [`ClarabelQp`] ([`clarabel`]): the same QP as one sparse conic problem for Clarabel,
 //!   set up once and updated in place; the reference and a fallback.
 //!
@@ -30,11 +34,13 @@
 
 pub mod clarabel;
 mod data;
+pub mod dual_active_set;
 pub mod residuals;
 pub mod riccati_ipm;
 
 pub use clarabel::{ClarabelQp, ClarabelSettings};
 pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus};
+pub use dual_active_set::{DasError, DasSettings, DualActiveSet};
 pub use residuals::{data_is_usable, kkt_residuals, KktResiduals};
 pub use riccati_ipm::{IpmError, IpmSettings, RiccatiIpm};
 

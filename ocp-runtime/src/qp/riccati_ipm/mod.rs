@@ -40,10 +40,10 @@
 //! tighter than ~1e-8) on such problems; the defaults (1e-6) are fine up to `z = 1e5`.
 
 mod active_set;
-mod dense;
+pub(crate) mod dense;
 mod dynamics;
 mod ipm;
-mod kernels;
+pub(crate) mod kernels;
 mod refinement;
 mod residuals;
 mod riccati;

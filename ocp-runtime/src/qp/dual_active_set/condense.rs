@@ -1,0 +1,469 @@
+//! Full condensing: the stage-wise QP as a dense QP in the stacked inputs.
+//!
+//! With `u = (u_0, ..., u_{N-1})` (`n = N nu` entries) the states are affine in `u`:
+//! `x_k = G_k u + xbar_k`, where `xbar` is the free response (`xbar_0 = x0`,
+//! `xbar_{k+1} = A_k xbar_k + b_k`) and `G_k` (nx x k nu, the columns of inputs after
+//! `k - 1` are zero and not stored) follows `G_{k+1} = [A_k G_k  B_k]`. Then
+//!
+//! ```text
+//! H = sum_{k<N} E_k' R_k E_k + (E_k' S_k G_k + G_k' S_k' E_k) + sum_{k>=1} G_k' Q_k G_k
+//! f = sum_{k<N} E_k' (r_k + S_k xbar_k) + sum_{k>=1} G_k' (Q_k xbar_k + q_k)
+//! ```
+//!
+//! (`E_k` picks `u_k`), and every constraint row is `a' u + c` with `a` a row of `G_k`
+//! (state bounds), a unit vector (input bounds) or `C_k G_k + D_k E_k` (general rows).
+//! The dense products run on the register-blocked kernels of the Riccati solver; nothing
+//! allocates after construction. Cost: `O(N^2 nx^2 nu + N^3 nx nu^2)`, about 1.2 M
+//! multiply-adds for the tray's 37 states, 7 inputs and N = 10.
+
+// Index loops mirror the stage/row notation.
+#![allow(clippy::needless_range_loop)]
+
+use super::super::riccati_ipm::dense::{self, Isa};
+use super::super::riccati_ipm::kernels::{axpy, cholesky_lower};
+use super::super::{OcpQp, QpDims};
+
+/// The condensed Hessian, gradient and sensitivities of one QP.
+#[derive(Debug, Clone)]
+pub(crate) struct Condensed {
+    pub(crate) isa: Isa,
+    /// Horizon, state and input sizes, `n = N nu`.
+    pub(crate) horizon: usize,
+    pub(crate) nx: usize,
+    pub(crate) nu: usize,
+    pub(crate) n: usize,
+    /// `G_k` for k = 0..=N (nx x k nu, column-major, leading dimension nx) at `g_off[k]`.
+    g: Vec<f64>,
+    g_off: Vec<usize>,
+    /// `G_k'` (k nu x nx, leading dimension `n`), scratch of the Hessian products.
+    gt: Vec<f64>,
+    /// `Q_k G_k` / `G_k' Q_k` (k nu x nx, leading dimension `n`) and `S_k G_k`, scratch.
+    qg: Vec<f64>,
+    /// Non-zeros of `Q_k` by column: `(row, value)` from `qnz_start[j]`, scratch.
+    qnz: Vec<(usize, f64)>,
+    qnz_start: Vec<usize>,
+    /// Columns of `A_k`: dense ones packed (nx x nd), unit ones as (column, row), and the
+    /// matching rows of `G_k` gathered (nd x k nu), scratch.
+    a_dense: Vec<f64>,
+    a_dense_idx: Vec<usize>,
+    a_unit: Vec<(usize, usize)>,
+    g_rows: Vec<f64>,
+    /// Free response `xbar_k`, k = 0..=N (nx each).
+    pub(crate) xbar: Vec<f64>,
+    /// `H` (n x n, column-major), full.
+    pub(crate) h: Vec<f64>,
+    /// Its Cholesky factor `L` (lower triangle, `H = L L'`).
+    pub(crate) l: Vec<f64>,
+    /// `f` (n).
+    pub(crate) f: Vec<f64>,
+}
+
+impl Condensed {
+    pub(crate) fn new(dims: &QpDims) -> Self {
+        let (nn, nx, nu) = (dims.n, dims.nx, dims.nu);
+        let n = nn * nu;
+        let mut g_off = Vec::with_capacity(nn + 2);
+        let mut off = 0;
+        for k in 0..=nn {
+            g_off.push(off);
+            off += nx * k * nu;
+        }
+        g_off.push(off);
+        Self {
+            isa: dense::isa(),
+            horizon: nn,
+            nx,
+            nu,
+            n,
+            g: vec![0.0; off],
+            g_off,
+            gt: vec![0.0; n * nx],
+            qg: vec![0.0; nx.max(nu) * n],
+            qnz: Vec::with_capacity(nx * nx),
+            qnz_start: Vec::with_capacity(nx + 1),
+            a_dense: vec![0.0; nx * nx],
+            a_dense_idx: Vec::with_capacity(nx),
+            a_unit: Vec::with_capacity(nx),
+            g_rows: vec![0.0; nx * n],
+            xbar: vec![0.0; (nn + 1) * nx],
+            h: vec![0.0; n * n],
+            l: vec![0.0; n * n],
+            f: vec![0.0; n],
+        }
+    }
+
+    /// `G_k` (nx x k nu, leading dimension nx).
+    pub(crate) fn g_block(&self, k: usize) -> &[f64] {
+        &self.g[self.g_off[k]..self.g_off[k + 1]]
+    }
+
+    /// Builds `G`, `xbar`, `H` and `f` from `qp`.
+    pub(crate) fn build(&mut self, qp: &OcpQp) {
+        let (nn, nx, nu, n) = (self.horizon, self.nx, self.nu, self.n);
+        let isa = self.isa;
+        // Sensitivities and free response.
+        self.xbar[..nx].copy_from_slice(qp.x0.as_slice());
+        for k in 0..nn {
+            let (a, b) = (qp.a[k].as_slice(), qp.b[k].as_slice());
+            let kc = k * nu;
+            self.classify_a(a);
+            let nd = self.a_dense_idx.len();
+            let (head, tail) = self.g.split_at_mut(self.g_off[k + 1]);
+            let gk = &head[self.g_off[k]..];
+            let gk1 = &mut tail[..nx * (k + 1) * nu];
+            // G_{k+1}[:, ..kc] = A_dense G_k[dense rows, :] + the unit columns' rows.
+            for c in 0..kc {
+                for (d, &j) in self.a_dense_idx.iter().enumerate() {
+                    self.g_rows[c * nd + d] = gk[c * nx + j];
+                }
+            }
+            if nd > 0 {
+                dense::gemm(
+                    isa,
+                    false,
+                    nx,
+                    kc,
+                    nd,
+                    1.0,
+                    &self.a_dense,
+                    nx,
+                    &self.g_rows,
+                    nd,
+                    false,
+                    gk1,
+                    nx,
+                );
+            } else {
+                gk1[..nx * kc].fill(0.0);
+            }
+            for &(j, r) in &self.a_unit {
+                for c in 0..kc {
+                    gk1[c * nx + r] += gk[c * nx + j];
+                }
+            }
+            gk1[nx * kc..].copy_from_slice(b);
+            let (xk, xk1) = self.xbar.split_at_mut((k + 1) * nx);
+            let xk = &xk[k * nx..];
+            let xk1 = &mut xk1[..nx];
+            xk1.copy_from_slice(qp.b_offset[k].as_slice());
+            dense::gemv_add(isa, nx, nx, a, nx, xk, xk1);
+        }
+        // Input Hessians and the gradient's input terms.
+        self.h.fill(0.0);
+        self.f.fill(0.0);
+        for k in 0..nn {
+            let o = k * nu;
+            let r = qp.r_hess[k].as_slice();
+            for j in 0..nu {
+                for i in 0..nu {
+                    self.h[(o + j) * n + o + i] += r[j * nu + i];
+                }
+            }
+            // f_k += r_k + S_k xbar_k.
+            let fk = &mut self.f[o..o + nu];
+            for i in 0..nu {
+                fk[i] += qp.r_grad[k][i];
+            }
+            dense::gemv_add(
+                isa,
+                nu,
+                nx,
+                qp.s_cross[k].as_slice(),
+                nu,
+                &self.xbar[k * nx..(k + 1) * nx],
+                fk,
+            );
+            // Cross terms E_k' S_k G_k (rows o.., columns 0..k nu) and their transpose.
+            if k > 0 && qp.s_cross[k].iter().any(|&v| v != 0.0) {
+                let kc = k * nu;
+                let s = qp.s_cross[k].as_slice();
+                // S_k G_k (nu x kc) into qg, then scattered both ways.
+                dense::gemm(
+                    isa,
+                    false,
+                    nu,
+                    kc,
+                    nx,
+                    1.0,
+                    s,
+                    nu,
+                    &self.g[self.g_off[k]..self.g_off[k + 1]],
+                    nx,
+                    false,
+                    &mut self.qg,
+                    nu,
+                );
+                for c in 0..kc {
+                    for i in 0..nu {
+                        let v = self.qg[c * nu + i];
+                        self.h[c * n + o + i] += v;
+                        self.h[(o + i) * n + c] += v;
+                    }
+                }
+            }
+        }
+        // State terms: H += G_k' Q_k G_k (lower triangle), f += G_k' (Q_k xbar_k + q_k),
+        // with T = G_k' Q_k formed from the non-zeros of Q_k (diagonal plus small blocks
+        // in least-squares tracking costs).
+        for k in 1..=nn {
+            let kc = k * nu;
+            let q = qp.q_hess[k].as_slice();
+            self.qnz.clear();
+            self.qnz_start.clear();
+            for j in 0..nx {
+                self.qnz_start.push(self.qnz.len());
+                for i in 0..nx {
+                    let v = q[j * nx + i];
+                    if v != 0.0 {
+                        self.qnz.push((i, v));
+                    }
+                }
+            }
+            self.qnz_start.push(self.qnz.len());
+            let gk = &self.g[self.g_off[k]..self.g_off[k + 1]];
+            for i in 0..nx {
+                for c in 0..kc {
+                    self.gt[i * n + c] = gk[c * nx + i];
+                }
+            }
+            if 4 * self.qnz.len() > nx * nx {
+                dense::gemm(
+                    isa,
+                    false,
+                    kc,
+                    nx,
+                    nx,
+                    1.0,
+                    &self.gt,
+                    n,
+                    q,
+                    nx,
+                    false,
+                    &mut self.qg,
+                    n,
+                );
+            } else {
+                for j in 0..nx {
+                    let t = &mut self.qg[j * n..j * n + kc];
+                    t.fill(0.0);
+                    for &(i, v) in &self.qnz[self.qnz_start[j]..self.qnz_start[j + 1]] {
+                        axpy(v, &self.gt[i * n..i * n + kc], t);
+                    }
+                }
+            }
+            dense::gemm(
+                isa,
+                true,
+                kc,
+                kc,
+                nx,
+                1.0,
+                &self.qg,
+                n,
+                gk,
+                nx,
+                true,
+                &mut self.h,
+                n,
+            );
+            let xk = &self.xbar[k * nx..(k + 1) * nx];
+            dense::gemv_add(isa, kc, nx, &self.qg, n, xk, &mut self.f[..kc]);
+            dense::gemv_add(
+                isa,
+                kc,
+                nx,
+                &self.gt,
+                n,
+                qp.q_grad[k].as_slice(),
+                &mut self.f[..kc],
+            );
+        }
+        // The state terms filled the lower triangle only (the input and cross terms both):
+        // mirror it.
+        for j in 0..n {
+            for i in j + 1..n {
+                self.h[i * n + j] = self.h[j * n + i];
+            }
+        }
+    }
+
+    /// Splits the columns of `a` (nx x nx) into zero, unit (`e_r`) and dense ones.
+    fn classify_a(&mut self, a: &[f64]) {
+        let nx = self.nx;
+        self.a_dense_idx.clear();
+        self.a_unit.clear();
+        for j in 0..nx {
+            let col = &a[j * nx..(j + 1) * nx];
+            let nnz = col.iter().filter(|&&v| v != 0.0).count();
+            if nnz == 0 {
+                continue;
+            }
+            if nnz == 1 {
+                let r = col.iter().position(|&v| v != 0.0).unwrap_or(0);
+                if col[r] == 1.0 {
+                    self.a_unit.push((j, r));
+                    continue;
+                }
+            }
+            let d = self.a_dense_idx.len();
+            self.a_dense[d * nx..(d + 1) * nx].copy_from_slice(col);
+            self.a_dense_idx.push(j);
+        }
+    }
+
+    /// Cholesky factor of `H` into `l`; fails with the column whose pivot is not positive.
+    pub(crate) fn factor(&mut self, pivot_tol: f64) -> Result<(), usize> {
+        self.l.copy_from_slice(&self.h);
+        cholesky_lower(&mut self.l, self.n, self.n, pivot_tol)
+    }
+
+    /// Row `i` (HPIPM numbering) of stage `k` as `a' u + c`: writes `a` (n entries) and
+    /// returns `c`. `k = 0` state rows are not rows of the dense QP (x0 is fixed).
+    pub(crate) fn row(&self, qp: &OcpQp, k: usize, i: usize, a: &mut [f64]) -> f64 {
+        let (nx, nu, n) = (self.nx, self.nu, self.n);
+        let nuk = qp.dims.nu_at(k);
+        a[..n].fill(0.0);
+        let xk = &self.xbar[k * nx..(k + 1) * nx];
+        let gk = self.g_block(k);
+        let kc = k * nu;
+        if i < nuk {
+            a[k * nu + i] = 1.0;
+            0.0
+        } else if i < nuk + nx {
+            let r = i - nuk;
+            for c in 0..kc {
+                a[c] = gk[c * nx + r];
+            }
+            xk[r]
+        } else {
+            let r = i - nuk - nx;
+            let cm = &qp.c[k];
+            let mut c0 = 0.0;
+            for j in 0..nx {
+                let v = cm[(r, j)];
+                if v != 0.0 {
+                    c0 += v * xk[j];
+                    for c in 0..kc {
+                        a[c] += v * gk[c * nx + j];
+                    }
+                }
+            }
+            for j in 0..nuk {
+                a[k * nu + j] += qp.d[k][(r, j)];
+            }
+            c0
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    fn lcg(s: &mut u64) -> f64 {
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// The condensed objective and rows equal the stage-wise ones at random inputs.
+    #[test]
+    fn condensed_objective_and_rows_match_the_stagewise_ones() {
+        let (nn, nx, nu, ng) = (4, 5, 2, 2);
+        let mut dims = QpDims::new(nn, nx, nu);
+        dims.ng = vec![ng; nn + 1];
+        let mut qp = OcpQp::new(dims).unwrap();
+        let mut s = 3u64;
+        for k in 0..=nn {
+            let m = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut s));
+            qp.q_hess[k] = &m * m.transpose();
+            qp.q_grad[k] = DVector::from_fn(nx, |_, _| lcg(&mut s));
+            qp.c[k] = DMatrix::from_fn(ng, nx, |_, _| lcg(&mut s));
+            if k < nn {
+                qp.d[k] = DMatrix::from_fn(ng, nu, |_, _| lcg(&mut s));
+                qp.a[k] = DMatrix::from_fn(nx, nx, |_, _| lcg(&mut s));
+                // Integrator-chain columns (unit, off the diagonal too) and a zero one:
+                // the structured product G_{k+1} = A_k G_k special-cases them.
+                for (j, r) in [(0, 0), (2, 3)] {
+                    qp.a[k].column_mut(j).fill(0.0);
+                    qp.a[k][(r, j)] = 1.0;
+                }
+                qp.a[k].column_mut(4).fill(0.0);
+                qp.b[k] = DMatrix::from_fn(nx, nu, |_, _| lcg(&mut s));
+                qp.b_offset[k] = DVector::from_fn(nx, |_, _| lcg(&mut s));
+                let m = DMatrix::from_fn(nu, nu, |_, _| lcg(&mut s));
+                qp.r_hess[k] = &m * m.transpose() + DMatrix::identity(nu, nu);
+                qp.s_cross[k] = DMatrix::from_fn(nu, nx, |_, _| 0.1 * lcg(&mut s));
+                qp.r_grad[k] = DVector::from_fn(nu, |_, _| lcg(&mut s));
+            }
+        }
+        qp.x0 = DVector::from_fn(nx, |_, _| lcg(&mut s));
+        let mut c = Condensed::new(&qp.dims);
+        c.build(&qp);
+        let n = nn * nu;
+        let h = DMatrix::from_column_slice(n, n, &c.h);
+        let f = DVector::from_column_slice(&c.f);
+        let obj0 = {
+            let mut sol = crate::qp::QpSolution::new(&qp.dims);
+            let u = DVector::zeros(n);
+            simulate(&qp, &u, &mut sol);
+            qp.objective(&sol)
+        };
+        let mut a = vec![0.0; n];
+        for _ in 0..3 {
+            let u = DVector::from_fn(n, |_, _| lcg(&mut s));
+            let mut sol = crate::qp::QpSolution::new(&qp.dims);
+            simulate(&qp, &u, &mut sol);
+            let want = qp.objective(&sol) - obj0;
+            let got = 0.5 * u.dot(&(&h * &u)) + f.dot(&u);
+            assert!(
+                (got - want).abs() < 1e-10 * (1.0 + want.abs()),
+                "{got} vs {want}"
+            );
+            for k in 0..=nn {
+                let first = if k == 0 { nu } else { 0 };
+                for i in 0..qp.dims.rows_at(k) {
+                    if k == 0 && (nu..nu + nx).contains(&i) {
+                        continue;
+                    }
+                    let _ = first;
+                    let c0 = c.row(&qp, k, i, &mut a);
+                    let got = a.iter().zip(u.iter()).map(|(x, y)| x * y).sum::<f64>() + c0;
+                    let want = row_value(&qp, &sol, k, i);
+                    assert!(
+                        (got - want).abs() < 1e-10 * (1.0 + want.abs()),
+                        "row ({k},{i})"
+                    );
+                }
+            }
+        }
+    }
+
+    fn simulate(qp: &OcpQp, u: &DVector<f64>, sol: &mut crate::qp::QpSolution) {
+        let nu = qp.dims.nu;
+        sol.x[0] = qp.x0.clone();
+        for k in 0..qp.dims.n {
+            sol.u[k] = u.rows(k * nu, nu).into_owned();
+            sol.x[k + 1] = &qp.a[k] * &sol.x[k] + &qp.b[k] * &sol.u[k] + &qp.b_offset[k];
+        }
+    }
+
+    fn row_value(qp: &OcpQp, sol: &crate::qp::QpSolution, k: usize, i: usize) -> f64 {
+        let (nx, nu) = (qp.dims.nx, qp.dims.nu_at(k));
+        if i < nu {
+            sol.u[k][i]
+        } else if i < nu + nx {
+            sol.x[k][i - nu]
+        } else {
+            let r = i - nu - nx;
+            (qp.c[k].row(r) * &sol.x[k])[0]
+                + if nu > 0 {
+                    (qp.d[k].row(r) * &sol.u[k])[0]
+                } else {
+                    0.0
+                }
+        }
+    }
+}
