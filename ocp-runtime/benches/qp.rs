@@ -24,8 +24,8 @@ use std::time::Instant;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DMatrix, DVector};
 use ocp_runtime::qp::{
-    ClarabelQp, ClarabelSettings, IpmSettings, OcpQp, QpDims, QpSolution, QpSolver, QpStatus,
-    RiccatiIpm,
+    ClarabelQp, ClarabelSettings, DasSettings, DualActiveSet, IpmSettings, OcpQp, QpDims,
+    QpSolution, QpSolver, QpStatus, RiccatiIpm,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -156,6 +156,17 @@ fn accuracy(name: &str, t: &tray::TrayQp) {
         dev7 < 1e-6,
         "{name}: riccati at complementarity 5e-8 does not match HPIPM"
     );
+    let mut das = DualActiveSet::new(dims, DasSettings::default()).expect("valid dims");
+    let id = das.solve(&t.qp, &mut sol, false);
+    let dev_das = tray::deviation_from_hpipm(t, &sol);
+    println!(
+        "{name}: dual active set {:?} in {} working-set changes, deviation from HPIPM {dev_das:.2e}",
+        id.status, id.iterations
+    );
+    assert!(
+        dev_das < 1e-6,
+        "{name}: the dual active-set solver does not match HPIPM"
+    );
     let mut cl = ClarabelQp::new(dims, ClarabelSettings::default()).expect("valid dims");
     let ic = cl.solve(&t.qp, &mut sol, false);
     let dev = tray::deviation_from_hpipm(t, &sol);
@@ -250,6 +261,17 @@ fn benches(c: &mut Criterion) {
             "",
             ipm_as.active_set_solves(),
             ipm_as.active_set_fallbacks()
+        );
+        let mut das = DualActiveSet::new(&dims, DasSettings::default()).expect("valid dims");
+        report(
+            &format!("{name} dual active set warm"),
+            sequence_stats(&mut das, &t, true, PASSES),
+            t.x0seq.len(),
+        );
+        report(
+            &format!("{name} dual active set cold"),
+            sequence_stats(&mut das, &t, false, PASSES),
+            t.x0seq.len(),
         );
         report(
             &format!("{name} clarabel (no warm start)"),

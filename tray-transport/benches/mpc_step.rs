@@ -12,7 +12,8 @@
 //! of each; and the scaling table: the full step (prepare + feedback) over the rectangle for
 //! N = 5, 10, 20, 40 in both formulations (median, p99, QP iterations), printed at the end,
 //! followed by the README's comparison table: the full step at N = 10 with the Riccati IPM
-//! (both formulations) and with the Clarabel backend, measured in the same run.
+//! and the dual active-set solver (both formulations) and with the Clarabel backend,
+//! measured in the same run.
 //!
 //! `cargo bench -p tray-transport --bench mpc_step`
 
@@ -20,7 +21,9 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, OcpQp, QpSolver, RiccatiIpm};
+use ocp_runtime::qp::{
+    ClarabelQp, ClarabelSettings, DasSettings, DualActiveSet, OcpQp, QpSolver, RiccatiIpm,
+};
 use tray_transport::controller::{
     ControllerSettings, Formulation, JointVector, ParameterBuilder, ParameterMode, StateReference,
     TrayMpc, TraySystem,
@@ -181,6 +184,15 @@ fn comparison_table(fx: &Fixture) {
         let mut mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, 10);
         let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
         println!("| Riccati IPM | {formulation:?} | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |");
+    }
+    for formulation in [Formulation::Paper, Formulation::Reduced] {
+        let mut mpc = fx.mpc_with(formulation, ParameterMode::HeldOverHorizon, 10, |qp| {
+            DualActiveSet::new(&qp.dims, DasSettings::default())
+        });
+        let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
+        println!(
+            "| dual active set (condensed) | {formulation:?} | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |"
+        );
     }
     let mut mpc = fx.mpc_with(
         Formulation::Paper,

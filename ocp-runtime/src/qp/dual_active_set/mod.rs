@@ -1,11 +1,11 @@
 //! A dual active-set QP solver on the fully condensed problem (in the spirit of DAQP and
 //! of Goldfarb and Idnani's method), warm-started from the previous working set.
 //!
-//! The states are eliminated ([`condense`]): `min 1/2 u' H u + f' u` over the stacked
+//! The states are eliminated (`condense.rs`): `min 1/2 u' H u + f' u` over the stacked
 //! inputs, every bound and general row `lb <= a' u + c <= ub`. With `H = L L'` and the
 //! scaled rows `mt = sigma L^{-1} a` (`sigma` the held side), the dual of the working set
 //! `W` is the small positive definite system `(M_WW + Delta) lambda = rhs`, `M = mt' mt`,
-//! factored as `L D L'` and updated as rows enter and leave ([`working_set`]). The method
+//! factored as `L D L'` and updated as rows enter and leave (`working_set.rs`). The method
 //! is a primal active-set method on the dual, as DAQP's:
 //!
 //! 1. solve the working set's dual system for `lambda*`;
