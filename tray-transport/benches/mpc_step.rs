@@ -284,22 +284,38 @@ fn breakdown(fx: &Fixture, formulation: Formulation) {
 /// and both formulations (held parameters).
 fn scaling_table(fx: &Fixture) {
     println!(
-        "\ntray MPC step (prepare + feedback, Riccati IPM) over the {} steps of the rectangle reference:",
+        "\ntray MPC step (prepare + feedback) over the {} steps of the rectangle reference:",
         fx.steps()
     );
-    println!("| formulation | states | N | median [us] | p99 [us] | QP iterations mean / max |");
-    println!("|---|---|---|---|---|---|");
+    println!(
+        "| QP solver | formulation | states | N | median [us] | p99 [us] | QP iterations mean / max |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    fn row<QS: QpSolver>(
+        fx: &Fixture,
+        mut mpc: TrayMpc<QS>,
+        solver: &str,
+        formulation: Formulation,
+        nx: usize,
+        n: usize,
+    ) {
+        let rows = sweep(fx, &mut mpc);
+        let mut t: Vec<f64> = rows.iter().map(|r| r[1] * 1e6).collect();
+        let (med, p99) = median_p99(&mut t);
+        let it_mean = rows.iter().map(|r| r[4]).sum::<f64>() / rows.len() as f64;
+        let it_max = rows.iter().map(|r| r[4]).fold(0.0, f64::max);
+        println!(
+            "| {solver} | {formulation:?} | {nx} | {n} | {med:.0} | {p99:.0} | {it_mean:.1} / {it_max:.0} |"
+        );
+    }
     for n in HORIZONS {
         for (formulation, nx) in [(Formulation::Paper, 37), (Formulation::Reduced, 21)] {
-            let mut mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, n);
-            let rows = sweep(fx, &mut mpc);
-            let mut t: Vec<f64> = rows.iter().map(|r| r[1] * 1e6).collect();
-            let (med, p99) = median_p99(&mut t);
-            let it_mean = rows.iter().map(|r| r[4]).sum::<f64>() / rows.len() as f64;
-            let it_max = rows.iter().map(|r| r[4]).fold(0.0, f64::max);
-            println!(
-                "| {formulation:?} | {nx} | {n} | {med:.0} | {p99:.0} | {it_mean:.1} / {it_max:.0} |"
-            );
+            let mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, n);
+            row(fx, mpc, "Riccati IPM", formulation, nx, n);
+            let mpc = fx.mpc_with(formulation, ParameterMode::HeldOverHorizon, n, |qp| {
+                DualActiveSet::new(&qp.dims, DasSettings::default())
+            });
+            row(fx, mpc, "dual active set", formulation, nx, n);
         }
     }
 }

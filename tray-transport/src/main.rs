@@ -81,7 +81,7 @@ struct SimulateArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// QP backend of the SQP-RTI.
-    #[arg(long, value_enum, default_value = "riccati")]
+    #[arg(long, value_enum, default_value = "dual-active-set")]
     qp: Backend,
     /// Re-evaluate the matrices of (2)/(8) at every stage along the prediction.
     #[arg(long)]

@@ -1,9 +1,9 @@
 //! Shared setup of the closed-loop tests: the paper's object on the iiwa, the start pose,
-//! the trajectories and a run with the Riccati IPM backend.
+//! the trajectories and a run with the Riccati IPM backend (or any other).
 
 #![allow(dead_code)]
 
-use ocp_runtime::qp::RiccatiIpm;
+use ocp_runtime::qp::{OcpQp, QpSolver, RiccatiIpm};
 use tray_transport::controller::{ControllerSettings, JointVector, TraySystem};
 use tray_transport::object::Cuboid;
 use tray_transport::report::LogRow;
@@ -23,6 +23,19 @@ pub fn simulate(
     controller: ControllerSettings,
     sim: SimulationSettings,
 ) -> (TraySystem, RunResult) {
+    simulate_with(kind, speed, controller, sim, |qp| {
+        RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
+    })
+}
+
+/// Runs the closed loop on `kind` at `speed` with the QP solver `make_qp` builds.
+pub fn simulate_with<QS: QpSolver, E: std::fmt::Display>(
+    kind: TrajectoryKind,
+    speed: f64,
+    controller: ControllerSettings,
+    sim: SimulationSettings,
+    make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+) -> (TraySystem, RunResult) {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
     let q0 = start_configuration(&system, &kind).unwrap();
     let mut ws = system.workspace();
@@ -34,7 +47,7 @@ pub fn simulate(
         &q0,
         &controller,
         &sim,
-        |qp| RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings()),
+        make_qp,
         |_, _| {},
     )
     .unwrap();

@@ -20,7 +20,9 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::super::riccati_ipm::dense::{self, Isa};
-use super::super::riccati_ipm::kernels::{axpy, cholesky_lower};
+use super::super::riccati_ipm::kernels::axpy;
+#[cfg(doc)]
+use super::super::riccati_ipm::kernels::cholesky_lower;
 use super::super::{OcpQp, QpDims};
 
 /// The condensed Hessian, gradient and sensitivities of one QP.
@@ -56,6 +58,10 @@ pub(crate) struct Condensed {
     pub(crate) l: Vec<f64>,
     /// `f` (n).
     pub(crate) f: Vec<f64>,
+    /// Scratch of the factorisation: the original diagonal and a packed panel.
+    diag: Vec<f64>,
+    panel: Vec<f64>,
+    panel_t: Vec<f64>,
 }
 
 impl Condensed {
@@ -89,6 +95,9 @@ impl Condensed {
             h: vec![0.0; n * n],
             l: vec![0.0; n * n],
             f: vec![0.0; n],
+            diag: vec![0.0; n],
+            panel: vec![0.0; 8 * n],
+            panel_t: vec![0.0; 8 * n],
         }
     }
 
@@ -103,14 +112,31 @@ impl Condensed {
         let isa = self.isa;
         // Sensitivities and free response.
         self.xbar[..nx].copy_from_slice(qp.x0.as_slice());
+        // While the dynamics are the same at every stage so far (the tray's matrices held
+        // over the horizon), G_{k+1} = [A G_k[:, ..nu]  G_k]: only the oldest input's block
+        // is new.
+        let mut invariant = true;
         for k in 0..nn {
             let (a, b) = (qp.a[k].as_slice(), qp.b[k].as_slice());
             let kc = k * nu;
-            self.classify_a(a);
+            let same_a = k > 0 && a == qp.a[k - 1].as_slice();
+            invariant &= k == 0 || (same_a && b == qp.b[k - 1].as_slice());
+            if !same_a {
+                self.classify_a(a);
+            }
             let nd = self.a_dense_idx.len();
             let (head, tail) = self.g.split_at_mut(self.g_off[k + 1]);
             let gk = &head[self.g_off[k]..];
             let gk1 = &mut tail[..nx * (k + 1) * nu];
+            // With invariant dynamics only the first block is multiplied; the others
+            // are G_k's, one block later.
+            let kc = if invariant && k > 0 {
+                gk1[nx * nu..nx * (k + 1) * nu].copy_from_slice(&gk[..nx * kc]);
+                nu
+            } else {
+                kc
+            };
+            let gk1 = &mut gk1[..nx * (kc + nu)];
             // G_{k+1}[:, ..kc] = A_dense G_k[dense rows, :] + the unit columns' rows.
             for c in 0..kc {
                 for (d, &j) in self.a_dense_idx.iter().enumerate() {
@@ -141,7 +167,10 @@ impl Condensed {
                     gk1[c * nx + r] += gk[c * nx + j];
                 }
             }
-            gk1[nx * kc..].copy_from_slice(b);
+            let k_full = k * nu;
+            if kc == k_full {
+                gk1[nx * kc..].copy_from_slice(b);
+            }
             let (xk, xk1) = self.xbar.split_at_mut((k + 1) * nx);
             let xk = &xk[k * nx..];
             let xk1 = &mut xk1[..nx];
@@ -208,18 +237,10 @@ impl Condensed {
         for k in 1..=nn {
             let kc = k * nu;
             let q = qp.q_hess[k].as_slice();
-            self.qnz.clear();
-            self.qnz_start.clear();
-            for j in 0..nx {
-                self.qnz_start.push(self.qnz.len());
-                for i in 0..nx {
-                    let v = q[j * nx + i];
-                    if v != 0.0 {
-                        self.qnz.push((i, v));
-                    }
-                }
+            let same_q = k > 1 && q == qp.q_hess[k - 1].as_slice();
+            if !same_q {
+                self.scan_q(q);
             }
-            self.qnz_start.push(self.qnz.len());
             let gk = &self.g[self.g_off[k]..self.g_off[k + 1]];
             for i in 0..nx {
                 for c in 0..kc {
@@ -287,6 +308,23 @@ impl Condensed {
         }
     }
 
+    /// The non-zeros of `q` (nx x nx) by column.
+    fn scan_q(&mut self, q: &[f64]) {
+        let nx = self.nx;
+        self.qnz.clear();
+        self.qnz_start.clear();
+        for j in 0..nx {
+            self.qnz_start.push(self.qnz.len());
+            for i in 0..nx {
+                let v = q[j * nx + i];
+                if v != 0.0 {
+                    self.qnz.push((i, v));
+                }
+            }
+        }
+        self.qnz_start.push(self.qnz.len());
+    }
+
     /// Splits the columns of `a` (nx x nx) into zero, unit (`e_r`) and dense ones.
     fn classify_a(&mut self, a: &[f64]) {
         let nx = self.nx;
@@ -312,9 +350,75 @@ impl Condensed {
     }
 
     /// Cholesky factor of `H` into `l`; fails with the column whose pivot is not positive.
+    ///
+    /// Right-looking by panels of `PANEL` columns: each panel is factored column by
+    /// column (as [`cholesky_lower`], pivots floored relative to the original diagonal),
+    /// then the trailing matrix takes the panel's product `-L21 L21'` through the
+    /// register-blocked kernel, where most of the `n^3 / 6` multiply-adds run.
     pub(crate) fn factor(&mut self, pivot_tol: f64) -> Result<(), usize> {
+        const PANEL: usize = 8;
+        let n = self.n;
         self.l.copy_from_slice(&self.h);
-        cholesky_lower(&mut self.l, self.n, self.n, pivot_tol)
+        for j in 0..n {
+            self.diag[j] = self.h[j * n + j].abs().max(1.0);
+        }
+        let mut j0 = 0;
+        while j0 < n {
+            let jb = PANEL.min(n - j0);
+            for j in j0..j0 + jb {
+                let (left, col) = self.l.split_at_mut(j * n);
+                let col = &mut col[..n];
+                for m in j0..j {
+                    let ljm = left[m * n + j];
+                    if ljm != 0.0 {
+                        axpy(-ljm, &left[m * n + j..(m + 1) * n], &mut col[j..]);
+                    }
+                }
+                let h0 = self.diag[j];
+                let mut d = col[j];
+                if !d.is_finite() || d < -f64::EPSILON.sqrt() * h0 {
+                    return Err(j);
+                }
+                if d <= pivot_tol * h0 {
+                    d = pivot_tol * h0;
+                }
+                let sq = d.sqrt();
+                col[j] = sq;
+                let inv = 1.0 / sq;
+                for v in &mut col[j + 1..] {
+                    *v *= inv;
+                }
+            }
+            let t0 = j0 + jb;
+            let m2 = n - t0;
+            if m2 > 0 {
+                // L21 (m2 x jb) and its transpose, packed, then A22 -= L21 L21'.
+                for c in 0..jb {
+                    let src = &self.l[(j0 + c) * n + t0..(j0 + c + 1) * n];
+                    self.panel[c * m2..(c + 1) * m2].copy_from_slice(src);
+                    for (i, &v) in src.iter().enumerate() {
+                        self.panel_t[i * jb + c] = v;
+                    }
+                }
+                dense::gemm(
+                    self.isa,
+                    true,
+                    m2,
+                    m2,
+                    jb,
+                    -1.0,
+                    &self.panel,
+                    m2,
+                    &self.panel_t,
+                    jb,
+                    true,
+                    &mut self.l[t0 * n + t0..],
+                    n,
+                );
+            }
+            j0 = t0;
+        }
+        Ok(())
     }
 
     /// Row `i` (HPIPM numbering) of stage `k` as `a' u + c`: writes `a` (n entries) and
@@ -400,22 +504,34 @@ mod tests {
             }
         }
         qp.x0 = DVector::from_fn(nx, |_, _| lcg(&mut s));
+        check_condensed(&qp, &mut s);
+        // Dynamics and weights held over the horizon: the shifted-block path.
+        for k in 1..nn {
+            qp.a[k] = qp.a[0].clone();
+            qp.b[k] = qp.b[0].clone();
+            qp.q_hess[k] = qp.q_hess[1].clone();
+        }
+        check_condensed(&qp, &mut s);
+    }
+
+    fn check_condensed(qp: &OcpQp, s: &mut u64) {
+        let (nn, nx, nu) = (qp.dims.n, qp.dims.nx, qp.dims.nu);
         let mut c = Condensed::new(&qp.dims);
-        c.build(&qp);
+        c.build(qp);
         let n = nn * nu;
         let h = DMatrix::from_column_slice(n, n, &c.h);
         let f = DVector::from_column_slice(&c.f);
         let obj0 = {
             let mut sol = crate::qp::QpSolution::new(&qp.dims);
             let u = DVector::zeros(n);
-            simulate(&qp, &u, &mut sol);
+            simulate(qp, &u, &mut sol);
             qp.objective(&sol)
         };
         let mut a = vec![0.0; n];
         for _ in 0..3 {
-            let u = DVector::from_fn(n, |_, _| lcg(&mut s));
+            let u = DVector::from_fn(n, |_, _| lcg(s));
             let mut sol = crate::qp::QpSolution::new(&qp.dims);
-            simulate(&qp, &u, &mut sol);
+            simulate(qp, &u, &mut sol);
             let want = qp.objective(&sol) - obj0;
             let got = 0.5 * u.dot(&(&h * &u)) + f.dot(&u);
             assert!(
@@ -423,18 +539,44 @@ mod tests {
                 "{got} vs {want}"
             );
             for k in 0..=nn {
-                let first = if k == 0 { nu } else { 0 };
                 for i in 0..qp.dims.rows_at(k) {
                     if k == 0 && (nu..nu + nx).contains(&i) {
                         continue;
                     }
-                    let _ = first;
-                    let c0 = c.row(&qp, k, i, &mut a);
+                    let c0 = c.row(qp, k, i, &mut a);
                     let got = a.iter().zip(u.iter()).map(|(x, y)| x * y).sum::<f64>() + c0;
-                    let want = row_value(&qp, &sol, k, i);
+                    let want = row_value(qp, &sol, k, i);
                     assert!(
                         (got - want).abs() < 1e-10 * (1.0 + want.abs()),
                         "row ({k},{i})"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The panel factorisation equals the column-by-column one (sizes around the panel
+    /// width, a pivot at the floor).
+    #[test]
+    fn panel_cholesky_matches_the_unblocked_one() {
+        let mut s = 5u64;
+        for (nn, nu) in [(1, 3), (2, 4), (3, 3), (5, 7), (10, 7)] {
+            let dims = QpDims::new(nn, 2, nu);
+            let mut c = Condensed::new(&dims);
+            let n = nn * nu;
+            let g = DMatrix::from_fn(n, n, |_, _| lcg(&mut s));
+            let h = &g * g.transpose() + DMatrix::identity(n, n) * 0.1;
+            c.h.copy_from_slice(h.as_slice());
+            c.factor(1e-14).unwrap();
+            let mut want = c.h.clone();
+            super::super::super::riccati_ipm::kernels::cholesky_lower(&mut want, n, n, 1e-14)
+                .unwrap();
+            for j in 0..n {
+                for i in j..n {
+                    let (a, b) = (c.l[j * n + i], want[j * n + i]);
+                    assert!(
+                        (a - b).abs() < 1e-11 * (1.0 + b.abs()),
+                        "({i},{j}) {a} vs {b}"
                     );
                 }
             }
