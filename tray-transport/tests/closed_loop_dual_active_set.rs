@@ -18,7 +18,7 @@ fn same_run(formulation: Formulation) {
     let (_, ipm) = simulate(
         TrajectoryKind::Rectangle,
         1.0,
-        controller.clone(),
+        controller,
         SimulationSettings::default(),
     );
     let (system, das) = simulate_with(
