@@ -9,7 +9,7 @@ mod tray;
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
 use ocp_runtime::qp::{
-    DasSettings, DualActiveSet, IpmSettings, QpSolution, QpSolver, QpStatus, RiccatiIpm,
+    DasSettings, DualActiveSet, IpmSettings, QpDims, QpSolution, QpSolver, QpStatus, RiccatiIpm,
 };
 use qp_common::{random_qp, Kind, Shape};
 
@@ -24,17 +24,18 @@ fn counter_sees_allocations() {
     drop(v);
 }
 
-#[test]
-fn riccati_solves_allocate_nothing() {
+/// Many warm and cold solves of the tray QP and of a random QP with general and soft rows,
+/// an infeasible and a NaN one, with solvers from `make`: no allocation.
+fn solves_allocate_nothing<S: QpSolver>(make: impl Fn(&QpDims) -> S) {
     let t = tray::load("qp_tray_A.json");
     let mut qp = t.qp.clone();
-    let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap();
+    let mut solver = make(&qp.dims);
     let mut sol = QpSolution::new(&qp.dims);
     let before = allocations();
     let mut solved = 0;
     for (i, x0) in t.x0seq.iter().take(50).enumerate() {
         qp.x0.copy_from(x0);
-        solved += usize::from(ipm.solve(&qp, &mut sol, i % 5 != 0).status == QpStatus::Solved);
+        solved += usize::from(solver.solve(&qp, &mut sol, i % 5 != 0).status == QpStatus::Solved);
     }
     assert_eq!(allocations() - before, 0, "tray solves allocated");
     assert_eq!(solved, 50);
@@ -49,26 +50,26 @@ fn riccati_solves_allocate_nothing() {
         seed: 11,
     };
     let (mut rq, _) = random_qp(&sh);
-    let mut ipm = RiccatiIpm::new(&rq.dims, IpmSettings::default()).unwrap();
+    let mut solver = make(&rq.dims);
     let mut sol = QpSolution::new(&rq.dims);
     let (infeasible, _) = random_qp(&Shape {
         kind: Kind::Infeasible,
         soft: false,
         ..sh
     });
-    let mut ipm_inf = RiccatiIpm::new(&infeasible.dims, IpmSettings::default()).unwrap();
+    let mut solver_inf = make(&infeasible.dims);
     let mut sol_inf = QpSolution::new(&infeasible.dims);
     let before = allocations();
     let mut statuses = [QpStatus::Solved; 4];
     for i in 0..20 {
         rq.x0[0] = 0.1 * i as f64;
-        statuses[0] = ipm.solve(&rq, &mut sol, i > 0).status;
+        statuses[0] = solver.solve(&rq, &mut sol, i > 0).status;
     }
-    statuses[1] = ipm_inf.solve(&infeasible, &mut sol_inf, false).status;
+    statuses[1] = solver_inf.solve(&infeasible, &mut sol_inf, false).status;
     rq.x0[1] = f64::NAN;
-    statuses[2] = ipm.solve(&rq, &mut sol, true).status;
+    statuses[2] = solver.solve(&rq, &mut sol, true).status;
     rq.x0[1] = 0.0;
-    statuses[3] = ipm.solve(&rq, &mut sol, true).status;
+    statuses[3] = solver.solve(&rq, &mut sol, true).status;
     assert_eq!(allocations() - before, 0, "random-QP solves allocated");
     assert_eq!(
         statuses,
@@ -82,58 +83,11 @@ fn riccati_solves_allocate_nothing() {
 }
 
 #[test]
-fn dual_active_set_solves_allocate_nothing() {
-    let t = tray::load("qp_tray_A.json");
-    let mut qp = t.qp.clone();
-    let mut das = DualActiveSet::new(&qp.dims, DasSettings::default()).unwrap();
-    let mut sol = QpSolution::new(&qp.dims);
-    let before = allocations();
-    let mut solved = 0;
-    for (i, x0) in t.x0seq.iter().take(50).enumerate() {
-        qp.x0.copy_from(x0);
-        solved += usize::from(das.solve(&qp, &mut sol, i % 5 != 0).status == QpStatus::Solved);
-    }
-    assert_eq!(allocations() - before, 0, "tray solves allocated");
-    assert_eq!(solved, 50);
+fn riccati_solves_allocate_nothing() {
+    solves_allocate_nothing(|dims| RiccatiIpm::new(dims, IpmSettings::default()).unwrap());
+}
 
-    let sh = Shape {
-        n: 6,
-        nx: 5,
-        nu: 3,
-        ng: 2,
-        soft: true,
-        kind: Kind::Regular,
-        seed: 11,
-    };
-    let (mut rq, _) = random_qp(&sh);
-    let mut das = DualActiveSet::new(&rq.dims, DasSettings::default()).unwrap();
-    let mut sol = QpSolution::new(&rq.dims);
-    let (infeasible, _) = random_qp(&Shape {
-        kind: Kind::Infeasible,
-        soft: false,
-        ..sh
-    });
-    let mut das_inf = DualActiveSet::new(&infeasible.dims, DasSettings::default()).unwrap();
-    let mut sol_inf = QpSolution::new(&infeasible.dims);
-    let before = allocations();
-    let mut statuses = [QpStatus::Solved; 4];
-    for i in 0..20 {
-        rq.x0[0] = 0.1 * i as f64;
-        statuses[0] = das.solve(&rq, &mut sol, i > 0).status;
-    }
-    statuses[1] = das_inf.solve(&infeasible, &mut sol_inf, false).status;
-    rq.x0[1] = f64::NAN;
-    statuses[2] = das.solve(&rq, &mut sol, true).status;
-    rq.x0[1] = 0.0;
-    statuses[3] = das.solve(&rq, &mut sol, true).status;
-    assert_eq!(allocations() - before, 0, "random-QP solves allocated");
-    assert_eq!(
-        statuses,
-        [
-            QpStatus::Solved,
-            QpStatus::PrimalInfeasible,
-            QpStatus::NanInData,
-            QpStatus::Solved
-        ]
-    );
+#[test]
+fn dual_active_set_solves_allocate_nothing() {
+    solves_allocate_nothing(|dims| DualActiveSet::new(dims, DasSettings::default()).unwrap());
 }

@@ -12,7 +12,7 @@ use ocp_runtime::qp::{
 };
 use proptest::prelude::*;
 use qp_common::{
-    primal_rel_diff, random_qp, soft_pendulum, strict_complementarity_margin, Kind, Shape,
+    primal_rel_diff, random_qp, shapes, soft_pendulum, strict_complementarity_margin, Kind, Shape,
 };
 
 fn settings() -> DasSettings {
@@ -25,18 +25,7 @@ fn settings() -> DasSettings {
 }
 
 fn shape(kind: Kind) -> impl Strategy<Value = Shape> {
-    let small = (1usize..=8, 1usize..=8, 1usize..=4, 0usize..=3);
-    let large = (8usize..=20, 8usize..=30, 3usize..=8, 0usize..=5);
-    let sizes = prop_oneof![5 => small, 1 => large];
-    (sizes, any::<bool>(), any::<u64>()).prop_map(move |((n, nx, nu, ng), soft, seed)| Shape {
-        n,
-        nx,
-        nu,
-        ng,
-        soft,
-        kind,
-        seed,
-    })
+    shapes(kind, (20, 30, 8, 5))
 }
 
 fn reference(qp: &ocp_runtime::qp::OcpQp, kind: Kind) -> (QpSolution, ocp_runtime::qp::QpInfo) {

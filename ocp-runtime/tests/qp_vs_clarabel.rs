@@ -12,7 +12,7 @@ use ocp_runtime::qp::{
     RiccatiIpm,
 };
 use proptest::prelude::*;
-use qp_common::{primal_rel_diff, random_qp, strict_complementarity_margin, Kind, Shape};
+use qp_common::{primal_rel_diff, random_qp, shapes, strict_complementarity_margin, Kind, Shape};
 
 /// Tolerances of the structured solver in the comparison: tight enough that its
 /// solution error is well under the 1e-6 the test asks for. Degenerate QPs (equality-like
@@ -35,18 +35,7 @@ fn tight(kind: Kind) -> IpmSettings {
 }
 
 fn shape(kind: Kind) -> impl Strategy<Value = Shape> {
-    let small = (1usize..=8, 1usize..=8, 1usize..=4, 0usize..=3);
-    let large = (8usize..=30, 8usize..=40, 3usize..=10, 0usize..=6);
-    let sizes = prop_oneof![5 => small, 1 => large];
-    (sizes, any::<bool>(), any::<u64>()).prop_map(move |((n, nx, nu, ng), soft, seed)| Shape {
-        n,
-        nx,
-        nu,
-        ng,
-        soft,
-        kind,
-        seed,
-    })
+    shapes(kind, (30, 40, 10, 6))
 }
 
 /// Solves with both solvers and checks agreement; returns an error message on failure.

@@ -27,7 +27,7 @@ pub struct KktResiduals {
 }
 
 /// Value of constraint row `i` of stage `k` at the point in `sol`.
-fn row_value(qp: &OcpQp, sol: &QpSolution, k: usize, i: usize) -> f64 {
+pub(crate) fn row_value(qp: &OcpQp, sol: &QpSolution, k: usize, i: usize) -> f64 {
     let nu = qp.dims.nu_at(k);
     let nx = qp.dims.nx;
     if i < nu {

@@ -50,6 +50,27 @@ fn vecr(rng: &mut ChaCha8Rng, r: usize, s: f64) -> DVector<f64> {
     DVector::from_fn(r, |_, _| s * randn(rng))
 }
 
+/// Shapes for the property tests: five in six small (N <= 8, nx <= 8, nu <= 4, ng <= 3),
+/// one in six up to `large` = (N, nx, nu, ng) from (8, 8, 3, 0) on; soft rows or not; any seed.
+pub fn shapes(
+    kind: Kind,
+    large: (usize, usize, usize, usize),
+) -> impl proptest::strategy::Strategy<Value = Shape> {
+    use proptest::prelude::*;
+    let small = (1usize..=8, 1usize..=8, 1usize..=4, 0usize..=3);
+    let big = (8..=large.0, 8..=large.1, 3..=large.2, 0..=large.3);
+    let sizes = prop_oneof![5 => small, 1 => big];
+    (sizes, any::<bool>(), any::<u64>()).prop_map(move |((n, nx, nu, ng), soft, seed)| Shape {
+        n,
+        nx,
+        nu,
+        ng,
+        soft,
+        kind,
+        seed,
+    })
+}
+
 /// Draws a QP of the given shape; also returns whether it is strictly convex (unique
 /// primal solution).
 pub fn random_qp(sh: &Shape) -> (OcpQp, bool) {

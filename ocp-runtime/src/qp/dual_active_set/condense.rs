@@ -463,6 +463,7 @@ impl Condensed {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::qp::residuals::row_value;
     use nalgebra::{DMatrix, DVector};
 
     fn lcg(s: &mut u64) -> f64 {
@@ -589,23 +590,6 @@ mod tests {
         for k in 0..qp.dims.n {
             sol.u[k] = u.rows(k * nu, nu).into_owned();
             sol.x[k + 1] = &qp.a[k] * &sol.x[k] + &qp.b[k] * &sol.u[k] + &qp.b_offset[k];
-        }
-    }
-
-    fn row_value(qp: &OcpQp, sol: &crate::qp::QpSolution, k: usize, i: usize) -> f64 {
-        let (nx, nu) = (qp.dims.nx, qp.dims.nu_at(k));
-        if i < nu {
-            sol.u[k][i]
-        } else if i < nu + nx {
-            sol.x[k][i - nu]
-        } else {
-            let r = i - nu - nx;
-            (qp.c[k].row(r) * &sol.x[k])[0]
-                + if nu > 0 {
-                    (qp.d[k].row(r) * &sol.u[k])[0]
-                } else {
-                    0.0
-                }
         }
     }
 }
