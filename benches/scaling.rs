@@ -1,5 +1,6 @@
-//! Scaling of the full SQP-RTI step (prepare + feedback, Riccati IPM backend) with the
-//! horizon N = 5, 10, 20, 40 and with 7 vs 14 joints' worth of states (issue 6).
+//! Scaling of the full SQP-RTI step (prepare + feedback, with the Riccati IPM and with the
+//! dual active-set QP solver) with the horizon N = 5, 10, 20, 40 and with 7 vs 14 joints'
+//! worth of states (issue 6).
 //!
 //! Models: the tray-shaped `arm37` (7 joints: 37 states = 7 x 3 + 16 Lambda, 7 inputs) and
 //! `arm58` (14 joints: 58 states = 14 x 3 + 16 Lambda, 14 inputs), both with the 16
@@ -22,7 +23,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use ocp_runtime::integrator::AffineErk;
-use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use ocp_runtime::qp::{DasSettings, DualActiveSet, IpmSettings, QpSolver, RiccatiIpm};
 use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
 use ocp_runtime::{DiscreteDynamics, Erk, OcpModel, SqpRti, SqpSettings};
 use ocp_toolkit::models::{arm37, arm58};
@@ -35,7 +36,14 @@ const HORIZONS: [usize; 4] = [5, 10, 20, 40];
 const WARMUP: usize = 40;
 const STEPS: usize = 200;
 
-type Mpc<M> = SqpRti<M, AffineErk<M>, RiccatiIpm>;
+type Mpc<M, Q> = SqpRti<M, AffineErk<M>, Q>;
+
+/// Which QP solver the SQP-RTI uses.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Solver {
+    Riccati,
+    DualActiveSet,
+}
 
 /// Physically shaped random data of a `nj`-joint tray model (the parameter layout of
 /// `arm37` / `arm58`: M^-1, C, n, W_u, W_tau, w_0, q_ref).
@@ -97,7 +105,12 @@ impl ArmData {
     }
 }
 
-fn mpc<M: OcpModel>(model: M, data: &ArmData, n: usize) -> Mpc<M> {
+fn mpc<M: OcpModel, Q: QpSolver, E: std::fmt::Display>(
+    model: M,
+    data: &ArmData,
+    n: usize,
+    make_qp: impl FnOnce(&ocp_runtime::qp::OcpQp) -> Result<Q, E>,
+) -> Mpc<M, Q> {
     let nj = data.nj;
     let soft: Vec<SoftConstraint> = (0..NL)
         .map(|i| SoftConstraint::new(ConstraintRow::Path(i), 1e3, 1e5))
@@ -108,15 +121,7 @@ fn mpc<M: OcpModel>(model: M, data: &ArmData, n: usize) -> Mpc<M> {
         n,
         &soft,
         SqpSettings::default(),
-        |qp| {
-            RiccatiIpm::new(
-                &qp.dims,
-                IpmSettings {
-                    warm_start_defect_ratio: 1.0,
-                    ..Default::default()
-                },
-            )
-        },
+        make_qp,
     )
     .unwrap();
     m.set_params_all(&data.p).unwrap();
@@ -147,8 +152,25 @@ fn mpc<M: OcpModel>(model: M, data: &ArmData, n: usize) -> Mpc<M> {
     m
 }
 
+fn riccati(qp: &ocp_runtime::qp::OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::IpmError> {
+    RiccatiIpm::new(
+        &qp.dims,
+        IpmSettings {
+            warm_start_defect_ratio: 1.0,
+            ..Default::default()
+        },
+    )
+}
+
+fn dual_active_set(
+    qp: &ocp_runtime::qp::OcpQp,
+) -> Result<DualActiveSet, ocp_runtime::qp::DasError> {
+    DualActiveSet::new(&qp.dims, DasSettings::default())
+}
+
 /// One row of the table.
 struct Row {
+    solver: Solver,
     joints: usize,
     nx: usize,
     n: usize,
@@ -167,9 +189,27 @@ fn median_p99(v: &mut [f64]) -> (f64, f64) {
 }
 
 /// The closed loop of the module docs for `model` with `nj` joints and horizon `n`.
-fn sweep<M: OcpModel + Copy>(model: M, nj: usize, n: usize) -> Row {
+fn sweep<M: OcpModel + Copy>(model: M, nj: usize, n: usize, solver: Solver) -> Row {
+    match solver {
+        Solver::Riccati => {
+            let data = ArmData::new(nj, 6);
+            sweep_with(model, nj, n, solver, mpc(model, &data, n, riccati))
+        }
+        Solver::DualActiveSet => {
+            let data = ArmData::new(nj, 6);
+            sweep_with(model, nj, n, solver, mpc(model, &data, n, dual_active_set))
+        }
+    }
+}
+
+fn sweep_with<M: OcpModel + Copy, Q: QpSolver>(
+    model: M,
+    nj: usize,
+    n: usize,
+    solver: Solver,
+    mut m: Mpc<M, Q>,
+) -> Row {
     let mut data = ArmData::new(nj, 6);
-    let mut m = mpc(model, &data, n);
     let mut plant = Erk::<M>::rk4(DT, 4).unwrap();
     let mut x = data.rest_state();
     let mut x_next = x.clone();
@@ -179,7 +219,11 @@ fn sweep<M: OcpModel + Copy>(model: M, nj: usize, n: usize) -> Row {
         data.set_reference_time(i as f64 * DT);
         m.set_params_all(&data.p).unwrap();
         let out = m.step(&x).unwrap();
-        assert!(out.status.is_success(), "{nj} joints, N = {n}, step {i}");
+        assert!(
+            out.status.is_success(),
+            "{nj} joints, N = {n}, step {i}: {:?}",
+            out.status
+        );
         let u = out.u0.to_vec();
         if i >= WARMUP {
             let st = m.stats();
@@ -199,6 +243,7 @@ fn sweep<M: OcpModel + Copy>(model: M, nj: usize, n: usize) -> Row {
     }
     let (median_us, p99_us) = median_p99(&mut times);
     Row {
+        solver,
         joints: nj,
         nx: M::NX,
         n,
@@ -214,28 +259,31 @@ fn sweep<M: OcpModel + Copy>(model: M, nj: usize, n: usize) -> Row {
 fn bench_step<M: OcpModel>(c: &mut Criterion, name: &str, model: M, nj: usize) {
     let data = ArmData::new(nj, 6);
     let x0 = data.rest_state();
-    let mut m = mpc(model, &data, 10);
+    let mut m = mpc(model, &data, 10, riccati);
     c.bench_function(name, |b| {
         b.iter(|| black_box(m.step(black_box(&x0)).unwrap().u0[0]))
     });
 }
 
 fn bench(c: &mut Criterion) {
-    bench_step(c, "arm37_n10_step", arm37::Model, 7);
-    bench_step(c, "arm58_n10_step", arm58::Model, 14);
+    if std::env::var_os("SCALING_TABLE_ONLY").is_none() {
+        bench_step(c, "arm37_n10_step", arm37::Model, 7);
+        bench_step(c, "arm58_n10_step", arm58::Model, 14);
+    }
     let mut rows = Vec::new();
     for n in HORIZONS {
-        rows.push(sweep(arm37::Model, 7, n));
-        rows.push(sweep(arm58::Model, 14, n));
+        for solver in [Solver::Riccati, Solver::DualActiveSet] {
+            rows.push(sweep(arm37::Model, 7, n, solver));
+            rows.push(sweep(arm58::Model, 14, n, solver));
+        }
     }
-    println!(
-        "\nSQP-RTI step (prepare + feedback, Riccati IPM), {STEPS} closed-loop steps per case:"
-    );
-    println!("| joints | states | N | median [us] | p99 [us] | QP iterations mean / max | median / N [us] | active rows per QP (mean) |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("\nSQP-RTI step (prepare + feedback), {STEPS} closed-loop steps per case:");
+    println!("| QP solver | joints | states | N | median [us] | p99 [us] | QP iterations mean / max | median / N [us] | active rows per QP (mean) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         println!(
-            "| {} | {} | {} | {:.0} | {:.0} | {:.1} / {} | {:.1} | {:.1} |",
+            "| {:?} | {} | {} | {} | {:.0} | {:.0} | {:.1} / {} | {:.1} | {:.1} |",
+            r.solver,
             r.joints,
             r.nx,
             r.n,

@@ -55,7 +55,10 @@ use super::riccati_ipm::kernels::{trsv_lower, trsv_lower_t};
 /// Settings of [`DualActiveSet`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DasSettings {
-    /// Most working-set changes per solve.
+    /// Most working-set changes per solve. A cold solve adds about one row per active
+    /// constraint and may drop and re-add some (the 58-state arm of `benches/scaling.rs`
+    /// at N = 20, 280 inputs, needs more than 500 from cold); warm solves along an MPC
+    /// trajectory need a few.
     pub max_iterations: usize,
     /// Largest accepted constraint violation (absolute, in the rows' units).
     pub primal_tol: f64,
@@ -70,7 +73,7 @@ pub struct DasSettings {
 impl Default for DasSettings {
     fn default() -> Self {
         Self {
-            max_iterations: 500,
+            max_iterations: 5000,
             primal_tol: 1e-7,
             dual_tol: 1e-10,
             singular_tol: 1e-10,
