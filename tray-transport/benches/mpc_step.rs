@@ -187,7 +187,7 @@ fn comparison_table(fx: &Fixture) {
     }
     for formulation in [Formulation::Paper, Formulation::Reduced] {
         let mut mpc = fx.mpc_with(formulation, ParameterMode::HeldOverHorizon, 10, |qp| {
-            DualActiveSet::new(&qp.dims, DasSettings::default())
+            DualActiveSet::new(&qp.dims, tray_transport::controller::rti_das_settings())
         });
         let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
         println!(

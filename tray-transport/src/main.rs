@@ -7,9 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use ocp_runtime::qp::{
-    ClarabelQp, ClarabelSettings, DasSettings, DualActiveSet, QpSolver, RiccatiIpm,
-};
+use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, DualActiveSet, QpSolver, RiccatiIpm};
 
 use tray_transport::controller::{
     ContactRates, ControllerSettings, Formulation, ParameterMode, TraySystem,
@@ -270,7 +268,7 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             &controller,
             &sim,
             progress,
-            |qp| DualActiveSet::new(&qp.dims, DasSettings::default()),
+            |qp| DualActiveSet::new(&qp.dims, tray_transport::controller::rti_das_settings()),
         )?,
         Backend::Clarabel => run_with(
             &system,

@@ -6,7 +6,7 @@
 mod common;
 
 use common::{assert_joint_limits, assert_no_slip, simulate, simulate_with};
-use ocp_runtime::qp::{DasSettings, DualActiveSet};
+use ocp_runtime::qp::DualActiveSet;
 use tray_transport::controller::{ControllerSettings, Formulation};
 use tray_transport::sim::{SimulationSettings, TrajectoryKind};
 
@@ -26,7 +26,7 @@ fn same_run(formulation: Formulation) {
         1.0,
         controller,
         SimulationSettings::default(),
-        |qp| DualActiveSet::new(&qp.dims, DasSettings::default()),
+        |qp| DualActiveSet::new(&qp.dims, tray_transport::controller::rti_das_settings()),
     );
     assert_eq!(das.solver_failures, 0);
     assert_no_slip(&das);

@@ -4,7 +4,7 @@
 //! counted by a global allocator with a thread-local counter.
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
-use ocp_runtime::qp::{DasSettings, DualActiveSet, QpSolver, RiccatiIpm};
+use ocp_runtime::qp::{DualActiveSet, QpSolver, RiccatiIpm};
 use tray_transport::controller::{
     ControllerSettings, Formulation, ParameterBuilder, ParameterMode, StateReference, TrayMpc,
     TraySystem,
@@ -21,7 +21,7 @@ fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation) {
         RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
     });
     steps_allocate_nothing_with(mode, formulation, |qp| {
-        DualActiveSet::new(&qp.dims, DasSettings::default())
+        DualActiveSet::new(&qp.dims, tray_transport::controller::rti_das_settings())
     });
 }
 

@@ -293,6 +293,20 @@ pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
     }
 }
 
+/// The dual active-set solver's settings for the tray MPC in real time: at most 400
+/// working-set changes a solve. A change costs about 8 us at N = 10 (0.1 N wrench noise:
+/// 27 changes, 0.35 ms a step), so the cap keeps a solve near 3 ms, inside the 8 ms
+/// period, where the default 5000 (sized for cold solves of long horizons) would not;
+/// the most any tray run needed is 122 (reduced formulation, 0.1 N wrench noise). A solve
+/// that reaches the cap is a QP failure: the SQP-RTI retries it cold, then keeps the
+/// previous plan.
+pub fn rti_das_settings() -> ocp_runtime::qp::DasSettings {
+    ocp_runtime::qp::DasSettings {
+        max_iterations: 400,
+        ..Default::default()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
