@@ -186,9 +186,12 @@ fn comparison_table(fx: &Fixture) {
         println!("| Riccati IPM | {formulation:?} | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |");
     }
     for formulation in [Formulation::Paper, Formulation::Reduced] {
-        let mut mpc = fx.mpc_with(formulation, ParameterMode::HeldOverHorizon, 10, |qp| {
-            DualActiveSet::new(&qp.dims, tray_transport::controller::rti_das_settings())
-        });
+        let mut mpc = fx.mpc_with(
+            formulation,
+            ParameterMode::HeldOverHorizon,
+            10,
+            tray_transport::controller::rti_qp_solver,
+        );
         let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
         println!(
             "| dual active set (condensed) | {formulation:?} | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |"

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
-use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, DualActiveSet, QpSolver, RiccatiIpm};
+use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm};
 
 use tray_transport::controller::{
     ContactRates, ControllerSettings, Formulation, ParameterMode, TraySystem,
@@ -55,7 +55,8 @@ enum FormulationArg {
 enum Backend {
     /// The structured Riccati interior-point solver.
     Riccati,
-    /// The dual active-set solver on the condensed QP, warm-started by working set.
+    /// The dual active-set solver on the condensed QP, warm-started by working set, with the
+    /// Riccati IPM for the solves it stops on.
     DualActiveSet,
     /// Clarabel on the sparse QP (reference).
     Clarabel,
@@ -268,7 +269,7 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             &controller,
             &sim,
             progress,
-            |qp| DualActiveSet::new(&qp.dims, tray_transport::controller::rti_das_settings()),
+            tray_transport::controller::rti_qp_solver,
         )?,
         Backend::Clarabel => run_with(
             &system,

@@ -1,4 +1,5 @@
-//! The tray MPC in closed loop with the dual active-set QP solver: on the rectangle, in
+//! The tray MPC in closed loop with its default QP solver (the dual active set, backed by
+//! the Riccati IPM where it stops; `rti_qp_solver`): on the rectangle, in
 //! both formulations, it keeps the object in place and flies the same trajectory as the
 //! Riccati interior point (both solve the same QPs, to their tolerances), without a
 //! failed solve.
@@ -6,7 +7,6 @@
 mod common;
 
 use common::{assert_joint_limits, assert_no_slip, simulate, simulate_with};
-use ocp_runtime::qp::DualActiveSet;
 use tray_transport::controller::{ControllerSettings, Formulation};
 use tray_transport::sim::{SimulationSettings, TrajectoryKind};
 
@@ -26,7 +26,7 @@ fn same_run(formulation: Formulation) {
         1.0,
         controller,
         SimulationSettings::default(),
-        |qp| DualActiveSet::new(&qp.dims, tray_transport::controller::rti_das_settings()),
+        tray_transport::controller::rti_qp_solver,
     );
     assert_eq!(das.solver_failures, 0);
     assert_no_slip(&das);

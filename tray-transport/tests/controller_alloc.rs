@@ -1,10 +1,10 @@
 //! The MPC step allocates nothing: 200 consecutive `TrayMpc::step` calls (parameters of
-//! (2)/(8), references, SQP-RTI with the Riccati IPM or the dual active-set solver) along
+//! (2)/(8), references, SQP-RTI with the Riccati IPM or the default dual active set backed by it) along
 //! the rectangle, held and stage-varying parameters, paper and reduced formulation,
 //! counted by a global allocator with a thread-local counter.
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
-use ocp_runtime::qp::{DualActiveSet, QpSolver, RiccatiIpm};
+use ocp_runtime::qp::{QpSolver, RiccatiIpm};
 use tray_transport::controller::{
     ControllerSettings, Formulation, ParameterBuilder, ParameterMode, StateReference, TrayMpc,
     TraySystem,
@@ -20,9 +20,7 @@ fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation) {
     steps_allocate_nothing_with(mode, formulation, |qp| {
         RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
     });
-    steps_allocate_nothing_with(mode, formulation, |qp| {
-        DualActiveSet::new(&qp.dims, tray_transport::controller::rti_das_settings())
-    });
+    steps_allocate_nothing_with(mode, formulation, tray_transport::controller::rti_qp_solver);
 }
 
 fn steps_allocate_nothing_with<QS: QpSolver, E: std::fmt::Display>(

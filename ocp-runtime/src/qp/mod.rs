@@ -27,6 +27,8 @@
 //!   the fully condensed QP, soft rows handled in the dual, warm-started from the previous
 //!   working set; allocation-free after construction. Few working-set changes per solve
 //!   along an MPC trajectory, where the interior point needs 10 or more iterations.
+//! - [`Fallback`]: one solver, and a second for the QPs the first stops on (the dual
+//!   active set backed by the interior point).
 //! - [`ClarabelQp`] ([`clarabel`]): the same QP as one sparse conic problem for Clarabel,
 //!   set up once and updated in place; the reference and a fallback.
 //!
@@ -35,12 +37,14 @@
 pub mod clarabel;
 mod data;
 pub mod dual_active_set;
+mod fallback;
 pub mod residuals;
 pub mod riccati_ipm;
 
 pub use clarabel::{ClarabelQp, ClarabelSettings};
 pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus};
 pub use dual_active_set::{DasError, DasSettings, DualActiveSet};
+pub use fallback::Fallback;
 pub use residuals::{data_is_usable, kkt_residuals, KktResiduals};
 pub use riccati_ipm::{IpmError, IpmSettings, RiccatiIpm};
 

@@ -21,7 +21,7 @@ pub use mpc::{MpcError, MpcStep, ReducedDynamics, ReducedModel, TrayDynamics, Tr
 pub use params::ParameterBuilder;
 pub use reference::StateReference;
 pub use settings::{
-    rti_das_settings, rti_qp_settings, ContactRates, ControllerSettings, Formulation,
-    ParameterMode, SettingsError, Weights,
+    rti_das_settings, rti_qp_settings, rti_qp_solver, ContactRates, ControllerSettings,
+    Formulation, ParameterMode, SettingsError, TrayQpSolver, Weights,
 };
 pub use system::{JointMatrix, JointVector, SystemError, SystemState, TraySystem, NQ};

@@ -307,6 +307,21 @@ pub fn rti_das_settings() -> ocp_runtime::qp::DasSettings {
     }
 }
 
+/// The tray MPC's QP solver: the dual active set in its real-time settings, backed by the
+/// Riccati IPM ([`rti_qp_settings`]) for the solves it stops on (its cap, a numerical
+/// failure). The CLI's default backend.
+pub type TrayQpSolver =
+    ocp_runtime::qp::Fallback<ocp_runtime::qp::DualActiveSet, ocp_runtime::qp::RiccatiIpm>;
+
+/// Builds [`TrayQpSolver`] for `qp`'s dimensions (the error names the solver that refused).
+pub fn rti_qp_solver(qp: &ocp_runtime::qp::OcpQp) -> Result<TrayQpSolver, String> {
+    let das = ocp_runtime::qp::DualActiveSet::new(&qp.dims, rti_das_settings())
+        .map_err(|e| format!("dual active set: {e}"))?;
+    let ipm = ocp_runtime::qp::RiccatiIpm::new(&qp.dims, rti_qp_settings())
+        .map_err(|e| format!("Riccati IPM: {e}"))?;
+    Ok(ocp_runtime::qp::Fallback::new(das, ipm))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,106 @@
+//! A QP solver that hands the problems its first solver cannot finish to a second one.
+//!
+//! The dual active-set solver is fast where the working set changes little, but it can
+//! stop at its iteration cap (cycling on a degenerate or infeasible QP) where the
+//! interior point still converges or proves infeasibility; `Fallback<DualActiveSet,
+//! RiccatiIpm>` keeps the first's speed and the second's robustness. Only
+//! [`QpStatus::MaxIterations`] and [`QpStatus::NumericalFailure`] of the first solver pass
+//! the QP on; its other outcomes (solved, infeasible, NaN in the data) stand. The second
+//! solver starts cold: the first may have left an unconverged iterate in the solution.
+//! Allocation-free when both solvers are.
+
+use super::{OcpQp, QpInfo, QpSolution, QpSolver, QpStatus};
+
+/// `primary`, and `secondary` where the primary gives up (see the module docs).
+#[derive(Debug, Clone)]
+pub struct Fallback<P, S> {
+    /// The solver tried first.
+    pub primary: P,
+    /// The solver of the QPs the primary does not finish.
+    pub secondary: S,
+    fallbacks: usize,
+}
+
+impl<P: QpSolver, S: QpSolver> Fallback<P, S> {
+    /// Combines two solvers built for the same dimensions.
+    pub fn new(primary: P, secondary: S) -> Self {
+        Self {
+            primary,
+            secondary,
+            fallbacks: 0,
+        }
+    }
+
+    /// How many solves the secondary solver took over since construction.
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks
+    }
+}
+
+impl<P: QpSolver, S: QpSolver> QpSolver for Fallback<P, S> {
+    fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo {
+        let first = self.primary.solve(qp, sol, warm_start);
+        if !matches!(
+            first.status,
+            QpStatus::MaxIterations | QpStatus::NumericalFailure
+        ) {
+            return first;
+        }
+        self.fallbacks += 1;
+        let second = self.secondary.solve(qp, sol, false);
+        QpInfo {
+            iterations: first.iterations + second.iterations,
+            solve_time: first.solve_time + second.solve_time,
+            ..second
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::qp::{kkt_residuals, DasSettings, DualActiveSet, IpmSettings, QpDims, RiccatiIpm};
+    use nalgebra::DMatrix;
+
+    fn bounded_lq() -> OcpQp {
+        let mut qp = OcpQp::new(QpDims::new(8, 2, 1)).unwrap();
+        for k in 0..8 {
+            qp.a[k] = DMatrix::from_row_slice(2, 2, &[1.0, 0.1, 0.0, 1.0]);
+            qp.b[k] = DMatrix::from_row_slice(2, 1, &[0.005, 0.1]);
+            qp.r_hess[k][(0, 0)] = 0.1;
+            qp.q_hess[k].fill_with_identity();
+            qp.lbu[k].fill(-0.5);
+            qp.ubu[k].fill(0.5);
+        }
+        qp.q_hess[8].fill_with_identity();
+        qp.x0[0] = 3.0;
+        qp
+    }
+
+    /// A primary held to one working-set change gives the QP to the interior point, whose
+    /// solution is the QP's; a primary that finishes keeps it.
+    #[test]
+    fn the_secondary_takes_over_where_the_primary_stops() {
+        let qp = bounded_lq();
+        let capped = DasSettings {
+            max_iterations: 1,
+            ..DasSettings::default()
+        };
+        let mut solver = Fallback::new(
+            DualActiveSet::new(&qp.dims, capped).unwrap(),
+            RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap(),
+        );
+        let mut sol = QpSolution::new(&qp.dims);
+        let info = solver.solve(&qp, &mut sol, false);
+        assert_eq!(info.status, QpStatus::Solved);
+        assert_eq!(solver.fallbacks(), 1);
+        let r = kkt_residuals(&qp, &sol);
+        assert!(r.primal < 1e-8 && r.dual < 1e-6, "{r:?}");
+        let mut solver = Fallback::new(
+            DualActiveSet::new(&qp.dims, DasSettings::default()).unwrap(),
+            RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap(),
+        );
+        assert_eq!(solver.solve(&qp, &mut sol, false).status, QpStatus::Solved);
+        assert_eq!(solver.fallbacks(), 0);
+    }
+}
