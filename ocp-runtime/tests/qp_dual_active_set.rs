@@ -225,3 +225,185 @@ fn bad_settings_are_rejected() {
         assert!(e.to_string().contains("invalid"), "{e}");
     }
 }
+
+/// A scalar chain x+ = x + u, unit weights, `ng0` general rows at stage 0.
+fn scalar_chain(n: usize, ng0: usize) -> ocp_runtime::qp::OcpQp {
+    let mut dims = ocp_runtime::qp::QpDims::new(n, 1, 1);
+    dims.ng[0] = ng0;
+    let mut qp = ocp_runtime::qp::OcpQp::new(dims).unwrap();
+    for k in 0..n {
+        qp.a[k][(0, 0)] = 1.0;
+        qp.b[k][(0, 0)] = 1.0;
+        qp.r_hess[k][(0, 0)] = 1.0;
+        qp.r_grad[k][0] = 0.3;
+    }
+    for k in 0..=n {
+        qp.q_hess[k][(0, 0)] = 1.0;
+    }
+    qp.x0[0] = 1.0;
+    qp
+}
+
+fn solve_das(qp: &ocp_runtime::qp::OcpQp) -> (QpSolution, ocp_runtime::qp::QpInfo) {
+    let mut das = DualActiveSet::new(&qp.dims, DasSettings::default()).unwrap();
+    let mut sol = QpSolution::new(&qp.dims);
+    let info = das.solve(qp, &mut sol, false);
+    (sol, info)
+}
+
+/// Exact equalities (`lb == ub`) enter only when violated, on the violated side: redundant
+/// consistent ones, one on a state the first input does not reach, and random QPs with
+/// every third hard box pinned at Clarabel's optimum are solved (found by review: they
+/// were reported infeasible).
+#[test]
+fn exact_equalities_are_solved() {
+    let mut qp = scalar_chain(2, 1);
+    qp.lbu[0][0] = 0.5;
+    qp.ubu[0][0] = 0.5;
+    qp.d[0][(0, 0)] = 1.0;
+    qp.lg[0][0] = 0.5;
+    qp.ug[0][0] = 0.5;
+    let (sol, info) = solve_das(&qp);
+    assert_eq!(info.status, QpStatus::Solved);
+    assert!(kkt_residuals(&qp, &sol).primal < 1e-9);
+    let mut qp = soft_pendulum(5, 50.0, 1.0);
+    let x1 = &qp.a[0] * &qp.x0 + &qp.b_offset[0];
+    qp.lbx[1][0] = x1[0];
+    qp.ubx[1][0] = x1[0];
+    assert_eq!(solve_das(&qp).1.status, QpStatus::Solved);
+    for seed in 0..100u64 {
+        let sh = Shape {
+            n: 1 + (seed % 6) as usize,
+            nx: 1 + (seed % 5) as usize,
+            nu: 1 + (seed % 3) as usize,
+            ng: (seed % 3) as usize,
+            soft: seed % 2 == 0,
+            kind: Kind::Regular,
+            seed,
+        };
+        let (mut qp, _) = random_qp(&sh);
+        let (sc, ic) = reference(&qp, Kind::Regular);
+        assert_eq!(ic.status, QpStatus::Solved);
+        let mut count = 0;
+        for k in 0..=qp.dims.n {
+            let nu = qp.dims.nu_at(k);
+            for i in 0..qp.dims.rows_at(k) {
+                let (lb, ub) = qp.row_bounds(k, i);
+                let state_at_0 = k == 0 && i >= nu && i < nu + qp.dims.nx;
+                if state_at_0
+                    || qp.dims.soft_idx[k].contains(&i)
+                    || !lb.is_finite()
+                    || !ub.is_finite()
+                {
+                    continue;
+                }
+                count += 1;
+                if count % 3 == 0 && i < nu + qp.dims.nx {
+                    let v = if i < nu { sc.u[k][i] } else { sc.x[k][i - nu] };
+                    qp_common::set_row_bounds(&mut qp, k, i, v, v);
+                }
+            }
+        }
+        let (_, ic) = reference(&qp, Kind::Regular);
+        let (sol, info) = solve_das(&qp);
+        let kkt = kkt_residuals(&qp, &sol);
+        assert_eq!(info.status, QpStatus::Solved, "{sh:?}");
+        assert!(kkt.primal < 1e-6 && kkt.dual < 1e-6, "{sh:?}: {kkt:?}");
+        assert!(
+            (info.objective - ic.objective).abs() < 1e-5 * ic.objective.abs().max(1.0),
+            "{sh:?}: {} vs clarabel {}",
+            info.objective,
+            ic.objective
+        );
+    }
+}
+
+/// Bounds no point meets (`lb > ub`, `lb = ub = +inf`) are infeasible, not solved at a
+/// violating point; a semidefinite condensed Hessian is a numerical failure (the dual
+/// needs `L^-1`), which the fallback to the interior point then solves.
+#[test]
+fn impossible_bounds_and_semidefinite_hessians_are_not_solved() {
+    let mut qp = scalar_chain(2, 0);
+    qp.lbu[0][0] = 1.0;
+    qp.ubu[0][0] = 0.0;
+    assert_eq!(solve_das(&qp).1.status, QpStatus::PrimalInfeasible);
+    let mut qp = scalar_chain(2, 0);
+    qp.lbu[1][0] = f64::INFINITY;
+    qp.ubu[1][0] = f64::INFINITY;
+    assert_eq!(solve_das(&qp).1.status, QpStatus::PrimalInfeasible);
+    let mut qp = scalar_chain(2, 0);
+    qp.r_hess[1][(0, 0)] = 0.0;
+    qp.q_hess[2][(0, 0)] = 0.0;
+    qp.lbu[1][0] = -1.0;
+    qp.ubu[1][0] = 1.0;
+    assert_eq!(solve_das(&qp).1.status, QpStatus::NumericalFailure);
+    let (sc, ic) = reference(&qp, Kind::Regular);
+    let mut both = ocp_runtime::qp::Fallback::new(
+        DualActiveSet::new(&qp.dims, DasSettings::default()).unwrap(),
+        ocp_runtime::qp::RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::default())
+            .unwrap(),
+    );
+    let mut sol = QpSolution::new(&qp.dims);
+    let info = both.solve(&qp, &mut sol, false);
+    assert_eq!((info.status, both.fallbacks()), (QpStatus::Solved, 1));
+    assert!(
+        (info.objective - ic.objective).abs() < 1e-6,
+        "{info:?} vs {ic:?}"
+    );
+    assert!((sol.u[1][0] - sc.u[1][0]).abs() < 1e-4);
+}
+
+/// A soft row with a stiff L2 penalty, dependent on hard equalities, is violated, never
+/// infeasible (found by review: its pivot, at least 1 / w, failed a relative test). At
+/// w = 1e12 the dual system's condition (~w) costs the hard rows their tolerance: a
+/// numerical failure, for a fallback solver, but not "infeasible".
+#[test]
+fn stiff_soft_rows_never_make_a_qp_infeasible() {
+    for w in [1.0, 1e6, 1e9, 1e12] {
+        let mut dims = ocp_runtime::qp::QpDims::new(1, 1, 2);
+        dims.ng[0] = 1;
+        dims.soft_idx[0] = vec![3]; // rows: 2 inputs, 1 state (fixed at k = 0), the general
+        let mut qp = ocp_runtime::qp::OcpQp::new(dims).unwrap();
+        qp.a[0][(0, 0)] = 1.0;
+        qp.b[0][(0, 0)] = 1.0;
+        qp.b[0][(0, 1)] = 1.0;
+        qp.r_hess[0] = nalgebra::DMatrix::identity(2, 2);
+        qp.q_hess[1][(0, 0)] = 1.0;
+        for i in 0..2 {
+            qp.lbu[0][i] = 0.0;
+            qp.ubu[0][i] = 0.0;
+        }
+        qp.d[0][(0, 0)] = 1.0;
+        qp.d[0][(0, 1)] = 1.0;
+        qp.ug[0][0] = -1.0;
+        qp.zu[0][0] = 1.0;
+        qp.zu2[0][0] = w;
+        qp.zl[0][0] = 1.0;
+        let (sol, info) = solve_das(&qp);
+        if w > 1e10 {
+            assert_ne!(info.status, QpStatus::PrimalInfeasible);
+            continue;
+        }
+        assert_eq!(info.status, QpStatus::Solved, "w {w:e}");
+        // The hard rows hold to rounding, amplified by the dual system's condition (w).
+        assert!(
+            (sol.su[0][0] - 1.0).abs() < 1e-6,
+            "w {w:e}: slack {}",
+            sol.su[0][0]
+        );
+    }
+}
+
+/// A previous solution of other dimensions is refused, not indexed out of bounds.
+#[test]
+fn solutions_of_other_dimensions_are_refused() {
+    let qp = scalar_chain(3, 0);
+    let mut das = DualActiveSet::new(&qp.dims, DasSettings::default()).unwrap();
+    let mut other = QpSolution::new(&ocp_runtime::qp::QpDims::new(2, 1, 1));
+    for warm in [true, false] {
+        assert_eq!(
+            das.solve(&qp, &mut other, warm).status,
+            QpStatus::NumericalFailure
+        );
+    }
+}

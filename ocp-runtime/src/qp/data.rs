@@ -363,6 +363,29 @@ impl QpSolution {
         }
     }
 
+    /// Whether every vector has the length `dims` asks for (a solution of other
+    /// dimensions is refused rather than indexed out of bounds).
+    pub fn fits(&self, dims: &QpDims) -> bool {
+        let (n, nx, nu) = (dims.n, dims.nx, dims.nu);
+        let ns = |k: usize| dims.soft_idx[k].len();
+        self.x.len() == n + 1
+            && self.u.len() == n
+            && self.pi.len() == n
+            && self.lam_lower.len() == n + 1
+            && self.lam_upper.len() == n + 1
+            && self.sl.len() == n + 1
+            && self.su.len() == n + 1
+            && self.x.iter().all(|v| v.len() == nx)
+            && self.u.iter().all(|v| v.len() == nu)
+            && self.pi.iter().all(|v| v.len() == nx)
+            && (0..=n).all(|k| {
+                self.lam_lower[k].len() == dims.rows_at(k)
+                    && self.lam_upper[k].len() == dims.rows_at(k)
+                    && self.sl[k].len() == ns(k)
+                    && self.su[k].len() == ns(k)
+            })
+    }
+
     /// Largest slack of any soft row (0 when there are none): how far the soft
     /// constraints had to be relaxed.
     pub fn max_slack(&self) -> f64 {

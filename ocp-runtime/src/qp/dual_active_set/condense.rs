@@ -352,7 +352,8 @@ impl Condensed {
     /// Cholesky factor of `H` into `l`; fails with the column whose pivot is not positive.
     ///
     /// Right-looking by panels of `PANEL` columns: each panel is factored column by
-    /// column (as [`cholesky_lower`], pivots floored relative to the original diagonal),
+    /// column (as [`cholesky_lower`], but a pivot at most `pivot_tol` times the original
+    /// diagonal fails instead of being floored),
     /// then the trailing matrix takes the panel's product `-L21 L21'` through the
     /// register-blocked kernel, where most of the `n^3 / 6` multiply-adds run.
     pub(crate) fn factor(&mut self, pivot_tol: f64) -> Result<(), usize> {
@@ -374,13 +375,12 @@ impl Condensed {
                         axpy(-ljm, &left[m * n + j..(m + 1) * n], &mut col[j..]);
                     }
                 }
-                let h0 = self.diag[j];
-                let mut d = col[j];
-                if !d.is_finite() || d < -f64::EPSILON.sqrt() * h0 {
+                // H must be positive definite: the dual needs L^-1, and a floored pivot
+                // would blow its rows up (a semidefinite H is a failure, left to a
+                // fallback solver).
+                let d = col[j];
+                if !d.is_finite() || d <= pivot_tol * self.diag[j] {
                     return Err(j);
-                }
-                if d <= pivot_tol * h0 {
-                    d = pivot_tol * h0;
                 }
                 let sq = d.sqrt();
                 col[j] = sq;

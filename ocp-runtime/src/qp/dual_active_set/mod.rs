@@ -227,8 +227,11 @@ impl DualActiveSet {
         self.ws.len
     }
 
-    /// The table of rows with a finite side (stage-0 state rows excluded: x0 is fixed).
-    fn build_rows(&mut self, qp: &OcpQp) {
+    /// The table of rows with a finite side (stage-0 state rows excluded: x0 is fixed);
+    /// false when a hard row has a side no point meets (`lb > ub`, `lb = +inf`,
+    /// `ub = -inf`). A soft row's impossible side is left out (its slack covers any gap
+    /// to the other side).
+    fn build_rows(&mut self, qp: &OcpQp) -> bool {
         self.rows.clear();
         self.state.clear();
         let d = &qp.dims;
@@ -238,11 +241,22 @@ impl DualActiveSet {
                 if k == 0 && i >= nu && i < nu + d.nx {
                     continue;
                 }
-                let (lb, ub) = qp.row_bounds(k, i);
+                let (mut lb, mut ub) = qp.row_bounds(k, i);
+                let soft = d.soft_idx[k].iter().position(|&s| s == i);
+                if lb == f64::INFINITY || ub == f64::NEG_INFINITY || (soft.is_none() && lb > ub) {
+                    if soft.is_none() {
+                        return false;
+                    }
+                    if lb == f64::INFINITY {
+                        lb = f64::NEG_INFINITY;
+                    }
+                    if ub == f64::NEG_INFINITY {
+                        ub = f64::INFINITY;
+                    }
+                }
                 if lb == f64::NEG_INFINITY && ub == f64::INFINITY {
                     continue;
                 }
-                let soft = d.soft_idx[k].iter().position(|&s| s == i);
                 self.rows.push(Row {
                     k,
                     i,
@@ -254,6 +268,7 @@ impl DualActiveSet {
                 self.state.push(RowState::Out);
             }
         }
+        true
     }
 
     /// L1 and L2 penalties of side `sigma` of row `r` (soft rows only).
@@ -316,9 +331,13 @@ impl DualActiveSet {
         loop {
             let (delta, _) = mode.regularisation();
             let (piv, mrr) = self.ws.candidate_pivot(&self.mt, delta);
-            // More than n unregularised rows are dependent whatever the rounding says.
+            // More than n unregularised rows are dependent whatever the rounding says. A
+            // regularised row's pivot is at least `delta` in exact arithmetic (rounding may
+            // take it below when `delta` is tiny against `M_rr`): it always enters.
+            let piv = if delta > 0.0 { piv.max(delta) } else { piv };
             let room = delta > 0.0 || self.ws.unregularised() < self.cond.n;
-            if room && piv > tol * mrr.max(f64::MIN_POSITIVE) {
+            let independent = delta > 0.0 || piv > tol * mrr.max(f64::MIN_POSITIVE);
+            if room && independent {
                 if self.ws.is_full() {
                     return Err(QpStatus::NumericalFailure);
                 }
@@ -332,10 +351,16 @@ impl DualActiveSet {
             // the end of its range.
             let len = self.ws.len;
             self.ws.singular_direction(&mut self.dir[..len]);
+            // Components at rounding level (relative to the direction, whose own entry is
+            // 1) do not limit the step.
+            let p_floor = 1e-12 * self.dir[..len].iter().fold(1.0_f64, |m, p| m.max(p.abs()));
             let mut t_max = f64::INFINITY;
             let mut limit = None;
             for j in 0..len {
                 let pj = s * self.dir[j];
+                if pj.abs() <= p_floor {
+                    continue;
+                }
                 let (lo, hi) = self.ws.mode[j].range();
                 let lj = self.ws.lambda[j];
                 if pj < 0.0 && lo.is_finite() {
@@ -363,7 +388,20 @@ impl DualActiveSet {
                 t_max = own.max(0.0);
             }
             if !t_max.is_finite() {
-                // Nothing limits the dual: the hard rows cannot all hold.
+                // Nothing limits the dual. If the dependence runs through regularised
+                // (violated soft) rows and the pivot is positive, the row is not truly
+                // dependent: their `Delta` keeps the system definite, and the row enters on
+                // its small pivot. Otherwise the hard rows cannot all hold.
+                let through_soft = (0..len).any(|j| {
+                    self.dir[j].abs() > p_floor && self.ws.mode[j].regularisation().0 > 0.0
+                });
+                if through_soft && piv > 0.0 && !self.ws.is_full() {
+                    let mt = std::mem::take(&mut self.mt);
+                    self.ws.push(r, sigma, mode, lr, &mt, (piv, mrr));
+                    self.mt = mt;
+                    self.state[r] = RowState::Working;
+                    return Ok(());
+                }
                 return Err(QpStatus::PrimalInfeasible);
             }
             for j in 0..len {
@@ -506,6 +544,29 @@ impl DualActiveSet {
         }
     }
 
+    /// Largest violation of a hard side over every row at the current point.
+    fn hard_violation(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for (r, row) in self.rows.iter().enumerate() {
+            if row.soft.is_none() {
+                let v = self.val[r];
+                worst = worst.max(row.lb - v).max(v - row.ub);
+            }
+        }
+        worst
+    }
+
+    /// Largest distance of a working multiplier outside its range.
+    fn multiplier_range_violation(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for j in 0..self.ws.len {
+            let (lo, hi) = self.ws.mode[j].range();
+            let l = self.ws.lambda[j];
+            worst = worst.max(lo - l).max(l - hi);
+        }
+        worst
+    }
+
     /// The most violated row outside the working set (`sigma`, amount), or a row at its
     /// penalty whose slack would be negative.
     fn most_violated(&self, qp: &OcpQp) -> Option<(usize, f64, f64)> {
@@ -587,8 +648,11 @@ impl DualActiveSet {
             self.scaled_row(qp, r, sigma);
             let (delta, _) = mode.regularisation();
             let (piv, mrr) = self.ws.candidate_pivot(&self.mt, delta);
+            let piv = if delta > 0.0 { piv.max(delta) } else { piv };
             let room = delta > 0.0 || self.ws.unregularised() < self.cond.n;
-            if room && piv > self.settings.singular_tol * mrr.max(f64::MIN_POSITIVE) {
+            let independent =
+                delta > 0.0 || piv > self.settings.singular_tol * mrr.max(f64::MIN_POSITIVE);
+            if room && independent {
                 let (lo, hi) = mode.range();
                 let mt = std::mem::take(&mut self.mt);
                 self.ws
@@ -698,8 +762,9 @@ impl DualActiveSet {
             let row = &self.rows[self.ws.row[j]];
             match self.ws.mode[j] {
                 Mode::Equality => {
+                    // A free multiplier: its sign picks the side.
                     let l = self.ws.lambda[j];
-                    put(row, l.signum(), l.abs());
+                    put(row, self.ws.sigma[j] * l.signum(), l.abs());
                 }
                 _ => put(row, self.ws.sigma[j], self.ws.lambda[j]),
             }
@@ -767,13 +832,16 @@ impl QpSolver for DualActiveSet {
             solve_time: start.elapsed().as_secs_f64(),
             ..QpInfo::failed(status)
         };
-        if qp.dims != self.dims {
+        if qp.dims != self.dims || !sol.fits(&self.dims) {
             return fail(QpStatus::NumericalFailure, start);
         }
         if !data_is_usable(qp) {
             return fail(QpStatus::NanInData, start);
         }
-        self.build_rows(qp);
+        if !self.build_rows(qp) {
+            // A hard side no point can meet (lb > ub, lb = +inf or ub = -inf).
+            return fail(QpStatus::PrimalInfeasible, start);
+        }
         self.cond.build(qp);
         if self.cond.factor(self.settings.pivot_tol).is_err() {
             return fail(QpStatus::NumericalFailure, start);
@@ -783,32 +851,38 @@ impl QpSolver for DualActiveSet {
         trsv_lower(&self.cond.l, n, n, &mut self.vu);
         self.ws.clear();
         let run = (|| {
-            // Equality rows are held from the start.
-            for r in 0..self.rows.len() {
-                let row = self.rows[r];
-                if row.soft.is_none() && row.lb == row.ub {
-                    self.scaled_row(qp, r, 1.0);
-                    self.add_row(r, 1.0, Mode::Equality, 0.0, true)?;
-                }
-            }
+            // Equality rows enter like the others, once violated, on the violated side.
             if warm_start {
                 self.warm_start(qp, sol)?;
             }
             self.iterate(qp)
         })();
         match run {
-            Ok((status, it)) => {
+            Ok((mut status, it)) => {
                 if status == QpStatus::MaxIterations {
                     self.primal(qp);
                 }
+                // Independent of the bookkeeping: every hard side of every row, working
+                // ones included, and a finite point; otherwise the factorisations lost it.
+                let primal = self.hard_violation();
+                let finite = self.u.iter().all(|v| v.is_finite());
+                if status == QpStatus::Solved
+                    && (!finite || primal > 10.0 * self.settings.primal_tol)
+                {
+                    status = QpStatus::NumericalFailure;
+                }
+                if !finite {
+                    return fail(status, start);
+                }
                 self.write_solution(qp, sol);
-                let primal = self.most_violated(qp).map_or(0.0, |b| b.2);
                 QpInfo {
                     status,
                     iterations: it,
                     objective: qp.objective(sol),
                     primal_residual: primal,
-                    dual_residual: 0.0,
+                    dual_residual: self.multiplier_range_violation(),
+                    // Exact by construction: working rows sit at their bound, the others
+                    // have zero multipliers.
                     complementarity: 0.0,
                     solve_time: start.elapsed().as_secs_f64(),
                 }
