@@ -197,11 +197,14 @@ impl DualActiveSet {
         let n = dims.n * dims.nu;
         let m: usize = (0..=dims.n).map(|k| dims.rows_at(k)).sum();
         let ng_max = dims.ng.iter().copied().max().unwrap_or(0);
+        let n_soft: usize = dims.soft_idx.iter().map(Vec::len).sum();
         Ok(Self {
             settings,
             dims: dims.clone(),
             cond: Condensed::new(dims),
-            ws: WorkingSet::new(n, m),
+            // At most n independent rows without regularisation, plus the soft rows that
+            // can be held violated with one.
+            ws: WorkingSet::new(n, m.min(n + n_soft)),
             rows: Vec::with_capacity(m),
             state: Vec::with_capacity(m),
             val: vec![0.0; m],
@@ -395,7 +398,8 @@ impl DualActiveSet {
                 let through_soft = (0..len).any(|j| {
                     self.dir[j].abs() > p_floor && self.ws.mode[j].regularisation().0 > 0.0
                 });
-                if through_soft && piv > 0.0 && !self.ws.is_full() {
+                let room = self.ws.unregularised() < self.cond.n && !self.ws.is_full();
+                if through_soft && piv > 0.0 && room {
                     let mt = std::mem::take(&mut self.mt);
                     self.ws.push(r, sigma, mode, lr, &mt, (piv, mrr));
                     self.mt = mt;
