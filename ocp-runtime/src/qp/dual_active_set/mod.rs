@@ -40,93 +40,20 @@
 #![allow(clippy::needless_range_loop)]
 
 mod condense;
+mod settings;
+mod solution;
 mod working_set;
 
 use std::time::Instant;
 
 use super::residuals::data_is_usable;
-use super::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+use super::{OcpQp, QpDims, QpInfo, QpSolution, QpSolver, QpStatus};
 use condense::Condensed;
+pub use settings::{DasError, DasSettings};
 use working_set::{dot, Mode, WorkingSet};
 
 use super::riccati_ipm::dense;
 use super::riccati_ipm::kernels::{trsv_lower, trsv_lower_t};
-
-/// Settings of [`DualActiveSet`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DasSettings {
-    /// Most working-set changes per solve. A cold solve adds about one row per active
-    /// constraint and may drop and re-add some (the 58-state arm of `benches/scaling.rs`
-    /// at N = 20, 280 inputs, needs more than 500 from cold); warm solves along an MPC
-    /// trajectory need a few.
-    pub max_iterations: usize,
-    /// Largest accepted constraint violation (absolute, in the rows' units).
-    pub primal_tol: f64,
-    /// Multipliers may leave their range by this much before a row is dropped.
-    pub dual_tol: f64,
-    /// Relative pivot below which a row counts as linearly dependent on the working set.
-    pub singular_tol: f64,
-    /// Relative pivot floor of the Cholesky factorisation of `H`.
-    pub pivot_tol: f64,
-}
-
-impl Default for DasSettings {
-    fn default() -> Self {
-        Self {
-            max_iterations: 5000,
-            primal_tol: 1e-7,
-            dual_tol: 1e-10,
-            singular_tol: 1e-10,
-            pivot_tol: 1e-14,
-        }
-    }
-}
-
-/// Invalid [`DasSettings`] or dimensions.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum DasError {
-    /// A setting is out of range.
-    #[error("dual active-set setting `{name}` = {value} is invalid: {why}")]
-    Settings {
-        /// Name of the setting.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-        /// What is allowed.
-        why: &'static str,
-    },
-    /// The QP dimensions are invalid.
-    #[error(transparent)]
-    Dims(#[from] QpError),
-}
-
-impl DasSettings {
-    /// Checks the ranges.
-    pub fn validate(&self) -> Result<(), DasError> {
-        let pos = |name, value: f64| {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err(DasError::Settings {
-                    name,
-                    value,
-                    why: "must be positive and finite",
-                })
-            }
-        };
-        if self.max_iterations == 0 {
-            return Err(DasError::Settings {
-                name: "max_iterations",
-                value: 0.0,
-                why: "must be at least 1",
-            });
-        }
-        pos("primal_tol", self.primal_tol)?;
-        pos("dual_tol", self.dual_tol)?;
-        pos("singular_tol", self.singular_tol)?;
-        pos("pivot_tol", self.pivot_tol)
-    }
-}
 
 /// One constraint side that can be held: row `i` (HPIPM numbering) of stage `k`.
 #[derive(Debug, Clone, Copy)]
@@ -733,99 +660,6 @@ impl DualActiveSet {
             }
         }
         Ok((QpStatus::MaxIterations, self.settings.max_iterations))
-    }
-
-    /// Writes the primal point, multipliers, slacks and costates into `sol`.
-    fn write_solution(&self, qp: &OcpQp, sol: &mut QpSolution) {
-        let d = &qp.dims;
-        let (nn, nx, nu) = (d.n, d.nx, d.nu);
-        sol.x[0].copy_from(&qp.x0);
-        for k in 0..nn {
-            sol.u[k]
-                .as_mut_slice()
-                .copy_from_slice(&self.u[k * nu..(k + 1) * nu]);
-            sol.x[k + 1]
-                .as_mut_slice()
-                .copy_from_slice(&self.x[(k + 1) * nx..(k + 2) * nx]);
-        }
-        for k in 0..=nn {
-            sol.lam_lower[k].fill(0.0);
-            sol.lam_upper[k].fill(0.0);
-            sol.sl[k].fill(0.0);
-            sol.su[k].fill(0.0);
-        }
-        let mut put = |row: &Row, sigma: f64, lam: f64| {
-            let l = lam.max(0.0);
-            if sigma > 0.0 {
-                sol.lam_upper[row.k][row.i] = l;
-            } else {
-                sol.lam_lower[row.k][row.i] = l;
-            }
-        };
-        for j in 0..self.ws.len {
-            let row = &self.rows[self.ws.row[j]];
-            match self.ws.mode[j] {
-                Mode::Equality => {
-                    // A free multiplier: its sign picks the side.
-                    let l = self.ws.lambda[j];
-                    put(row, self.ws.sigma[j] * l.signum(), l.abs());
-                }
-                _ => put(row, self.ws.sigma[j], self.ws.lambda[j]),
-            }
-        }
-        for (r, row) in self.rows.iter().enumerate() {
-            if let RowState::AtPenalty { sigma, rho } = self.state[r] {
-                put(row, sigma, rho);
-            }
-        }
-        // Slacks: the violations of the soft rows.
-        for (r, row) in self.rows.iter().enumerate() {
-            if let Some(j) = row.soft {
-                let v = self.val[r];
-                sol.sl[row.k][j] = (row.lb - v).max(0.0);
-                sol.su[row.k][j] = (v - row.ub).max(0.0);
-            }
-        }
-        // Costates: pi_{k-1} = Q_k x_k + q_k + S_k' u_k + A_k' pi_k + constraint terms.
-        let isa = self.cond.isa;
-        for k in (1..=nn).rev() {
-            let nuk = d.nu_at(k);
-            let (left, right) = sol.pi.split_at_mut(k);
-            let p = left[k - 1].as_mut_slice();
-            p.copy_from_slice(qp.q_grad[k].as_slice());
-            dense::gemv_add(
-                isa,
-                nx,
-                nx,
-                qp.q_hess[k].as_slice(),
-                nx,
-                sol.x[k].as_slice(),
-                p,
-            );
-            for i in 0..nx {
-                p[i] += sol.lam_upper[k][nuk + i] - sol.lam_lower[k][nuk + i];
-            }
-            if k < nn {
-                dense::gemv_t_add(
-                    isa,
-                    nu,
-                    nx,
-                    qp.s_cross[k].as_slice(),
-                    nu,
-                    sol.u[k].as_slice(),
-                    p,
-                );
-                dense::gemv_t_add(isa, nx, nx, qp.a[k].as_slice(), nx, right[0].as_slice(), p);
-            }
-            for gr in 0..d.ng[k] {
-                let l = sol.lam_upper[k][nuk + nx + gr] - sol.lam_lower[k][nuk + nx + gr];
-                if l != 0.0 {
-                    for i in 0..nx {
-                        p[i] += qp.c[k][(gr, i)] * l;
-                    }
-                }
-            }
-        }
     }
 }
 
