@@ -53,7 +53,7 @@ pub use settings::{DasError, DasSettings};
 use working_set::{dot, Mode, WorkingSet};
 
 use super::riccati_ipm::dense;
-use super::riccati_ipm::kernels::{trsv_lower, trsv_lower_t};
+use super::riccati_ipm::kernels::{axpy, trsv_lower, trsv_lower_t};
 
 /// One constraint side that can be held: row `i` (HPIPM numbering) of stage `k`.
 #[derive(Debug, Clone, Copy)]
@@ -66,6 +66,17 @@ struct Row {
     soft: Option<usize>,
     /// Offset `c` of the row as `a' u + c` (set when the row's vector is formed).
     c0: f64,
+}
+
+impl Row {
+    /// The bound of side `sigma` (+1: upper, -1: lower).
+    fn bound(&self, sigma: f64) -> f64 {
+        if sigma > 0.0 {
+            self.ub
+        } else {
+            self.lb
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,11 +163,6 @@ impl DualActiveSet {
         &self.settings
     }
 
-    /// Working-set size at the end of the last solve.
-    pub fn working_set_size(&self) -> usize {
-        self.ws.len
-    }
-
     /// The table of rows with a finite side (stage-0 state rows excluded: x0 is fixed);
     /// false when a hard row has a side no point meets (`lb > ub`, `lb = +inf`,
     /// `ub = -inf`). A soft row's impossible side is left out (its slack covers any gap
@@ -238,10 +244,38 @@ impl DualActiveSet {
         for j in 0..self.ws.len {
             let row = &self.rows[self.ws.row[j]];
             let sigma = self.ws.sigma[j];
-            let beta = if sigma > 0.0 { row.ub } else { row.lb };
+            let beta = row.bound(sigma);
             let (_, shift) = self.ws.mode[j].regularisation();
             self.ws.rhs[j] = sigma * (row.c0 - beta) - dot(self.ws.mt_of(j), &self.vu) + shift;
         }
+    }
+
+    /// The pivot a candidate enters on, or `None` when it depends on the working set: more
+    /// than n unregularised rows are dependent whatever the rounding says, and a
+    /// regularised row's pivot is at least `delta` in exact arithmetic (rounding may take
+    /// it below when `delta` is tiny against `M_rr`), so it always enters.
+    fn entry_pivot(&self, delta: f64, piv: f64, mrr: f64) -> Option<f64> {
+        if delta > 0.0 {
+            return Some(piv.max(delta));
+        }
+        let room = self.ws.unregularised() < self.cond.n;
+        (room && piv > self.settings.singular_tol * mrr.max(f64::MIN_POSITIVE)).then_some(piv)
+    }
+
+    /// Puts row `r` (its scaled row in `self.mt`) into the working set.
+    fn hold(&mut self, r: usize, sigma: f64, mode: Mode, lambda: f64, pivot: (f64, f64)) {
+        let mt = std::mem::take(&mut self.mt);
+        self.ws.push(r, sigma, mode, lambda, &mt, pivot);
+        self.mt = mt;
+        self.state[r] = RowState::Working;
+    }
+
+    /// Working entry `j` leaves with its multiplier fixed at `rho` (its term joins `vu`).
+    fn leave_at_penalty(&mut self, j: usize, rho: f64) -> Result<(), Fail> {
+        let sigma = self.ws.sigma[j];
+        axpy(rho, self.ws.mt_of(j), &mut self.vu);
+        self.state[self.ws.row[j]] = RowState::AtPenalty { sigma, rho };
+        self.ws.remove(j).map_err(|_| QpStatus::NumericalFailure)
     }
 
     /// Adds `mt` (already in `self.mt`) of row `r` at side `sigma` with multiplier `lr`,
@@ -257,24 +291,14 @@ impl DualActiveSet {
         increase: bool,
     ) -> Result<(), Fail> {
         let s = if increase { 1.0 } else { -1.0 };
-        let tol = self.settings.singular_tol;
         loop {
             let (delta, _) = mode.regularisation();
             let (piv, mrr) = self.ws.candidate_pivot(&self.mt, delta);
-            // More than n unregularised rows are dependent whatever the rounding says. A
-            // regularised row's pivot is at least `delta` in exact arithmetic (rounding may
-            // take it below when `delta` is tiny against `M_rr`): it always enters.
-            let piv = if delta > 0.0 { piv.max(delta) } else { piv };
-            let room = delta > 0.0 || self.ws.unregularised() < self.cond.n;
-            let independent = delta > 0.0 || piv > tol * mrr.max(f64::MIN_POSITIVE);
-            if room && independent {
+            if let Some(piv) = self.entry_pivot(delta, piv, mrr) {
                 if self.ws.is_full() {
                     return Err(QpStatus::NumericalFailure);
                 }
-                let mt = std::mem::take(&mut self.mt);
-                self.ws.push(r, sigma, mode, lr, &mt, (piv, mrr));
-                self.mt = mt;
-                self.state[r] = RowState::Working;
+                self.hold(r, sigma, mode, lr, (piv, mrr));
                 return Ok(());
             }
             // Dependent: lambda_W += t s p, lambda_r += t s until a multiplier reaches
@@ -327,10 +351,7 @@ impl DualActiveSet {
                 });
                 let room = self.ws.unregularised() < self.cond.n && !self.ws.is_full();
                 if through_soft && piv > 0.0 && room {
-                    let mt = std::mem::take(&mut self.mt);
-                    self.ws.push(r, sigma, mode, lr, &mt, (piv, mrr));
-                    self.mt = mt;
-                    self.state[r] = RowState::Working;
+                    self.hold(r, sigma, mode, lr, (piv, mrr));
                     return Ok(());
                 }
                 return Err(QpStatus::PrimalInfeasible);
@@ -347,9 +368,7 @@ impl DualActiveSet {
                             lr = rho;
                         } else {
                             // Leaves at its penalty: its term joins v.
-                            for (v, m) in self.vu.iter_mut().zip(&self.mt) {
-                                *v += rho * m;
-                            }
+                            axpy(rho, &self.mt, &mut self.vu);
                             self.state[r] = RowState::AtPenalty { sigma, rho };
                             return Ok(());
                         }
@@ -371,18 +390,11 @@ impl DualActiveSet {
         let fail = |_| QpStatus::NumericalFailure;
         match limit {
             Limit::Lower(j) => match self.ws.mode[j] {
-                Mode::Violated { rho, .. } => {
-                    // Back to its bound. Without its `Delta` the row may depend on the
-                    // rest of the working set, so it leaves with its multiplier at `rho`
-                    // (its term joins `v`); the next pass re-enters it from there as a
-                    // tight row if its multiplier should drop below `rho`.
-                    let sigma = self.ws.sigma[j];
-                    for (v, m) in self.vu.iter_mut().zip(self.ws.mt_of(j)) {
-                        *v += rho * m;
-                    }
-                    self.state[self.ws.row[j]] = RowState::AtPenalty { sigma, rho };
-                    self.ws.remove(j).map_err(fail)
-                }
+                // Back to its bound. Without its `Delta` the row may depend on the rest of
+                // the working set, so it leaves with its multiplier at `rho`; the next pass
+                // re-enters it from there as a tight row if its multiplier should drop
+                // below `rho`.
+                Mode::Violated { rho, .. } => self.leave_at_penalty(j, rho),
                 _ => {
                     self.state[self.ws.row[j]] = RowState::Out;
                     self.ws.remove(j).map_err(fail)
@@ -393,14 +405,7 @@ impl DualActiveSet {
                     self.ws.lambda[j] = rho;
                     self.ws.set_mode(j, Mode::Violated { rho, w }).map_err(fail)
                 }
-                Mode::Tight { rho, .. } => {
-                    let sigma = self.ws.sigma[j];
-                    for (v, m) in self.vu.iter_mut().zip(self.ws.mt_of(j)) {
-                        *v += rho * m;
-                    }
-                    self.state[self.ws.row[j]] = RowState::AtPenalty { sigma, rho };
-                    self.ws.remove(j).map_err(fail)
-                }
+                Mode::Tight { rho, .. } => self.leave_at_penalty(j, rho),
                 _ => Err(QpStatus::NumericalFailure),
             },
         }
@@ -412,10 +417,7 @@ impl DualActiveSet {
         let (nn, nx, nu) = (qp.dims.n, qp.dims.nx, qp.dims.nu);
         self.u.copy_from_slice(&self.vu);
         for j in 0..self.ws.len {
-            let l = self.ws.lambda[j];
-            for (ui, m) in self.u.iter_mut().zip(self.ws.mt_of(j)) {
-                *ui += l * m;
-            }
+            axpy(self.ws.lambda[j], self.ws.mt_of(j), &mut self.u);
         }
         trsv_lower_t(&self.cond.l, n, n, &mut self.u);
         for v in self.u.iter_mut() {
@@ -528,8 +530,7 @@ impl DualActiveSet {
                 RowState::AtPenalty { sigma, .. } => {
                     // Over-penalised (its slack would be negative), or, with an L2
                     // penalty, violated by more than a zero slack allows.
-                    let beta = if sigma > 0.0 { row.ub } else { row.lb };
-                    let excess = sigma * (v - beta);
+                    let excess = sigma * (v - row.bound(sigma));
                     let w = Self::penalties(qp, row, sigma).map_or(0.0, |p| p.1);
                     consider(r, sigma, if w > 0.0 { excess.abs() } else { -excess });
                 }
@@ -547,8 +548,7 @@ impl DualActiveSet {
             let row = self.rows[r];
             let (ll, lu) = (prev.lam_lower[row.k][row.i], prev.lam_upper[row.k][row.i]);
             let (sigma, lam) = if lu > ll { (1.0, lu) } else { (-1.0, ll) };
-            let bound = if sigma > 0.0 { row.ub } else { row.lb };
-            if lam.is_nan() || lam <= 1e-9 || !bound.is_finite() {
+            if lam.is_nan() || lam <= 1e-9 || !row.bound(sigma).is_finite() {
                 continue;
             }
             let mut mode = Self::entry_mode(qp, &row, sigma);
@@ -565,9 +565,7 @@ impl DualActiveSet {
                         mode = Mode::Violated { rho, w };
                     } else {
                         self.scaled_row(qp, r, sigma);
-                        for (v, m) in self.vu.iter_mut().zip(&self.mt) {
-                            *v += rho * m;
-                        }
+                        axpy(rho, &self.mt, &mut self.vu);
                         self.state[r] = RowState::AtPenalty { sigma, rho };
                         continue;
                     }
@@ -579,17 +577,9 @@ impl DualActiveSet {
             self.scaled_row(qp, r, sigma);
             let (delta, _) = mode.regularisation();
             let (piv, mrr) = self.ws.candidate_pivot(&self.mt, delta);
-            let piv = if delta > 0.0 { piv.max(delta) } else { piv };
-            let room = delta > 0.0 || self.ws.unregularised() < self.cond.n;
-            let independent =
-                delta > 0.0 || piv > self.settings.singular_tol * mrr.max(f64::MIN_POSITIVE);
-            if room && independent {
+            if let Some(piv) = self.entry_pivot(delta, piv, mrr) {
                 let (lo, hi) = mode.range();
-                let mt = std::mem::take(&mut self.mt);
-                self.ws
-                    .push(r, sigma, mode, lam.clamp(lo, hi), &mt, (piv, mrr));
-                self.mt = mt;
-                self.state[r] = RowState::Working;
+                self.hold(r, sigma, mode, lam.clamp(lo, hi), (piv, mrr));
             }
         }
         Ok(())
@@ -638,12 +628,9 @@ impl DualActiveSet {
             let row = self.rows[r];
             match self.state[r] {
                 RowState::AtPenalty { sigma, rho } => {
-                    let beta = if sigma > 0.0 { row.ub } else { row.lb };
-                    let under = sigma * (self.val[r] - beta) > 0.0;
+                    let under = sigma * (self.val[r] - row.bound(sigma)) > 0.0;
                     self.scaled_row(qp, r, sigma);
-                    for (v, m) in self.vu.iter_mut().zip(&self.mt) {
-                        *v -= rho * m;
-                    }
+                    axpy(-rho, &self.mt, &mut self.vu);
                     let w = Self::penalties(qp, &row, sigma).map_or(0.0, |p| p.1);
                     if under {
                         // Only with w > 0: its multiplier rises above rho.
