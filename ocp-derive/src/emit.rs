@@ -442,8 +442,38 @@ pub fn items(
     for role in Role::ALL {
         out.extend(role_items(role, find(role), dims));
     }
+    out.extend(dynamics_params(find(Role::Dynamics), dims));
     out.extend(model_impl());
     out
+}
+
+/// `DYNAMICS_PARAMS`: the parameters the dynamics read (the `Var` leaves of its outputs
+/// beyond x and u), so that integrators caching on `p` compare only those.
+fn dynamics_params(l: Option<&Lowered>, dims: Dims) -> TokenStream {
+    let mut used = Vec::new();
+    if let Some(l) = l {
+        let live = l.dag.live(l.outputs.iter().copied());
+        let first = dims.nx + dims.nu;
+        for (id, &alive) in live.iter().enumerate() {
+            if let (true, Node::Var(n)) = (alive, l.dag.node(id as NodeId)) {
+                let n = n as usize;
+                if n >= first {
+                    used.push(n - first);
+                }
+            }
+        }
+    }
+    used.sort_unstable();
+    used.dedup();
+    let lits = used.iter().map(|&i| Literal::usize_unsuffixed(i));
+    let doc = format!(
+        "Indices of the {} parameters (of NP) the dynamics read, ascending.",
+        used.len()
+    );
+    quote! {
+        #[doc = #doc]
+        pub const DYNAMICS_PARAMS: &[usize] = &[#(#lits),*];
+    }
 }
 
 fn model_impl() -> TokenStream {
@@ -469,6 +499,8 @@ fn model_impl() -> TokenStream {
             const TERMINAL_RESIDUAL_JAC_X: ::ocp_runtime::Sparsity = TERMINAL_RESIDUAL_JAC_X;
             const CONSTRAINTS_JAC_X: ::ocp_runtime::Sparsity = CONSTRAINTS_JAC_X;
             const CONSTRAINTS_JAC_U: ::ocp_runtime::Sparsity = CONSTRAINTS_JAC_U;
+            const DYNAMICS_PARAMS: ::core::option::Option<&'static [usize]> =
+                ::core::option::Option::Some(DYNAMICS_PARAMS);
 
             fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64]) {
                 __ocp_dynamics_value(x, u, p, f)

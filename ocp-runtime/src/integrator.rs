@@ -389,13 +389,19 @@ impl<M: OcpModel> DiscreteDynamics<M> for Erk<M> {
 /// integrated (a few `f` evaluations). A model that is not affine gets stale Jacobians:
 /// check it once with [`Self::affinity_defect`].
 ///
+/// The cache is keyed on the parameters the dynamics read ([`OcpModel::DYNAMICS_PARAMS`];
+/// all of them when the model does not say), so parameters that enter only the costs or the
+/// constraints, such as stage-varying references, may differ between stages and still hit.
+///
 /// Allocates its workspace and the cache (NP + NX (NX + NU) doubles) at construction;
 /// integrating allocates nothing.
 #[derive(Debug, Clone)]
 pub struct AffineErk<M: OcpModel> {
     erk: Erk<M>,
-    /// Parameters the cached Jacobians belong to (NP).
+    /// Parameters the cached Jacobians belong to (NP; only the `key` runs are compared).
     p_cached: Vec<f64>,
+    /// The runs `start..end` of parameter indices the dynamics read.
+    key: Vec<std::ops::Range<usize>>,
     /// `dF/dx` at `p_cached` (NX x NX, row-major).
     jac_x: Vec<f64>,
     /// `dF/du` at `p_cached` (NX x NU, row-major).
@@ -412,6 +418,7 @@ impl<M: OcpModel> AffineErk<M> {
         Self {
             erk,
             p_cached: vec![0.0; M::NP],
+            key: parameter_runs(M::DYNAMICS_PARAMS, M::NP),
             jac_x: vec![0.0; M::NX * M::NX],
             jac_u: vec![0.0; M::NX * M::NU],
             valid: false,
@@ -425,7 +432,7 @@ impl<M: OcpModel> AffineErk<M> {
     }
 
     /// Number of sensitivity integrations run so far (calls whose `p` differed,
-    /// bitwise, from the previous call's).
+    /// bitwise, from the previous call's in a parameter the dynamics read).
     pub fn sensitivity_evaluations(&self) -> usize {
         self.misses
     }
@@ -460,10 +467,15 @@ impl<M: OcpModel> AffineErk<M> {
 }
 
 impl<M: OcpModel> AffineErk<M> {
-    /// Whether the cache holds the Jacobians of exactly `p` (bitwise comparison: the
-    /// same parameters, not merely close ones).
+    /// Whether the cache holds the Jacobians of exactly `p` (bitwise comparison of the
+    /// parameters the dynamics read: the same values, not merely close ones).
     fn cache_hit(&self, p: &[f64]) -> bool {
-        self.valid && crate::slices::bitwise_equal(&self.p_cached, p)
+        self.valid
+            && p.len() == self.p_cached.len()
+            && self
+                .key
+                .iter()
+                .all(|r| crate::slices::bitwise_equal(&self.p_cached[r.clone()], &p[r.clone()]))
     }
 }
 
@@ -507,6 +519,22 @@ impl<M: OcpModel> DiscreteDynamics<M> for AffineErk<M> {
         copy_rows(jac_x, &self.jac_x, M::NX);
         copy_rows(jac_u, &self.jac_u, M::NU);
     }
+}
+
+/// The ascending indices `used` (all of `0..np` when `None`) as maximal runs of
+/// consecutive indices.
+fn parameter_runs(used: Option<&[usize]>, np: usize) -> Vec<std::ops::Range<usize>> {
+    let Some(used) = used else {
+        return std::iter::once(0..np).filter(|r| !r.is_empty()).collect();
+    };
+    let mut runs: Vec<std::ops::Range<usize>> = Vec::new();
+    for &i in used.iter().filter(|&&i| i < np) {
+        match runs.last_mut() {
+            Some(r) if r.end == i => r.end = i + 1,
+            _ => runs.push(i..i + 1),
+        }
+    }
+    runs
 }
 
 /// `dst.copy_from_slice(src)` in rows of `len` entries: copies below glibc's `rep movsb`

@@ -93,6 +93,13 @@ pub trait OcpModel {
     /// Sparsity of `d h / d u` (NH x NU).
     const CONSTRAINTS_JAC_U: Sparsity;
 
+    /// Indices of the parameters the dynamics read, ascending, or `None` for "possibly all
+    /// of them" (the default for hand-written models). The generated models list exactly
+    /// the parameters their `dynamics` uses, so that a cache keyed on the parameters (see
+    /// `AffineErk`) is not invalidated by parameters that only enter the costs or the
+    /// constraints (stage-varying references, say).
+    const DYNAMICS_PARAMS: Option<&'static [usize]> = None;
+
     /// Continuous-time dynamics: writes `f(x, u, p)` (NX) into `f`.
     fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64]);
 

@@ -179,3 +179,70 @@ fn bad_integrator_settings_are_rejected() {
         })
     ));
 }
+
+/// A spring whose residual tracks a target: `target` is a parameter of the costs only.
+#[ocp_derive::ocp]
+pub mod tracked_spring {
+    pub struct State {
+        pub x: f64,
+        pub v: f64,
+    }
+    pub struct Input {
+        pub a: f64,
+    }
+    pub struct Params {
+        pub target: f64,
+        pub k: f64,
+    }
+    pub fn dynamics(x: &State, u: &Input, p: &Params) -> State {
+        State {
+            x: x.v,
+            v: -p.k * x.x + u.a,
+        }
+    }
+    pub fn stage_residual(x: &State, u: &Input, p: &Params) -> [f64; 2] {
+        [x.x - p.target, u.a]
+    }
+    pub fn terminal_residual(x: &State, p: &Params) -> [f64; 1] {
+        [x.x - p.target]
+    }
+}
+
+/// The generated `DYNAMICS_PARAMS` names the parameters the dynamics read, and the
+/// affine integrator's Jacobian cache keys on them only: a new cost parameter hits, a new
+/// dynamics parameter misses, and the Jacobians stay those of a plain integration.
+#[test]
+fn affine_cache_ignores_parameters_the_dynamics_do_not_read() {
+    use ocp_runtime::integrator::AffineErk;
+    let model = tracked_spring::Model;
+    assert_eq!(tracked_spring::DYNAMICS_PARAMS, &[1]);
+    assert_eq!(
+        <tracked_spring::Model as OcpModel>::DYNAMICS_PARAMS,
+        Some(&[1usize][..])
+    );
+    let erk = Erk::rk4(0.05, 2).unwrap();
+    let mut cached = AffineErk::new(erk.clone());
+    let mut plain = erk;
+    let (x, u) = ([0.3, -0.2], [0.7]);
+    let (mut f, mut a, mut b) = ([0.0; 2], [0.0; 4], [0.0; 2]);
+    let (mut fr, mut ar, mut br) = ([0.0; 2], [0.0; 4], [0.0; 2]);
+    cached.simulate_with_sensitivities(&model, &x, &u, &[0.0, 4.0], &mut f, &mut a, &mut b);
+    cached.simulate_with_sensitivities(&model, &x, &u, &[1.5, 4.0], &mut f, &mut a, &mut b);
+    assert_eq!(
+        cached.sensitivity_evaluations(),
+        1,
+        "a cost parameter must not miss"
+    );
+    assert!(cached.sensitivities_repeat(&[-3.0, 4.0]));
+    plain.simulate_with_sensitivities(&model, &x, &u, &[1.5, 4.0], &mut fr, &mut ar, &mut br);
+    assert_eq!((f, a, b), (fr, ar, br));
+    cached.simulate_with_sensitivities(&model, &x, &u, &[1.5, 9.0], &mut f, &mut a, &mut b);
+    assert_eq!(
+        cached.sensitivity_evaluations(),
+        2,
+        "a dynamics parameter must miss"
+    );
+    assert!(!cached.sensitivities_repeat(&[1.5, 4.0]));
+    plain.simulate_with_sensitivities(&model, &x, &u, &[1.5, 9.0], &mut fr, &mut ar, &mut br);
+    assert_eq!((f, a, b), (fr, ar, br));
+}

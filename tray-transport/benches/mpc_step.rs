@@ -1,19 +1,22 @@
-//! Per-step cost of the tray MPC (parameters of (2)/(8), references, SQP-RTI prepare +
-//! feedback with the Riccati IPM), N = 10, held and stage-varying parameters, the paper's
-//! formulation (37 states) and the reduced one (21 states, Lambda(x) >= 0 as general rows),
-//! and of one plant step (RK4 of the full dynamics, 1 ms). Seeded, reproducible inputs: the
-//! state is the reference x* at a corner of the rectangle, where the non-sliding constraint
-//! is active.
+//! Per-step cost of the tray MPC in closed loop: the path-following controller (parameters
+//! of (2)/(8), the path reference of every stage, SQP-RTI prepare + feedback, the safety
+//! net) on the rectangle at the commanded speed 2 (infeasible: the planner's cap and the
+//! non-sliding constraint bind at every corner), the plant simulated in full.
 //!
-//! Also the parts of a step: the parameters alone (RBD + eq. (2), (8) at one state), a
-//! breakdown printed over the whole rectangle reference for both formulations (the MPC fed
-//! x* of every grid point in sequence, warm-started as in closed loop): linearisation
-//! (integration with sensitivities + Gauss-Newton), QP solve, QP iterations, median and p99
-//! of each; and the scaling table: the full step (prepare + feedback) over the rectangle for
-//! N = 5, 10, 20, 40 in both formulations (median, p99, QP iterations), printed at the end,
-//! followed by the README's comparison table: the full step at N = 10 with the Riccati IPM
-//! and the dual active-set solver (both formulations) and with the Clarabel backend,
-//! measured in the same run.
+//! Printed tables (median and p99 over the closed loop's steps, from the log's per-step
+//! solve time):
+//!
+//! - the step at N = 10 with each QP backend (the default dual active set backed by the
+//!   Riccati IPM, the Riccati IPM alone, Clarabel) in both formulations, and in the paper's
+//!   fixed-time mode at speed 1;
+//! - the scaling table: N = 5, 10, 20, 40, both formulations, dual active set and Riccati
+//!   IPM;
+//! - the split of the default step into linearisation and QP, by replaying the default
+//!   closed loop's measurements into a fresh controller (the same controller takes the same
+//!   decisions, so the replay is the closed loop).
+//!
+//! Criterion benches: one step at a corner of the loop (warm), each formulation; one plant
+//! step (RK4 of the full dynamics, 1 ms).
 //!
 //! `cargo bench -p tray-transport --bench mpc_step`
 
@@ -24,23 +27,29 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use ocp_runtime::qp::{
     ClarabelQp, ClarabelSettings, DasSettings, DualActiveSet, OcpQp, QpSolver, RiccatiIpm,
 };
+use tray_transport::controller::ocp::{LAMBDA, NX_ARM, Q, QD, TAU};
 use tray_transport::controller::{
-    ControllerSettings, Formulation, JointVector, ParameterBuilder, ParameterMode, StateReference,
+    rti_qp_settings, rti_qp_solver, ControllerSettings, Formulation, JointVector, PathMode,
     TrayMpc, TraySystem,
 };
-use tray_transport::ik::{joint_reference, level_start_configuration, IkSettings};
+use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
-use tray_transport::sim::{desired_trajectory, Plant, TrajectoryKind};
+use tray_transport::report::LogRow;
+use tray_transport::sim::{
+    desired_trajectory, run, Plant, RunResult, SimulationSettings, TrajectoryKind,
+};
+use tray_transport::trajectory::{DesiredTrajectory, TimeScaled};
 
-/// Grid points past the end of the rectangle (the longest horizon plus one, and more).
-const EXTRA: usize = 50;
 /// Horizons of the scaling table.
 const HORIZONS: [usize; 4] = [5, 10, 20, 40];
+/// The commanded speed of the benchmark loop.
+const SPEED: f64 = 2.0;
 
-/// The rectangle's x* (built once) and the system.
+/// The rectangle's path and the system.
 struct Fixture {
     system: TraySystem,
-    reference: StateReference,
+    q0: JointVector,
+    trajectory: TimeScaled<DesiredTrajectory>,
 }
 
 impl Fixture {
@@ -49,162 +58,64 @@ impl Fixture {
         let q0 = level_start_configuration(&system).unwrap();
         let mut ws = system.workspace();
         let start = system.object_pose(&mut ws, &q0);
-        let traj = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
-        let settings = ControllerSettings::default();
-        let joints = joint_reference(
-            &system,
-            &traj,
-            &q0,
-            settings.dt,
-            EXTRA,
-            &IkSettings::default(),
-        )
-        .unwrap();
-        // The reference depends on the contact model and the damping only, the same for
-        // every setting benchmarked here.
-        let params = ParameterBuilder::new(&system, &settings).unwrap();
-        let reference = StateReference::new(&system, &joints, &params).unwrap();
-        Self { system, reference }
+        let trajectory = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
+        Self {
+            system,
+            q0,
+            trajectory,
+        }
     }
 
-    /// Grid points of the rectangle itself (4.5 s at 8 ms, without the extra rest points).
-    fn steps(&self) -> usize {
-        self.reference.len() - EXTRA
-    }
-
-    fn mpc(&self, formulation: Formulation, mode: ParameterMode, n: usize) -> TrayMpc<RiccatiIpm> {
-        self.mpc_with(formulation, mode, n, |qp| {
-            RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
-        })
-    }
-
-    fn mpc_with<QS: QpSolver, E: std::fmt::Display>(
-        &self,
-        formulation: Formulation,
-        mode: ParameterMode,
-        n: usize,
-        make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
-    ) -> TrayMpc<QS> {
-        let settings = ControllerSettings {
-            parameter_mode: mode,
+    fn settings(&self, formulation: Formulation, n: usize) -> ControllerSettings {
+        ControllerSettings {
             formulation,
             horizon: n,
+            commanded_speed: SPEED,
             ..ControllerSettings::default()
-        };
-        let params = ParameterBuilder::new(&self.system, &settings).unwrap();
-        TrayMpc::new(
-            self.system.clone(),
-            params,
-            self.reference.clone(),
+        }
+    }
+
+    /// The closed loop with `settings` and the QP backend `make_qp`.
+    fn run<QS: QpSolver, E: std::fmt::Display>(
+        &self,
+        settings: &ControllerSettings,
+        make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+    ) -> RunResult {
+        run(
+            &self.system,
+            &self.trajectory,
+            &self.q0,
             settings,
+            &SimulationSettings::default(),
             make_qp,
+            |_, _| {},
+        )
+        .unwrap()
+    }
+
+    fn mpc(
+        &self,
+        settings: ControllerSettings,
+    ) -> TrayMpc<tray_transport::controller::TrayQpSolver> {
+        TrayMpc::along(
+            &self.system,
+            &self.trajectory,
+            &self.q0,
+            settings,
+            rti_qp_solver,
         )
         .unwrap()
     }
 }
 
-fn bench(c: &mut Criterion) {
-    let fx = Fixture::new();
-    for (name, formulation, mode) in [
-        (
-            "mpc_step_held",
-            Formulation::Paper,
-            ParameterMode::HeldOverHorizon,
-        ),
-        (
-            "mpc_step_stage_varying",
-            Formulation::Paper,
-            ParameterMode::StageVarying,
-        ),
-        (
-            "mpc_step_reduced_held",
-            Formulation::Reduced,
-            ParameterMode::HeldOverHorizon,
-        ),
-    ] {
-        let mut mpc = fx.mpc(formulation, mode, 10);
-        let i = 40; // 0.32 s: the first blended corner
-        let x0 = *fx.reference.at(i);
-        mpc.initialize(&x0, i).unwrap();
-        c.bench_function(name, |b| {
-            b.iter(|| black_box(mpc.step(i, black_box(&x0)).unwrap()))
-        });
-    }
-    for formulation in [Formulation::Paper, Formulation::Reduced] {
-        breakdown(&fx, formulation);
-    }
-    let system = fx.system.clone();
-    let params = ParameterBuilder::new(&system, &ControllerSettings::default()).unwrap();
-    let mut ws = system.workspace();
-    let q = JointVector::from_column_slice(&tray_transport::ik::START_CONFIGURATION);
-    let qd = JointVector::from_fn(|i, _| 0.3 * (i as f64 + 1.0).sin());
-    let mut p = [0.0; tray_transport::controller::ocp::NP];
-    c.bench_function("mpc_parameters_one_state", |b| {
-        b.iter(|| {
-            let st = system
-                .evaluate(&mut ws, black_box(&q), black_box(&qd))
-                .unwrap();
-            params.fill(&st, &qd, &mut p);
-            black_box(&p);
-        })
-    });
-    let q0 = level_start_configuration(&system).unwrap();
-    let mut plant = Plant::new(system, q0);
-    let tau = JointVector::repeat(0.5);
-    c.bench_function("plant_rk4_step_1ms", |b| {
-        b.iter(|| {
-            plant
-                .step(1e-3, |_, _, _, st| st.combined.gravity_vector + tau)
-                .unwrap()
-        })
-    });
-    scaling_table(&fx);
-    comparison_table(&fx);
-}
-
-/// The README's comparison: the full step (prepare + feedback, N = 10, held parameters)
-/// over the rectangle reference with the Riccati IPM (paper's and reduced formulation)
-/// and, in the same run, with the Clarabel backend (paper's formulation); the paper's
-/// and HPIPM's figures are quoted in the README, not measured here.
-fn comparison_table(fx: &Fixture) {
-    let summary = |rows: &[[f64; 6]]| {
-        let mut t: Vec<f64> = rows.iter().map(|r| r[1] * 1e6).collect();
-        let mean = t.iter().sum::<f64>() / t.len() as f64;
-        let (med, p99) = median_p99(&mut t);
-        let it = rows.iter().map(|r| r[4]).sum::<f64>() / rows.len() as f64;
-        (mean, med, p99, it)
-    };
-    println!(
-        "\nfull step (prepare + feedback), N = 10, held parameters, {} steps of the rectangle reference:",
-        fx.steps()
-    );
-    println!("| solver | formulation | mean [us] | median [us] | p99 [us] | QP iterations mean |");
-    println!("|---|---|---|---|---|---|");
-    for formulation in [Formulation::Paper, Formulation::Reduced] {
-        let mut mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, 10);
-        let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
-        println!("| Riccati IPM | {formulation:?} | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |");
-    }
-    for formulation in [Formulation::Paper, Formulation::Reduced] {
-        let mut mpc = fx.mpc_with(
-            formulation,
-            ParameterMode::HeldOverHorizon,
-            10,
-            tray_transport::controller::rti_qp_solver,
-        );
-        let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
-        println!(
-            "| dual active set (condensed) | {formulation:?} | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |"
-        );
-    }
-    let mut mpc = fx.mpc_with(
-        Formulation::Paper,
-        ParameterMode::HeldOverHorizon,
-        10,
-        |qp| ClarabelQp::new(&qp.dims, ClarabelSettings::default()),
-    );
-    let (mean, med, p99, it) = summary(&sweep(fx, &mut mpc));
-    println!("| Clarabel | Paper | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} |");
+/// The measured extended state of a log row (tau, q, q-dot and the plant's Lambda).
+fn measured(r: &LogRow) -> [f64; NX_ARM] {
+    let mut x = [0.0; NX_ARM];
+    x[TAU..TAU + 7].copy_from_slice(&r.tau);
+    x[Q..Q + 7].copy_from_slice(&r.q);
+    x[QD..QD + 7].copy_from_slice(&r.q_dot);
+    x[LAMBDA..].copy_from_slice(&r.lambda);
+    x
 }
 
 /// Median and p99 of `v` (sorted in place).
@@ -214,112 +125,155 @@ fn median_p99(v: &mut [f64]) -> (f64, f64) {
     (at(0.5), at(0.99))
 }
 
-/// Runs `mpc` over the rectangle reference (x* of every grid point fed in sequence as the
-/// measurement) and returns per step: total step, SQP prepare + feedback, linearisation,
-/// QP solve (s), QP iterations, QP time per iteration (s).
-fn sweep<QS: QpSolver>(fx: &Fixture, mpc: &mut TrayMpc<QS>) -> Vec<[f64; 6]> {
-    let steps = fx.steps();
-    mpc.initialize(fx.reference.at(0), 0).unwrap();
-    let mut rows: Vec<[f64; 6]> = Vec::with_capacity(steps);
-    for i in 0..steps {
-        let x0 = *fx.reference.at(i);
+/// mean, median, p99 of the step time (us) and the QP iterations mean / max of a run.
+fn step_stats(r: &RunResult) -> (f64, f64, f64, f64, u32) {
+    let mut t: Vec<f64> = r.rows.iter().map(|r| r.solve_time_us).collect();
+    let mean = t.iter().sum::<f64>() / t.len() as f64;
+    let (med, p99) = median_p99(&mut t);
+    (
+        mean,
+        med,
+        p99,
+        r.summary.qp_iterations_mean,
+        r.summary.qp_iterations_max,
+    )
+}
+
+fn bench(c: &mut Criterion) {
+    let fx = Fixture::new();
+    let default = fx.run(&fx.settings(Formulation::Paper, 10), rti_qp_solver);
+    // A corner: the step with the most QP iterations in the first half of the loop.
+    let half = default.rows.len() / 2;
+    let corner = (0..half)
+        .max_by_key(|&i| default.rows[i].qp_iterations)
+        .unwrap();
+    for (name, formulation) in [
+        ("mpc_step_paper", Formulation::Paper),
+        ("mpc_step_reduced", Formulation::Reduced),
+    ] {
+        let mut mpc = fx.mpc(fx.settings(formulation, 10));
+        let x0 = measured(&default.rows[corner]);
+        mpc.initialize(&x0, default.rows[corner].s).unwrap();
+        c.bench_function(name, |b| {
+            b.iter(|| black_box(mpc.step(black_box(&x0)).unwrap()))
+        });
+    }
+    let q0 = fx.q0;
+    let mut plant = Plant::new(fx.system.clone(), q0);
+    let tau = JointVector::repeat(0.5);
+    c.bench_function("plant_rk4_step_1ms", |b| {
+        b.iter(|| {
+            plant
+                .step(1e-3, |_, _, _, st| st.combined.gravity_vector + tau)
+                .unwrap()
+        })
+    });
+    step_table(&fx, &default);
+    scaling_table(&fx);
+    breakdown(&fx, &default);
+}
+
+/// The step at N = 10 with each backend, both formulations, in closed loop.
+fn step_table(fx: &Fixture, default: &RunResult) {
+    println!(
+        "\nclosed-loop MPC step (prepare + feedback), rectangle at speed {SPEED}, N = 10 ({} steps):",
+        default.rows.len()
+    );
+    println!("| QP solver | formulation | mean [us] | median [us] | p99 [us] | QP iterations mean / max | completion [s] |");
+    println!("|---|---|---|---|---|---|---|");
+    let row = |solver: &str, formulation: &str, r: &RunResult| {
+        let (mean, med, p99, it, it_max) = step_stats(r);
+        let t = r.summary.outcome.completion_time_s.unwrap_or(f64::NAN);
+        println!("| {solver} | {formulation} | {mean:.0} | {med:.0} | {p99:.0} | {it:.1} / {it_max} | {t:.3} |");
+    };
+    row("dual active set (+ Riccati IPM fallback)", "Paper", default);
+    let reduced = fx.run(&fx.settings(Formulation::Reduced, 10), rti_qp_solver);
+    row(
+        "dual active set (+ Riccati IPM fallback)",
+        "Reduced",
+        &reduced,
+    );
+    for formulation in [Formulation::Paper, Formulation::Reduced] {
+        let r = fx.run(&fx.settings(formulation, 10), |qp| {
+            RiccatiIpm::new(&qp.dims, rti_qp_settings())
+        });
+        row("Riccati IPM", &format!("{formulation:?}"), &r);
+    }
+    let r = fx.run(&fx.settings(Formulation::Paper, 10), |qp| {
+        ClarabelQp::new(&qp.dims, ClarabelSettings::default())
+    });
+    row("Clarabel", "Paper", &r);
+    let fixed = ControllerSettings {
+        path_mode: PathMode::FixedTime,
+        commanded_speed: 1.0,
+        ..fx.settings(Formulation::Paper, 10)
+    };
+    let r = fx.run(&fixed, rti_qp_solver);
+    row("dual active set, fixed-time at speed 1", "Paper", &r);
+}
+
+/// The scaling table over the horizon, both formulations, both structured solvers.
+fn scaling_table(fx: &Fixture) {
+    println!("\nclosed-loop MPC step over the horizon, rectangle at speed {SPEED}:");
+    println!("| QP solver | formulation | states | N | median [us] | p99 [us] | QP iterations mean / max | completion [s] |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for n in HORIZONS {
+        for (formulation, nx) in [(Formulation::Paper, 40), (Formulation::Reduced, 24)] {
+            let settings = fx.settings(formulation, n);
+            let runs = [
+                (
+                    "Riccati IPM",
+                    fx.run(&settings, |qp| RiccatiIpm::new(&qp.dims, rti_qp_settings())),
+                ),
+                (
+                    "dual active set",
+                    fx.run(&settings, |qp| {
+                        DualActiveSet::new(&qp.dims, DasSettings::default())
+                    }),
+                ),
+            ];
+            for (solver, r) in runs {
+                let (_, med, p99, it, it_max) = step_stats(&r);
+                let t = r.summary.outcome.completion_time_s.unwrap_or(f64::NAN);
+                println!("| {solver} | {formulation:?} | {nx} | {n} | {med:.0} | {p99:.0} | {it:.1} / {it_max} | {t:.3} |");
+            }
+        }
+    }
+}
+
+/// The split of the default step: the default loop's measurements replayed into a fresh
+/// controller.
+fn breakdown(fx: &Fixture, default: &RunResult) {
+    let mut mpc = fx.mpc(fx.settings(Formulation::Paper, 10));
+    let rows = &default.rows;
+    mpc.initialize(&measured(&rows[0]), 0.0).unwrap();
+    let mut cols: [Vec<f64>; 4] = Default::default();
+    for r in rows {
         let t0 = std::time::Instant::now();
-        let out = mpc.step(i, &x0).unwrap();
+        let out = mpc.step(&measured(r)).unwrap();
         let total = t0.elapsed().as_secs_f64();
         let st = mpc.stats();
-        rows.push([
-            total,
-            out.solve_time,
-            st.time_linearization,
-            st.time_qp,
-            st.qp_iterations as f64,
-            st.time_qp / st.qp_iterations.max(1) as f64,
-        ]);
+        cols[0].push(total * 1e6);
+        cols[1].push(out.solve_time * 1e6);
+        cols[2].push(st.time_linearization * 1e6);
+        cols[3].push(st.time_qp * 1e6);
     }
-    rows
-}
-
-/// Prints the split of the step over the rectangle reference (held parameters, N = 10):
-/// total step (parameters + references + SQP), SQP prepare + feedback, linearisation, QP,
-/// QP iterations.
-fn breakdown(fx: &Fixture, formulation: Formulation) {
-    let mut mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, 10);
-    let rows = sweep(fx, &mut mpc);
-    // The structure the QP solver sees: non-zeros of A_0 (NX x NX) and B_0 (NX x NU).
-    let qp = mpc.qp();
-    let nnz = |m: &nalgebra::DMatrix<f64>| m.iter().filter(|v| **v != 0.0).count();
-    let col_nnz: Vec<usize> = (0..qp.a[1].ncols())
-        .map(|j| qp.a[1].column(j).iter().filter(|v| **v != 0.0).count())
-        .collect();
     println!(
-        "{formulation:?} formulation, QP stage 1: A {}x{} with {} non-zeros (per column {:?}), B {}x{} with {}, {} general rows",
-        qp.a[1].nrows(),
-        qp.a[1].ncols(),
-        nnz(&qp.a[1]),
-        col_nnz,
-        qp.b[1].nrows(),
-        qp.b[1].ncols(),
-        nnz(&qp.b[1]),
-        qp.c[1].nrows(),
-    );
-    let names = [
-        "step total (us)",
-        "SQP prepare+feedback (us)",
-        "  linearisation (us)",
-        "  QP solve (us)",
-        "  QP iterations",
-        "  QP time / iteration (us)",
-    ];
-    println!(
-        "mpc breakdown over {} steps of the rectangle reference ({formulation:?}, held p, N = 10):",
+        "\nsplit of the default step (paper's formulation, N = 10, the loop replayed, {} steps):",
         rows.len()
     );
-    for (j, name) in names.iter().enumerate() {
-        let scale = if j == 4 { 1.0 } else { 1e6 };
-        let mut v: Vec<f64> = rows.iter().map(|r| r[j] * scale).collect();
-        let mean = v.iter().sum::<f64>() / v.len().max(1) as f64;
-        let (med, p99) = median_p99(&mut v);
-        println!("  {name:28} mean {mean:9.1}  median {med:9.1}  p99 {p99:9.1}");
-    }
-}
-
-/// The scaling table: full step (prepare + feedback) over the rectangle for every horizon
-/// and both formulations (held parameters).
-fn scaling_table(fx: &Fixture) {
-    println!(
-        "\ntray MPC step (prepare + feedback) over the {} steps of the rectangle reference:",
-        fx.steps()
-    );
-    println!(
-        "| QP solver | formulation | states | N | median [us] | p99 [us] | QP iterations mean / max |"
-    );
-    println!("|---|---|---|---|---|---|---|");
-    fn row<QS: QpSolver>(
-        fx: &Fixture,
-        mut mpc: TrayMpc<QS>,
-        solver: &str,
-        formulation: Formulation,
-        nx: usize,
-        n: usize,
-    ) {
-        let rows = sweep(fx, &mut mpc);
-        let mut t: Vec<f64> = rows.iter().map(|r| r[1] * 1e6).collect();
-        let (med, p99) = median_p99(&mut t);
-        let it_mean = rows.iter().map(|r| r[4]).sum::<f64>() / rows.len() as f64;
-        let it_max = rows.iter().map(|r| r[4]).fold(0.0, f64::max);
-        println!(
-            "| {solver} | {formulation:?} | {nx} | {n} | {med:.0} | {p99:.0} | {it_mean:.1} / {it_max:.0} |"
-        );
-    }
-    for n in HORIZONS {
-        for (formulation, nx) in [(Formulation::Paper, 37), (Formulation::Reduced, 21)] {
-            let mpc = fx.mpc(formulation, ParameterMode::HeldOverHorizon, n);
-            row(fx, mpc, "Riccati IPM", formulation, nx, n);
-            let mpc = fx.mpc_with(formulation, ParameterMode::HeldOverHorizon, n, |qp| {
-                DualActiveSet::new(&qp.dims, DasSettings::default())
-            });
-            row(fx, mpc, "dual active set", formulation, nx, n);
-        }
+    for (name, v) in [
+        "step total (parameters, reference, SQP) [us]",
+        "SQP prepare + feedback [us]",
+        "  linearisation [us]",
+        "  QP solve [us]",
+    ]
+    .iter()
+    .zip(cols.iter_mut())
+    {
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let (med, p99) = median_p99(v);
+        println!("  {name:46} mean {mean:7.1}  median {med:7.1}  p99 {p99:7.1}");
     }
 }
 

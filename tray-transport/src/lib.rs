@@ -5,6 +5,8 @@
 pub mod controller;
 pub mod ik;
 pub mod object;
+pub mod path;
+pub mod planner;
 pub mod report;
 pub mod robot;
 pub mod sim;

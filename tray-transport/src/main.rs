@@ -10,13 +10,13 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm};
 
 use tray_transport::controller::{
-    ContactRates, ControllerSettings, Formulation, ParameterMode, TraySystem,
+    ContactRates, ControllerSettings, Formulation, ParameterMode, PathMode, TraySystem,
 };
 use tray_transport::object::Cuboid;
 use tray_transport::report::{plot_path, plot_tracking, LogWriter, PlotConfig};
 use tray_transport::sim::{
-    desired_trajectory, run, start_configuration, ActuationMode, RunResult, SimulationSettings,
-    TrajectoryKind, WrenchNoise,
+    desired_trajectory, run, start_configuration, ActuationMode, FtDropout, RunResult,
+    SimulationSettings, TrajectoryKind, WrenchNoise,
 };
 use tray_transport::trajectory::Trajectory;
 
@@ -153,6 +153,15 @@ struct SimulateArgs {
     /// Stop after this much simulated time (s).
     #[arg(long)]
     max_time: Option<f64>,
+    /// The paper's fixed-time tracking (s = speed * t) instead of path following.
+    #[arg(long)]
+    fixed_time: bool,
+    /// F/T dropouts: NaN readings for this many control steps every `--ft-dropout-period`.
+    #[arg(long)]
+    ft_dropout_steps: Option<usize>,
+    /// Period of the F/T dropouts (s).
+    #[arg(long, default_value_t = 0.5)]
+    ft_dropout_period: f64,
 }
 
 fn main() -> ExitCode {
@@ -178,7 +187,7 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     let q0 = start_configuration(&system, &kind)?;
     let mut ws = system.workspace();
     let start = system.object_pose(&mut ws, &q0);
-    let trajectory = desired_trajectory(&kind, &start, args.speed)?;
+    let trajectory = desired_trajectory(&kind, &start, 1.0)?;
     let mut weights = tray_transport::controller::Weights::default();
     for (slot, value) in [
         (&mut weights.q, args.w_q),
@@ -219,6 +228,12 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             FormulationArg::Paper => Formulation::Paper,
             FormulationArg::Reduced => Formulation::Reduced,
         },
+        path_mode: if args.fixed_time {
+            PathMode::FixedTime
+        } else {
+            PathMode::Following
+        },
+        commanded_speed: args.speed,
         ..ControllerSettings::default()
     };
     let sim = SimulationSettings {
@@ -232,6 +247,10 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         pd_feedforward: !args.no_pd_feedforward,
         max_time: args.max_time,
         plant_mass_factor: args.plant_mass_factor,
+        ft_dropout: args.ft_dropout_steps.map(|steps| FtDropout {
+            period: args.ft_dropout_period,
+            steps,
+        }),
         wrench_noise: WrenchNoise {
             force_std: args.wrench_noise,
             torque_std: args.wrench_noise / 20.0,
@@ -315,10 +334,14 @@ fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     plot_tracking(&result.rows, &config, out.join("tracking"))?;
     plot_path(&result.rows, &config, out.join("path"))?;
     println!("{}", serde_json::to_string_pretty(&result.summary)?);
+    let o = &result.summary.outcome;
     println!(
-        "solver failures: {}, object fell off: {}, measured Lambda min: {:.4} N, output in {}",
-        result.solver_failures,
-        result.object_fell_off,
+        "completed: {}, completion time: {}, planner T_min: {}, object fell off: {}, solver failures: {}, measured Lambda min: {:.4} N, output in {}",
+        o.completed,
+        o.completion_time_s.map_or("-".into(), |t| format!("{t:.3} s")),
+        o.planner_t_min_s.map_or("-".into(), |t| format!("{t:.3} s")),
+        o.object_fell_off,
+        o.solver_failures,
         result.lambda_min_measured,
         out.display()
     );

@@ -28,7 +28,7 @@ fn same_run(formulation: Formulation) {
         SimulationSettings::default(),
         tray_transport::controller::rti_qp_solver,
     );
-    assert_eq!(das.solver_failures, 0);
+    assert_eq!(das.summary.outcome.solver_failures, 0);
     assert_no_slip(&das);
     assert_joint_limits(&system, &das.rows);
     let (a, b) = (&ipm.summary, &das.summary);

@@ -1,10 +1,10 @@
-//! The paper's experiments in closed loop (torque mode): the rectangle (Fig. 4) and the
-//! lemniscate (Fig. 5) with the non-sliding MPC, and the baseline without Lambda >= 0 at the
-//! speed factor where it slides.
+//! The paper's experiments in closed loop (torque mode, the paper's fixed-time tracking):
+//! the rectangle (Fig. 4) and the lemniscate (Fig. 5) with the non-sliding MPC, and the
+//! baseline without Lambda >= 0 at the speed factor where it slides.
 
 mod common;
 
-use common::{assert_joint_limits, assert_no_slip, simulate, SLIDING_SPEED};
+use common::{assert_joint_limits, assert_no_slip, fixed_time, simulate, SLIDING_SPEED};
 use tray_transport::controller::{ControllerSettings, TraySystem};
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -15,12 +15,13 @@ fn rectangle_keeps_the_object_in_place_and_tracks() {
     let (system, r) = simulate(
         TrajectoryKind::Rectangle,
         1.0,
-        ControllerSettings::default(),
+        fixed_time(),
         SimulationSettings::default(),
     );
     assert_no_slip(&r);
     assert_joint_limits(&system, &r.rows);
     let s = &r.summary;
+    assert_eq!(s.outcome.safety_final, "nominal", "{s:?}");
     // The constraint binds at the blended corners (Lambda -> 0, the error rises, as in
     // Fig. 4) and the error recovers on the straight sides.
     assert!(s.e_p_max_mm < 30.0 && s.e_p_rms_mm < 10.0, "{s:?}");
@@ -48,7 +49,7 @@ fn lemniscate_binds_the_velocity_limits_without_slip() {
     let (system, r) = simulate(
         TrajectoryKind::Lemniscate,
         1.0,
-        ControllerSettings::default(),
+        fixed_time(),
         SimulationSettings::default(),
     );
     assert_no_slip(&r);
@@ -78,7 +79,7 @@ fn velocity_bound_from_node_two_does_not_chatter() {
     let run = |first| {
         let c = ControllerSettings {
             velocity_bound_first_stage: first,
-            ..ControllerSettings::default()
+            ..fixed_time()
         };
         simulate(TrajectoryKind::Lemniscate, 1.0, c, sim).1.summary
     };
@@ -96,7 +97,7 @@ fn velocity_bound_from_node_two_does_not_chatter() {
 fn baseline_slides_where_the_non_sliding_mpc_does_not() {
     let baseline = ControllerSettings {
         non_sliding: false,
-        ..ControllerSettings::default()
+        ..fixed_time()
     };
     let (_, b) = simulate(
         TrajectoryKind::Rectangle,
@@ -110,7 +111,7 @@ fn baseline_slides_where_the_non_sliding_mpc_does_not() {
     let (system, n) = simulate(
         TrajectoryKind::Rectangle,
         SLIDING_SPEED,
-        ControllerSettings::default(),
+        fixed_time(),
         SimulationSettings::default(),
     );
     assert_no_slip(&n);
@@ -143,12 +144,15 @@ fn csv_waypoints_run_in_closed_loop() {
     let (system, r) = simulate(
         TrajectoryKind::Csv(path.clone()),
         1.0,
-        ControllerSettings::default(),
+        fixed_time(),
         SimulationSettings::default(),
     );
     std::fs::remove_file(&path).unwrap();
     assert_no_slip(&r);
     assert_joint_limits(&system, &r.rows);
     assert!(r.summary.e_p_max_mm < 2.0, "{:?}", r.summary);
-    assert_eq!(r.rows.len(), (3.3f64 / 0.008).round() as usize);
+    // The path's 3 s and the 0.3 s of settling.
+    assert_eq!(r.summary.outcome.completion_time_s, Some(3.0));
+    let end = r.rows.last().unwrap().time + 0.008;
+    assert!((end - 3.3).abs() <= 0.008, "the run ended at {end} s");
 }

@@ -22,7 +22,7 @@ fn reduced_formulation_keeps_the_object_and_tracks_like_the_paper() {
     );
     assert_no_slip(&r);
     assert_joint_limits(&system, &r.rows);
-    assert_eq!(r.solver_failures, 0);
+    assert_eq!(r.summary.outcome.solver_failures, 0);
     let s = &r.summary;
     assert!(s.slack_max < 1e-6, "slack {}", s.slack_max);
     assert!(
@@ -73,6 +73,6 @@ fn reduced_formulation_keeps_the_heavier_object_with_a_noisy_sensor() {
     let (system, r) = simulate(TrajectoryKind::Rectangle, 1.0, reduced, sim);
     assert_no_slip(&r);
     assert_joint_limits(&system, &r.rows);
-    assert_eq!(r.solver_failures, 0);
+    assert_eq!(r.summary.outcome.solver_failures, 0);
     assert!(r.summary.e_p_max_mm < 40.0, "{:?}", r.summary);
 }

@@ -1,31 +1,39 @@
 //! The MPC step allocates nothing: 200 consecutive `TrayMpc::step` calls (parameters of
-//! (2)/(8), references, SQP-RTI with the Riccati IPM or the default dual active set backed by it) along
-//! the rectangle, held and stage-varying parameters, paper and reduced formulation,
-//! counted by a global allocator with a thread-local counter.
+//! (2)/(8), the path reference, SQP-RTI with the Riccati IPM or the default dual active set
+//! backed by it, the safety net) along the rectangle at the commanded speed 2 (the planner's
+//! cap binds), held and stage-varying parameters, paper and reduced formulation, path
+//! following and fixed-time tracking, with an F/T dropout, counted by a global allocator with
+//! a thread-local counter.
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
 use ocp_runtime::qp::{QpSolver, RiccatiIpm};
+use tray_transport::controller::ocp::LAMBDA;
 use tray_transport::controller::{
-    ControllerSettings, Formulation, ParameterBuilder, ParameterMode, StateReference, TrayMpc,
-    TraySystem,
+    ControllerSettings, Formulation, ParameterMode, PathMode, TrayMpc, TraySystem,
 };
-use tray_transport::ik::{joint_reference, level_start_configuration, IkSettings};
+use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
 use tray_transport::sim::{desired_trajectory, TrajectoryKind};
 
 #[global_allocator]
 static GLOBAL: CountingAllocator = CountingAllocator;
 
-fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation) {
-    steps_allocate_nothing_with(mode, formulation, |qp| {
+fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation, path: PathMode) {
+    steps_allocate_nothing_with(mode, formulation, path, |qp| {
         RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
     });
-    steps_allocate_nothing_with(mode, formulation, tray_transport::controller::rti_qp_solver);
+    steps_allocate_nothing_with(
+        mode,
+        formulation,
+        path,
+        tray_transport::controller::rti_qp_solver,
+    );
 }
 
 fn steps_allocate_nothing_with<QS: QpSolver, E: std::fmt::Display>(
     mode: ParameterMode,
     formulation: Formulation,
+    path_mode: PathMode,
     make_qp: impl FnOnce(&ocp_runtime::qp::OcpQp) -> Result<QS, E>,
 ) {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
@@ -36,43 +44,73 @@ fn steps_allocate_nothing_with<QS: QpSolver, E: std::fmt::Display>(
     let settings = ControllerSettings {
         parameter_mode: mode,
         formulation,
+        path_mode,
+        commanded_speed: 2.0,
         ..ControllerSettings::default()
     };
-    let joints =
-        joint_reference(&system, &traj, &q0, settings.dt, 20, &IkSettings::default()).unwrap();
-    let params = ParameterBuilder::new(&system, &settings).unwrap();
-    let reference = StateReference::new(&system, &joints, &params).unwrap();
-    let mut mpc = TrayMpc::new(system, params, reference.clone(), settings, make_qp).unwrap();
-    mpc.initialize(reference.at(0), 0).unwrap();
+    let mut mpc = TrayMpc::along(&system, &traj, &q0, settings, make_qp).unwrap();
+    let x0 = mpc.reference().arm_state(0.0, 0.0, 0.0);
+    mpc.initialize(&x0, 0.0).unwrap();
     // Warm-up step outside the count (nothing is expected to be lazy, but be fair).
-    mpc.step(0, reference.at(0)).unwrap();
+    mpc.step(&x0).unwrap();
     let before = allocations();
     let mut solved = 0;
     for i in 1..=200 {
-        // Feed the reference itself as the measurement (a perfectly tracking plant).
-        let out = mpc.step(i, reference.at(i)).unwrap();
+        // Feed the plan's own prediction as the measurement (a plant that follows the
+        // model), with an F/T dropout now and then.
+        let mut x = *mpc.predicted_state(1);
+        if i % 50 == 0 {
+            x[LAMBDA] = f64::NAN;
+        }
+        let out = mpc.step(&x).unwrap();
         solved += usize::from(out.status.is_success());
     }
     assert_eq!(allocations() - before, 0, "MPC steps allocated");
     assert_eq!(solved, 200);
+    assert!(mpc.path_state()[0] > 0.5, "the path coordinate moved on");
 }
 
 #[test]
 fn held_parameter_steps_allocate_nothing() {
-    steps_allocate_nothing(ParameterMode::HeldOverHorizon, Formulation::Paper);
+    steps_allocate_nothing(
+        ParameterMode::HeldOverHorizon,
+        Formulation::Paper,
+        PathMode::Following,
+    );
+}
+
+#[test]
+fn fixed_time_steps_allocate_nothing() {
+    steps_allocate_nothing(
+        ParameterMode::HeldOverHorizon,
+        Formulation::Paper,
+        PathMode::FixedTime,
+    );
 }
 
 #[test]
 fn stage_varying_steps_allocate_nothing() {
-    steps_allocate_nothing(ParameterMode::StageVarying, Formulation::Paper);
+    steps_allocate_nothing(
+        ParameterMode::StageVarying,
+        Formulation::Paper,
+        PathMode::Following,
+    );
 }
 
 #[test]
 fn reduced_held_parameter_steps_allocate_nothing() {
-    steps_allocate_nothing(ParameterMode::HeldOverHorizon, Formulation::Reduced);
+    steps_allocate_nothing(
+        ParameterMode::HeldOverHorizon,
+        Formulation::Reduced,
+        PathMode::Following,
+    );
 }
 
 #[test]
 fn reduced_stage_varying_steps_allocate_nothing() {
-    steps_allocate_nothing(ParameterMode::StageVarying, Formulation::Reduced);
+    steps_allocate_nothing(
+        ParameterMode::StageVarying,
+        Formulation::Reduced,
+        PathMode::Following,
+    );
 }

@@ -8,10 +8,10 @@ use ocp_runtime::{DiscreteDynamics, Erk};
 use tray_transport::controller::ocp::{self, tray, LAMBDA, N_LAMBDA, Q, QD, TAU};
 use tray_transport::controller::ocp_reduced::{self, param_offsets, tray_reduced};
 use tray_transport::controller::{
-    rti_qp_settings, ControllerSettings, Formulation, JointVector, ParameterBuilder,
-    StateReference, SystemState, TrayMpc, TraySystem, NQ,
+    rti_qp_settings, ControllerSettings, Formulation, JointVector, ParameterBuilder, PathMode,
+    SystemState, TrayMpc, TraySystem, NQ,
 };
-use tray_transport::ik::{joint_reference, level_start_configuration, IkSettings};
+use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
 use tray_transport::sim::{desired_trajectory, TrajectoryKind};
 
@@ -47,7 +47,7 @@ fn case(settings: &ControllerSettings) -> Case {
     }
 }
 
-/// The reduced state (tau, q, q-dot).
+/// The reduced state (tau, q, q-dot) at the path's start (s = s-dot = s-ddot = 0).
 fn reduced_state(c: &Case) -> [f64; ocp_reduced::NX] {
     let mut x = [0.0; ocp_reduced::NX];
     for j in 0..NQ {
@@ -61,7 +61,11 @@ fn reduced_state(c: &Case) -> [f64; ocp_reduced::NX] {
 /// The reduced parameters with offset `d`.
 fn reduced_params(c: &Case, d: &[f64; N_LAMBDA]) -> [f64; ocp_reduced::NP] {
     let mut p = [0.0; ocp_reduced::NP];
-    c.builder.fill_reduced(&c.state, &c.q, &mut p);
+    c.builder.fill_reduced(
+        &c.state,
+        &c.q,
+        (&mut p[..param_offsets::REFERENCE]).try_into().unwrap(),
+    );
     p[param_offsets::LAMBDA_OFFSET..param_offsets::LAMBDA_OFFSET + N_LAMBDA].copy_from_slice(d);
     p
 }
@@ -137,11 +141,17 @@ fn predictions_agree_with_the_paper_formulation_to_first_order() {
     let xr = reduced_state(&c);
     let pr = reduced_params(&c, &d);
     let mut pp = [0.0; ocp::NP];
-    c.builder.fill(&c.state, &c.qd, &mut pp);
+    c.builder.fill(
+        &c.state,
+        &c.qd,
+        (&mut pp[..ocp::param_offsets::REFERENCE])
+            .try_into()
+            .unwrap(),
+    );
     let lambda0 = ocp_reduced::contact_coefficients(&xr, &pr);
     let mut xp = [0.0; ocp::NX];
-    xp[..ocp_reduced::NX].copy_from_slice(&xr);
-    xp[LAMBDA..].copy_from_slice(&lambda0);
+    xp[..ocp_reduced::NX_ARM].copy_from_slice(&xr[..ocp_reduced::NX_ARM]);
+    xp[LAMBDA..LAMBDA + N_LAMBDA].copy_from_slice(&lambda0);
 
     // Rates at t = 0: dLambda/dx f(x, u) of the reduced model vs the paper's Lambda-dot.
     let (hx, _) = ocp_reduced::lambda_map(&pr);
@@ -158,13 +168,16 @@ fn predictions_agree_with_the_paper_formulation_to_first_order() {
     )
     .to_array();
     let rate_reduced: [f64; N_LAMBDA] =
-        std::array::from_fn(|i| (0..ocp_reduced::NX).map(|j| hx[i][j] * fr[j]).sum());
-    let rate_paper = &fp[LAMBDA..];
+        std::array::from_fn(|i| (0..ocp_reduced::NX_ARM).map(|j| hx[i][j] * fr[j]).sum());
+    let rate_paper = &fp[LAMBDA..LAMBDA + N_LAMBDA];
     let scale = rate_paper.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(scale > 1.0, "the case must move Lambda (rate {scale} N/s)");
     let rate_err = max_abs_diff(&rate_reduced, rate_paper);
     assert!(rate_err < 1e-9 * scale, "rates differ by {rate_err:e} N/s");
-    assert_eq!(max_abs_diff(&fr, &fp[..ocp_reduced::NX]), 0.0);
+    assert_eq!(
+        max_abs_diff(&fr[..ocp_reduced::NX_ARM], &fp[..ocp_reduced::NX_ARM]),
+        0.0
+    );
 
     // Along the same constant input over t: the difference shrinks like t^2.
     let diff_at = |t: f64| {
@@ -174,8 +187,8 @@ fn predictions_agree_with_the_paper_formulation_to_first_order() {
         let mut erk_p = Erk::<tray::Model>::rk4(t, 4).unwrap();
         erk_p.simulate(&tray::Model, &xp, &c.u, &pp, &mut xp1);
         let lr = ocp_reduced::contact_coefficients(&xr1, &pr);
-        let moved = max_abs_diff(&xp1[LAMBDA..], &lambda0);
-        (max_abs_diff(&lr, &xp1[LAMBDA..]), moved)
+        let moved = max_abs_diff(&xp1[LAMBDA..LAMBDA + N_LAMBDA], &lambda0);
+        (max_abs_diff(&lr, &xp1[LAMBDA..LAMBDA + N_LAMBDA]), moved)
     };
     let (e1, moved1) = diff_at(0.008);
     let (e2, _) = diff_at(0.004);
@@ -203,9 +216,15 @@ fn with_damping_the_rates_differ_by_the_damping_term() {
     let xr = reduced_state(&c);
     let pr = reduced_params(&c, &[0.0; N_LAMBDA]);
     let mut pp = [0.0; ocp::NP];
-    c.builder.fill(&c.state, &c.qd, &mut pp);
+    c.builder.fill(
+        &c.state,
+        &c.qd,
+        (&mut pp[..ocp::param_offsets::REFERENCE])
+            .try_into()
+            .unwrap(),
+    );
     let mut xp = [0.0; ocp::NX];
-    xp[..ocp_reduced::NX].copy_from_slice(&xr);
+    xp[..ocp_reduced::NX_ARM].copy_from_slice(&xr[..ocp_reduced::NX_ARM]);
     let (hx, _) = ocp_reduced::lambda_map(&pr);
     let fr = tray_reduced::dynamics(
         &tray_reduced::State::from_array(&xr),
@@ -232,7 +251,7 @@ fn with_damping_the_rates_differ_by_the_damping_term() {
     let expected = c.builder.contacts().grasp_edges_pinv()
         * (a * dmat * qdd + k * cd.mass_matrix_inverse * dmat * c.qd);
     for i in 0..N_LAMBDA {
-        let rate_reduced: f64 = (0..ocp_reduced::NX).map(|j| hx[i][j] * fr[j]).sum();
+        let rate_reduced: f64 = (0..ocp_reduced::NX_ARM).map(|j| hx[i][j] * fr[j]).sum();
         let diff = fp[LAMBDA + i] - rate_reduced;
         assert!(
             (diff - expected[i]).abs() < 1e-9 * (1.0 + expected.amax()),
@@ -244,9 +263,9 @@ fn with_damping_the_rates_differ_by_the_damping_term() {
 }
 
 /// The measured Lambda matters in the reduced formulation as in the paper's: fed a
-/// measurement below the model's Lambda, TrayMpc's offset d is exactly the difference, the
-/// predicted Lambda(x_0) is the measurement, and the plan reacts (a different u_0, the
-/// predicted Lambda at stage 1 shifted towards d).
+/// measurement below the model's Lambda, TrayMpc's offset d is exactly the difference (the
+/// first measurement, unfiltered), the predicted Lambda(x_0) is the measurement, and the plan
+/// reacts (a different u_0, the predicted Lambda at stage 1 shifted towards d).
 #[test]
 fn the_measured_lambda_enters_the_reduced_plan_as_an_offset() {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
@@ -256,32 +275,33 @@ fn the_measured_lambda_enters_the_reduced_plan_as_an_offset() {
     let traj = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
     let settings = ControllerSettings {
         formulation: Formulation::Reduced,
+        path_mode: PathMode::FixedTime,
         ..ControllerSettings::default()
     };
-    let joints =
-        joint_reference(&system, &traj, &q0, settings.dt, 20, &IkSettings::default()).unwrap();
-    let params = ParameterBuilder::new(&system, &settings).unwrap();
-    let reference = StateReference::new(&system, &joints, &params).unwrap();
     let make = || {
-        let params = ParameterBuilder::new(&system, &settings).unwrap();
-        TrayMpc::new(system.clone(), params, reference.clone(), settings, |qp| {
+        TrayMpc::along(&system, &traj, &q0, settings, |qp| {
             RiccatiIpm::new(&qp.dims, rti_qp_settings())
         })
         .unwrap()
     };
-    let i = 40; // the first blended corner
-    let x_model = *reference.at(i);
+    let s0 = 0.32; // the first blended corner, at the nominal speed
+    let x_model = make().reference().arm_state(s0, 1.0, 0.0);
     let mut x_low = x_model;
     let shift: [f64; N_LAMBDA] = std::array::from_fn(|j| if j % 4 == 0 { -0.3 } else { 0.0 });
     for j in 0..N_LAMBDA {
         x_low[LAMBDA + j] += shift[j];
     }
     let (mut a, mut b) = (make(), make());
-    a.initialize(&x_model, i).unwrap();
-    b.initialize(&x_low, i).unwrap();
-    let ua = a.step(i, &x_model).unwrap();
-    let ub = b.step(i, &x_low).unwrap();
-    assert!(ua.status.is_success() && ub.status.is_success());
+    a.initialize(&x_model, s0).unwrap();
+    b.initialize(&x_low, s0).unwrap();
+    let ua = a.step(&x_model).unwrap();
+    let ub = b.step(&x_low).unwrap();
+    assert!(
+        ua.status.is_success() && ub.status.is_success(),
+        "{:?} {:?}",
+        ua.status,
+        ub.status
+    );
     // x* carries Lambda* of the reference motion, the model's Lambda at x* of the held
     // matrices: the offsets differ by the shift.
     for j in 0..N_LAMBDA {

@@ -105,7 +105,8 @@ fn log_summary_and_figures_are_written() {
     assert_eq!(back.len(), rows.len());
     assert_eq!(back, rows);
 
-    let summary = Summary::from_rows(&back, &SummaryConfig::new(Q_DOT_MAX)).unwrap();
+    let summary =
+        Summary::from_rows(&back, &SummaryConfig::new(Q_DOT_MAX), Default::default()).unwrap();
     assert!(summary.e_p_max_mm > summary.e_p_rms_mm && summary.e_p_rms_mm > 1.0);
     assert!(summary.lambda_min > 0.0);
     assert!(summary.velocity_bound_active_share > 0.0 && summary.velocity_bound_active_share < 1.0);

@@ -54,6 +54,10 @@ impl<P: QpSolver, S: QpSolver> QpSolver for Fallback<P, S> {
             ..second
         }
     }
+
+    fn fallback_solves(&self) -> usize {
+        self.fallbacks
+    }
 }
 
 #[cfg(test)]

@@ -56,4 +56,10 @@ pub trait QpSolver {
     /// Never panics on data: NaN or infinite data where they are not allowed give
     /// [`QpStatus::NanInData`]; the outcome is always reported in the returned info.
     fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo;
+
+    /// Number of solves so far that a backup backend took over (see [`Fallback`]); 0 for
+    /// a single backend.
+    fn fallback_solves(&self) -> usize {
+        0
+    }
 }

@@ -1,30 +1,39 @@
-//! The tray MPC: SQP-RTI on the `#[ocp]` model with the paper's parameters, references,
-//! bounds and the soft non-sliding constraint, in either formulation
-//! ([`Formulation::Paper`]: the 37-state OCP of [`super::ocp`]; [`Formulation::Reduced`]:
-//! the 21-state OCP of [`super::ocp_reduced`] with Lambda(x) >= 0 as general constraints).
+//! The tray MPC: SQP-RTI on the `#[ocp]` model with the paper's parameters, the path
+//! reference, bounds, the soft non-sliding constraint and the safety net, in either
+//! formulation ([`Formulation::Paper`]: the 40-state OCP of [`super::ocp`];
+//! [`Formulation::Reduced`]: the 24-state OCP of [`super::ocp_reduced`] with
+//! Lambda(x) >= 0 as general constraints).
+//!
+//! The path state (s, s-dot, s-ddot) is the controller's own: it is not measured but
+//! integrated from the path jerk the controller applies, like the torque of eq. (9).
 
+use nalgebra::Vector3;
 use ocp_runtime::integrator::AffineErk;
 use ocp_runtime::qp::{OcpQp, QpSolver};
 use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
 use ocp_runtime::{DiscreteDynamics, Erk, SqpRti, SqpSettings, SqpStats, SqpStatus};
 
-use super::ocp::{tray, LAMBDA, NU, NX, NY, NYN, N_LAMBDA, Q, QD, TAU, TILT, TILT_TERMINAL};
+use super::ocp::{
+    residual_rows as row, tray, LAMBDA, NX_ARM, NY, NYN, N_LAMBDA, PATH_JERK, Q, QD, TAU,
+};
 use super::ocp_reduced::{self, tray_reduced};
 use super::params::ParameterBuilder;
-use super::reference::StateReference;
-use super::settings::{ControllerSettings, Formulation, ParameterMode, SettingsError};
+use super::reference::PathReference;
+use super::safety::{SafetyMonitors, SafetyNet, SafetyState, SafetyTriggers};
+use super::settings::{ControllerSettings, Formulation, ParameterMode, PathMode, SettingsError};
 use super::system::{JointVector, SystemError, TraySystem, NQ};
 use crate::robot::Workspace;
 
-/// The generated model of the tray OCP (the paper's formulation).
+/// The generated model of the tray OCP (the paper's formulation with the path state).
 pub type TrayModel = tray::Model;
 
 /// The tray OCP's discretisation: RK4 with the Jacobian cache of [`AffineErk`]. The
 /// dynamics (7) are affine in `(x, u)` for frozen parameters, so with the paper's
-/// parameters held over the horizon one sensitivity integration serves all N stages.
+/// parameters held over the horizon one sensitivity integration serves all N stages (the
+/// stage-varying path reference does not enter the dynamics).
 pub type TrayDynamics = AffineErk<TrayModel>;
 
-/// The generated model of the reduced tray OCP (21 states).
+/// The generated model of the reduced tray OCP (24 states).
 pub type ReducedModel = tray_reduced::Model;
 
 /// The reduced OCP's discretisation (RK4 with the Jacobian cache; affine in `(x, u)` too).
@@ -42,6 +51,23 @@ pub enum MpcError {
     /// The SQP solver rejected its data or setup.
     #[error("SQP-RTI: {0}")]
     Solver(#[from] ocp_runtime::Error),
+    /// The path could not be built (IK, path dynamics).
+    #[error(transparent)]
+    Path(#[from] crate::path::PathError),
+    /// The time-optimal planner found no feasible profile along the path.
+    #[error("time-optimal planner: {0}")]
+    Planner(#[from] crate::planner::PlannerError),
+    /// The measured joint state is not finite (the F/T part may drop out; tau, q and q-dot
+    /// may not).
+    #[error("measured state: entry {index} ({what}) is {value}, not a finite number")]
+    Measurement {
+        /// Index in the extended state (tau 0..7, q 7..14, q-dot 14..21).
+        index: usize,
+        /// Which block.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
 }
 
 /// What one MPC step gives the plant and the log.
@@ -57,6 +83,21 @@ pub struct MpcStep {
     pub qp_iterations: usize,
     /// Largest slack of the soft Lambda >= 0 rows in this solve (N).
     pub slack: f64,
+    /// The path state (s, s-dot, s-ddot) at the start of the step.
+    pub path: [f64; 3],
+    /// The path speed the step tracked at its first stage (s-dot_ref).
+    pub speed_ref: f64,
+    /// The safety net's state after the step.
+    pub safety: SafetyState,
+    /// The safety triggers that fired in this step.
+    pub triggers: SafetyTriggers,
+    /// Whether the measured Lambda was not finite (an F/T dropout) and the plan's
+    /// prediction was used instead.
+    pub ft_dropout: bool,
+    /// Distance of the object from its reference point on the path at the step's start (m).
+    pub tracking_error: f64,
+    /// Angle of the tray normal from the reference's at the step's start (rad).
+    pub tilt: f64,
 }
 
 /// The reduced formulation's discretised dynamics at one stage's parameters, for the
@@ -68,7 +109,7 @@ struct NextStage {
     /// A_d (NX x NX, row-major).
     a_d: [f64; ocp_reduced::NX * ocp_reduced::NX],
     /// B_d (NX x NU, row-major).
-    b_d: [f64; ocp_reduced::NX * NU],
+    b_d: [f64; ocp_reduced::NX * ocp_reduced::NU],
 }
 
 impl NextStage {
@@ -80,7 +121,7 @@ impl NextStage {
         self.erk.simulate_with_sensitivities(
             &tray_reduced::Model,
             &[0.0; ocp_reduced::NX],
-            &[0.0; NU],
+            &[0.0; ocp_reduced::NU],
             pk,
             &mut self.c_d,
             &mut self.a_d,
@@ -106,91 +147,79 @@ macro_rules! with_sqp {
     };
 }
 
-/// The model-predictive non-sliding manipulation controller of section II.B.
-///
-/// Construction allocates the solver (plan, QP, workspaces) and the per-stage parameter
-/// and plan buffers, nothing else; [`Self::step`] allocates nothing itself (the QP backend
-/// aside: the Riccati IPM does not allocate, Clarabel does). Both formulations take and
-/// give the paper's extended state (tau, q, q-dot, Lambda): the reduced one reads the
-/// measured Lambda of `x0` as its offset-free feedback and reports the predicted Lambda(x_k).
-pub struct TrayMpc<QS: QpSolver> {
-    sqp: Solver<QS>,
-    settings: ControllerSettings,
-    system: TraySystem,
-    params: ParameterBuilder,
-    reference: StateReference,
-    ws: Workspace<NQ>,
-    /// Parameters of every stage 0..=N (NP of the formulation each, stage-major).
-    p: Vec<f64>,
-    /// NP of the formulation.
+/// The shapes of one formulation's OCP.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    nx: usize,
+    nu: usize,
     np: usize,
-    /// Offset of J_tilt in the formulation's parameter vector.
-    j_tilt: usize,
-    /// The reduced formulation's offset d of the latest step (zero for the paper's).
-    lambda_offset: [f64; N_LAMBDA],
-    /// The reduced formulation's plan as extended states (x_k, Lambda(x_k)), stages 0..=N.
-    plan: Vec<[f64; NX]>,
-    /// The reduced formulation's next-stage map (`None` for the paper's).
-    next_stage: Option<Box<NextStage>>,
-    y_ref: [f64; NY],
-    y_ref_n: [f64; NYN],
+    /// Offset of the path state in x.
+    path: usize,
+    /// Offset of the reference block in p.
+    reference: usize,
 }
 
-impl<QS: QpSolver> TrayMpc<QS> {
-    /// The MPC for `system` (the controller's model of robot and object) tracking
-    /// `reference`, in the formulation `settings.formulation`, with `make_qp` building the
-    /// QP backend for the solver's QP.
-    ///
-    /// Sets the weights, the bounds (q, tau from the URDF, q-dot from node
-    /// `settings.velocity_bound_first_stage` on, tau-dot from `settings.torque_rate_time`,
-    /// Lambda >= `settings.lambda_margin` soft when `settings.non_sliding`: state bounds on
-    /// stages 1..=N in the paper's formulation, general rows Lambda(x_{k+1}) >= margin on
-    /// stages 0..N-1 in the reduced one, i.e. the same stages).
-    pub fn new<E: std::fmt::Display>(
-        system: TraySystem,
-        params: ParameterBuilder,
-        reference: StateReference,
-        settings: ControllerSettings,
-        make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
-    ) -> Result<Self, MpcError> {
-        settings.validate()?;
-        let n = settings.horizon;
-        let soft_rows = |row: fn(usize) -> ConstraintRow| -> Vec<SoftConstraint> {
-            if settings.non_sliding {
-                (0..N_LAMBDA)
-                    .map(|i| {
-                        SoftConstraint::new(
-                            row(i),
-                            settings.lambda_slack_l1,
-                            settings.lambda_slack_l2,
-                        )
-                    })
-                    .collect()
-            } else {
-                Vec::new()
-            }
-        };
-        let w = &settings.weights;
-        let mut wd = [0.0; NY];
-        for i in 0..NQ {
-            wd[TAU + i] = w.tau;
-            wd[Q + i] = w.q;
-            wd[QD + i] = w.qd;
-            wd[NX + i] = w.tau_dot;
+impl Layout {
+    fn of(f: Formulation) -> Self {
+        match f {
+            Formulation::Paper => Self {
+                nx: super::ocp::NX,
+                nu: super::ocp::NU,
+                np: super::ocp::NP,
+                path: super::ocp::PATH,
+                reference: super::ocp::param_offsets::REFERENCE,
+            },
+            Formulation::Reduced => Self {
+                nx: ocp_reduced::NX,
+                nu: ocp_reduced::NU,
+                np: ocp_reduced::NP,
+                path: ocp_reduced::PATH,
+                reference: ocp_reduced::param_offsets::REFERENCE,
+            },
         }
-        for i in 0..N_LAMBDA {
-            wd[LAMBDA + i] = w.lambda;
-        }
-        wd[TILT] = w.tilt;
-        wd[TILT + 1] = w.tilt;
-        let mut wn = [0.0; NYN];
-        for (i, v) in wn[..NX].iter_mut().enumerate() {
-            *v = wd[i] * w.terminal_factor;
-        }
-        wn[TILT_TERMINAL] = w.tilt * w.terminal_factor;
-        wn[TILT_TERMINAL + 1] = w.tilt * w.terminal_factor;
+    }
+}
+
+/// Which bounds the path state gets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum PathBounds {
+    /// Path following: s <= S, 0 <= s-dot <= max, the path jerk free.
+    Following {
+        /// S.
+        length: f64,
+    },
+    /// Fixed-time tracking: no path-state bounds (the path jerk is held at 0 by its weight,
+    /// [`PINNED_JERK_WEIGHT`]).
+    Pinned,
+    /// Fixed-time tracking released by the safety net: 0 <= s-dot <= max, the jerk free.
+    Released,
+}
+
+/// The state and input bounds of the tray OCP (one formulation's layout).
+struct Bounds {
+    lb: Vec<f64>,
+    ub: Vec<f64>,
+    /// The same with q-dot free, for the nodes before `velocity_bound_first_stage`.
+    lb_free: Vec<f64>,
+    ub_free: Vec<f64>,
+    u_lo: Vec<f64>,
+    u_hi: Vec<f64>,
+    lambda_lower: f64,
+}
+
+impl Bounds {
+    /// q and tau from the URDF, q-dot at `velocity_limit_fraction` of it, Lambda >= margin
+    /// (paper's formulation, when non-sliding), tau-dot from `torque_rate_time`, and the
+    /// path state's bounds.
+    fn new(
+        system: &TraySystem,
+        settings: &ControllerSettings,
+        layout: Layout,
+        path_bounds: PathBounds,
+    ) -> Self {
+        let nx = layout.nx;
         let chain = system.chain();
-        let (mut lb, mut ub) = ([0.0; NX], [0.0; NX]);
+        let (mut lb, mut ub) = (vec![f64::NEG_INFINITY; nx], vec![f64::INFINITY; nx]);
         let (lo, hi) = (chain.position_lower_limits(), chain.position_upper_limits());
         let (vel, eff) = (chain.velocity_limits(), chain.effort_limits());
         for i in 0..NQ {
@@ -206,50 +235,269 @@ impl<QS: QpSolver> TrayMpc<QS> {
         } else {
             f64::NEG_INFINITY
         };
-        for i in 0..N_LAMBDA {
-            lb[LAMBDA + i] = lambda_lower;
-            ub[LAMBDA + i] = f64::INFINITY;
+        if settings.formulation == Formulation::Paper {
+            for v in &mut lb[LAMBDA..LAMBDA + N_LAMBDA] {
+                *v = lambda_lower;
+            }
         }
-        // q-dot free before `velocity_bound_first_stage` (see its docs).
-        let (mut lb_free, mut ub_free) = (lb, ub);
+        let path = layout.path;
+        let max = settings.max_path_speed;
+        let mut u_hi = vec![0.0; layout.nu];
+        for i in 0..NQ {
+            u_hi[i] = eff[i] / settings.torque_rate_time;
+        }
+        match path_bounds {
+            PathBounds::Following { length } => {
+                ub[path] = length;
+                lb[path + 1] = 0.0;
+                ub[path + 1] = max;
+                u_hi[PATH_JERK] = f64::INFINITY;
+            }
+            PathBounds::Pinned => u_hi[PATH_JERK] = f64::INFINITY,
+            PathBounds::Released => {
+                lb[path + 1] = 0.0;
+                ub[path + 1] = max;
+                u_hi[PATH_JERK] = f64::INFINITY;
+            }
+        }
+        let (mut lb_free, mut ub_free) = (lb.clone(), ub.clone());
         for i in 0..NQ {
             lb_free[QD + i] = f64::NEG_INFINITY;
             ub_free[QD + i] = f64::INFINITY;
         }
-        let rate: [f64; NU] = std::array::from_fn(|i| eff[i] / settings.torque_rate_time);
-        let neg: [f64; NU] = rate.map(|r| -r);
-        let erk_steps = settings.integrator_steps;
-        let next_stage = match settings.formulation {
-            Formulation::Paper => None,
-            Formulation::Reduced => Some(Box::new(NextStage {
-                erk: Erk::rk4(settings.dt, erk_steps)?,
-                c_d: [0.0; ocp_reduced::NX],
-                a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
-                b_d: [0.0; ocp_reduced::NX * NU],
-            })),
+        let u_lo = u_hi.iter().map(|v| -v).collect();
+        Self {
+            lb,
+            ub,
+            lb_free,
+            ub_free,
+            u_lo,
+            u_hi,
+            lambda_lower,
+        }
+    }
+
+    /// Sets them on `sqp`, horizon `n` (q-dot free before `velocity_bound_first_stage`).
+    fn apply<M: ocp_runtime::OcpModel, D: DiscreteDynamics<M>, Q: QpSolver>(
+        &self,
+        sqp: &mut SqpRti<M, D, Q>,
+        first_bounded: usize,
+    ) -> Result<(), MpcError> {
+        sqp.set_state_bounds_all(&self.lb, &self.ub)?;
+        for k in 1..first_bounded {
+            sqp.set_state_bounds(k, &self.lb_free, &self.ub_free)?;
+        }
+        sqp.set_input_bounds_all(&self.u_lo, &self.u_hi)?;
+        Ok(())
+    }
+}
+
+/// Path grid points per control interval: the path (IK, path dynamics) and the planner run
+/// on a grid of dt / 4 of nominal time (2 ms at the paper's 8 ms). The planner's
+/// constraints hold at the grid points, so a coarse grid is conservative where the path
+/// turns sharply (with the physical limits, the shipped zigzag's T_min is 2.45 s on 8 ms,
+/// 2.35 s on 2 ms, 2.33 s on 1 ms; the rectangle's 3.88, 3.84, 3.84 s).
+pub const PATH_GRID_REFINEMENT: usize = 4;
+
+/// The weight on the path jerk while the path coordinate is pinned to s = f t: it keeps
+/// the plan's jerk at zero to rounding (the tracking costs' pull on s through a jerk j is
+/// about 1e-4 j^2 over the horizon, against 1e4 j^2), where a zero-width input bound would
+/// make the interior-point QP degenerate.
+pub const PINNED_JERK_WEIGHT: f64 = 1e4;
+
+/// The diagonal cost weights of the stage and terminal residuals.
+struct StageWeights {
+    stage: [f64; NY],
+    terminal: [f64; NYN],
+}
+
+impl StageWeights {
+    fn new(settings: &ControllerSettings) -> Self {
+        let w = &settings.weights;
+        let mut wd = [0.0; NY];
+        for i in 0..NQ {
+            wd[row::TAU + i] = w.tau;
+            wd[row::Q + i] = w.q;
+            wd[row::QD + i] = w.qd;
+            wd[row::TAU_DOT + i] = w.tau_dot;
+        }
+        for i in 0..N_LAMBDA {
+            wd[row::LAMBDA + i] = w.lambda;
+        }
+        wd[row::TILT] = w.tilt;
+        wd[row::TILT + 1] = w.tilt;
+        wd[row::SPEED] = w.path_speed;
+        wd[row::SPEED + 1] = w.path_acceleration;
+        wd[row::PATH_JERK] = w.path_jerk;
+        let mut wn = [0.0; NYN];
+        wn[..row::TAU_DOT].copy_from_slice(&wd[..row::TAU_DOT]);
+        wn[row::TILT_TERMINAL..row::TILT_TERMINAL + 4]
+            .copy_from_slice(&wd[row::TILT..row::TILT + 4]);
+        for v in wn.iter_mut() {
+            *v *= w.terminal_factor;
+        }
+        Self {
+            stage: wd,
+            terminal: wn,
+        }
+    }
+
+    /// Sets them on `sqp`, the path jerk's at [`PINNED_JERK_WEIGHT`] when `pinned`.
+    fn apply<M: ocp_runtime::OcpModel, D: DiscreteDynamics<M>, Q: QpSolver>(
+        &self,
+        sqp: &mut SqpRti<M, D, Q>,
+        pinned: bool,
+    ) -> Result<(), MpcError> {
+        let mut wd = self.stage;
+        if pinned {
+            wd[row::PATH_JERK] = PINNED_JERK_WEIGHT;
+        }
+        sqp.set_weight_diag_all(&wd)?;
+        sqp.set_terminal_weight_diag(&self.terminal)?;
+        Ok(())
+    }
+}
+
+/// The model-predictive non-sliding manipulation controller of section II.B, following a
+/// path with time scaling (or, in [`PathMode::FixedTime`], the paper's fixed-time
+/// tracking).
+///
+/// Construction allocates the solver (plan, QP, workspaces) and the per-stage parameter
+/// and plan buffers, nothing else; [`Self::step`] allocates nothing itself (the QP backend
+/// aside: the Riccati IPM and the dual active set do not allocate, Clarabel does). Both
+/// formulations take and give the paper's extended state (tau, q, q-dot, Lambda): the
+/// reduced one reads the measured Lambda of `x0` as its offset-free feedback and reports
+/// the predicted Lambda(x_k).
+pub struct TrayMpc<QS: QpSolver> {
+    sqp: Solver<QS>,
+    settings: ControllerSettings,
+    layout: Layout,
+    system: TraySystem,
+    params: ParameterBuilder,
+    reference: PathReference,
+    ws: Workspace<NQ>,
+    /// Parameters of every stage 0..=N (NP of the formulation each, stage-major).
+    p: Vec<f64>,
+    /// The reduced formulation's offset d of the latest step (zero for the paper's).
+    lambda_offset: [f64; N_LAMBDA],
+    /// The filtered disturbance d = measured Lambda - the model's Lambda of the measured
+    /// arm state.
+    disturbance: [f64; N_LAMBDA],
+    /// Whether `disturbance` holds a measurement yet.
+    disturbance_known: bool,
+    /// The plan as extended states (x_k, Lambda), stages 0..=N, both formulations.
+    plan: Vec<[f64; NX_ARM]>,
+    /// The reduced formulation's next-stage map (`None` for the paper's).
+    next_stage: Option<Box<NextStage>>,
+    /// The initial state of the latest step (NX of the formulation).
+    x0: Vec<f64>,
+    /// The linearisation points s-bar of the stages (N + 1).
+    s_bar: Vec<f64>,
+    /// The controller's path state (s, s-dot, s-ddot) now.
+    path_state: [f64; 3],
+    /// Whether the next prepare shifts the plan (false right after `initialize`).
+    shifts: bool,
+    /// Whether the path coordinate is pinned to s = f t (fixed-time mode, net nominal).
+    pinned: bool,
+    /// The bounds of construction and, in fixed-time tracking, the bounds once the safety
+    /// net releases the path coordinate (built at construction so that switching between
+    /// them allocates nothing).
+    bounds: Box<Bounds>,
+    released: Option<Box<Bounds>>,
+    /// The cost weights, with the path jerk free and pinned.
+    weights: Box<StageWeights>,
+    safety: SafetyNet,
+    /// Soft-row positions of the Lambda rows per stage: `lambda_soft[k]` = how many of
+    /// stage k's soft rows (its first ones) are Lambda rows.
+    lambda_soft: Vec<usize>,
+}
+
+impl<QS: QpSolver> TrayMpc<QS> {
+    /// The MPC for `system` (the controller's model of robot and object) along `reference`,
+    /// in the formulation `settings.formulation`, with `make_qp` building the QP backend
+    /// for the solver's QP.
+    ///
+    /// Sets the weights, the bounds (q, tau from the URDF, q-dot from node
+    /// `settings.velocity_bound_first_stage` on, tau-dot from `settings.torque_rate_time`,
+    /// Lambda >= `settings.lambda_margin` soft when `settings.non_sliding`: state bounds on
+    /// stages 1..N in the paper's formulation, general rows Lambda(x_{k+1}) >= margin on
+    /// stages 0..N-1 in the reduced one, i.e. the same stages; in path following
+    /// 0 <= s-dot <= `max_path_speed` and s <= S, soft with the path penalties; in
+    /// fixed-time tracking the path jerk is pinned to 0).
+    pub fn new<E: std::fmt::Display>(
+        system: TraySystem,
+        params: ParameterBuilder,
+        reference: PathReference,
+        settings: ControllerSettings,
+        make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+    ) -> Result<Self, MpcError> {
+        settings.validate()?;
+        let n = settings.horizon;
+        let layout = Layout::of(settings.formulation);
+        let (nx, path) = (layout.nx, layout.path);
+        let mut soft = Vec::new();
+        let lambda_row = |i| match settings.formulation {
+            Formulation::Paper => ConstraintRow::State(LAMBDA + i),
+            Formulation::Reduced => ConstraintRow::Path(i),
         };
-        let (sqp, np, j_tilt) = match settings.formulation {
+        if settings.non_sliding {
+            for i in 0..N_LAMBDA {
+                soft.push(SoftConstraint::new(
+                    lambda_row(i),
+                    settings.lambda_slack_l1,
+                    settings.lambda_slack_l2,
+                ));
+            }
+        }
+        let following = settings.path_mode == PathMode::Following;
+        for i in [path, path + 1] {
+            soft.push(SoftConstraint::new(
+                ConstraintRow::State(i),
+                settings.path_slack_l1,
+                settings.path_slack_l2,
+            ));
+        }
+        let lambda_soft: Vec<usize> = (0..=n)
+            .map(|k| {
+                let exists = match settings.formulation {
+                    Formulation::Paper => k >= 1,
+                    Formulation::Reduced => k < n,
+                };
+                if settings.non_sliding && exists {
+                    N_LAMBDA
+                } else {
+                    0
+                }
+            })
+            .collect();
+        let weights = StageWeights::new(&settings);
+        let path_bounds = if following {
+            PathBounds::Following {
+                length: reference.length(),
+            }
+        } else {
+            PathBounds::Pinned
+        };
+        let b = Bounds::new(&system, &settings, layout, path_bounds);
+        let lambda_lower = b.lambda_lower;
+        let erk_steps = settings.integrator_steps;
+        macro_rules! configure {
+            ($sqp:expr) => {{
+                let sqp = &mut $sqp;
+                weights.apply(sqp, !following)?;
+                b.apply(sqp, settings.velocity_bound_first_stage)?;
+            }};
+        }
+        let (sqp, next_stage) = match settings.formulation {
             Formulation::Paper => {
                 let erk = AffineErk::new(Erk::rk4(settings.dt, erk_steps)?);
-                let soft = soft_rows(|i| ConstraintRow::State(LAMBDA + i));
                 let mut sqp =
                     SqpRti::new(tray::Model, erk, n, &soft, SqpSettings::default(), make_qp)?;
-                sqp.set_weight_diag_all(&wd)?;
-                sqp.set_terminal_weight_diag(&wn)?;
-                sqp.set_state_bounds_all(&lb, &ub)?;
-                for k in 1..settings.velocity_bound_first_stage {
-                    sqp.set_state_bounds(k, &lb_free, &ub_free)?;
-                }
-                sqp.set_input_bounds_all(&neg, &rate)?;
-                (
-                    Solver::Paper(sqp),
-                    super::ocp::NP,
-                    super::ocp::param_offsets::J_TILT,
-                )
+                configure!(sqp);
+                (Solver::Paper(sqp), None)
             }
             Formulation::Reduced => {
                 let erk = AffineErk::new(Erk::rk4(settings.dt, erk_steps)?);
-                let soft = soft_rows(ConstraintRow::Path);
                 let mut sqp = SqpRti::new(
                     tray_reduced::Model,
                     erk,
@@ -258,41 +506,80 @@ impl<QS: QpSolver> TrayMpc<QS> {
                     SqpSettings::default(),
                     make_qp,
                 )?;
-                sqp.set_weight_diag_all(&wd)?;
-                sqp.set_terminal_weight_diag(&wn)?;
-                let nr = ocp_reduced::NX;
-                sqp.set_state_bounds_all(&lb[..nr], &ub[..nr])?;
-                for k in 1..settings.velocity_bound_first_stage {
-                    sqp.set_state_bounds(k, &lb_free[..nr], &ub_free[..nr])?;
-                }
-                sqp.set_input_bounds_all(&neg, &rate)?;
+                configure!(sqp);
                 let lh = [lambda_lower; N_LAMBDA];
                 let uh = [f64::INFINITY; N_LAMBDA];
                 sqp.set_path_bounds_all(&lh, &uh)?;
-                (
-                    Solver::Reduced(sqp),
-                    ocp_reduced::NP,
-                    ocp_reduced::param_offsets::J_TILT,
-                )
+                let next = Box::new(NextStage {
+                    erk: Erk::rk4(settings.dt, erk_steps)?,
+                    c_d: [0.0; ocp_reduced::NX],
+                    a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
+                    b_d: [0.0; ocp_reduced::NX * ocp_reduced::NU],
+                });
+                (Solver::Reduced(sqp), Some(next))
             }
         };
         let ws = system.workspace();
+        let released = (!following).then(|| {
+            Box::new(Bounds::new(
+                &system,
+                &settings,
+                layout,
+                PathBounds::Released,
+            ))
+        });
+        let weights = Box::new(weights);
         Ok(Self {
             sqp,
-            settings,
+            layout,
             system,
             params,
             reference,
             ws,
-            p: vec![0.0; (n + 1) * np],
-            np,
-            j_tilt,
+            p: vec![0.0; (n + 1) * layout.np],
             lambda_offset: [0.0; N_LAMBDA],
-            plan: vec![[0.0; NX]; n + 1],
+            disturbance: [0.0; N_LAMBDA],
+            disturbance_known: false,
+            plan: vec![[0.0; NX_ARM]; n + 1],
             next_stage,
-            y_ref: [0.0; NY],
-            y_ref_n: [0.0; NYN],
+            x0: vec![0.0; nx],
+            s_bar: vec![0.0; n + 1],
+            path_state: [0.0; 3],
+            shifts: false,
+            pinned: !following,
+            bounds: Box::new(b),
+            weights,
+            released,
+            safety: SafetyNet::new(settings.safety),
+            lambda_soft,
+            settings,
         })
+    }
+
+    /// The MPC along the path of `nominal` (a desired trajectory at its nominal timing: its
+    /// time is the path coordinate) from the configuration `q_start`, with everything
+    /// built for `settings`: the controller's parameter builder, the path on the control
+    /// grid (IK, path dynamics, geometry) and the reference with the planner's speed cap.
+    /// Allocates all of it (the IK and one rigid-body evaluation per grid point, the
+    /// planner's LPs); call once before the loop.
+    pub fn along<E: std::fmt::Display>(
+        system: &TraySystem,
+        nominal: &impl crate::trajectory::Trajectory,
+        q_start: &JointVector,
+        settings: ControllerSettings,
+        make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+    ) -> Result<Self, MpcError> {
+        settings.validate()?;
+        let params = ParameterBuilder::new(system, &settings)?;
+        let path = crate::path::TrayPath::new(
+            system,
+            nominal,
+            q_start,
+            settings.dt / PATH_GRID_REFINEMENT as f64,
+            params.damping(),
+        )?;
+        let reference = PathReference::new(system, path, &params, &settings)?;
+        Self::new(system.clone(), params, reference, settings, make_qp)
     }
 
     /// The settings.
@@ -310,9 +597,38 @@ impl<QS: QpSolver> TrayMpc<QS> {
         &self.params
     }
 
-    /// The reference x* table.
-    pub fn reference(&self) -> &StateReference {
+    /// The path reference.
+    pub fn reference(&self) -> &PathReference {
         &self.reference
+    }
+
+    /// The safety net.
+    pub fn safety(&self) -> &SafetyNet {
+        &self.safety
+    }
+
+    /// The controller's path state (s, s-dot, s-ddot) now (after the latest step).
+    pub fn path_state(&self) -> [f64; 3] {
+        self.path_state
+    }
+
+    /// Changes the commanded speed factor f (finite, positive) from the next step on.
+    pub fn set_commanded_speed(&mut self, speed: f64) -> Result<(), MpcError> {
+        if !(speed.is_finite() && speed > 0.0) {
+            return Err(SettingsError {
+                name: "commanded_speed",
+                value: speed,
+                reason: "must be finite and positive",
+            }
+            .into());
+        }
+        self.settings.commanded_speed = speed;
+        Ok(())
+    }
+
+    /// QP solves a backup backend took over so far (see `ocp_runtime::qp::Fallback`).
+    pub fn qp_fallbacks(&self) -> usize {
+        with_sqp!(&self.sqp, s => s.qp_solver().fallback_solves())
     }
 
     /// Timing and statistics of the latest step (prepare, feedback, QP, slack).
@@ -348,124 +664,238 @@ impl<QS: QpSolver> TrayMpc<QS> {
     }
 
     /// Predicted extended state (tau, q, q-dot, Lambda) at stage `k` (`0..=N`, clamped) of
-    /// the latest plan, NX = 37 entries in both formulations (the reduced one's Lambda is
+    /// the latest plan, 37 entries in both formulations (the reduced one's Lambda is
     /// Lambda(x_k) with stage k's parameters and the offset).
-    pub fn predicted_state(&self, k: usize) -> &[f64] {
-        let k = k.min(self.settings.horizon);
-        match &self.sqp {
-            Solver::Paper(s) => s.state_plan(k),
-            Solver::Reduced(_) => &self.plan[k],
-        }
+    pub fn predicted_state(&self, k: usize) -> &[f64; NX_ARM] {
+        &self.plan[k.min(self.settings.horizon)]
     }
 
-    /// Initialises the plan: x_k = x*_{i0 + k} of the reference, u = 0.
-    pub fn initialize(&mut self, x0: &[f64; NX], i0: usize) -> Result<(), MpcError> {
+    /// Predicted path state (s, s-dot, s-ddot) at stage `k` (`0..=N`, clamped).
+    pub fn predicted_path(&self, k: usize) -> [f64; 3] {
+        let k = k.min(self.settings.horizon);
+        let path = self.layout.path;
+        let x = with_sqp!(&self.sqp, s => s.state_plan(k));
+        [x[path], x[path + 1], x[path + 2]]
+    }
+
+    /// The linearisation points s-bar of the latest step's stages.
+    pub fn linearisation_points(&self) -> &[f64] {
+        &self.s_bar
+    }
+
+    /// Initialises the plan at the measured extended state `x0` with the path state at
+    /// `s0`: at rest on the path (s-dot = 0) in path following, at s-dot = f in fixed-time
+    /// tracking. Stage k's guess is the reference at s0 + k dt s-dot, u = 0. Resets the
+    /// safety net.
+    pub fn initialize(&mut self, x0: &[f64; NX_ARM], s0: f64) -> Result<(), MpcError> {
         let n = self.settings.horizon;
-        let nx = self.nx();
-        with_sqp!(&mut self.sqp, s => {
-            s.initialize(&x0[..nx], &[0.0; NU])?;
-            for k in 1..=n {
-                s.set_state_guess(k, &self.reference.at(i0 + k)[..nx])?;
-            }
-        });
-        self.plan[0] = *x0;
-        for k in 1..=n {
-            self.plan[k] = *self.reference.at(i0 + k);
+        let dt = self.settings.dt;
+        let sd = match self.settings.path_mode {
+            PathMode::Following => 0.0,
+            PathMode::FixedTime => self.settings.commanded_speed,
+        };
+        self.path_state = [s0, sd, 0.0];
+        self.safety = SafetyNet::new(self.settings.safety);
+        let fixed_time = self.settings.path_mode == PathMode::FixedTime;
+        if fixed_time && !self.pinned {
+            let first = self.settings.velocity_bound_first_stage;
+            with_sqp!(&mut self.sqp, s => self.bounds.apply(s, first))?;
+            with_sqp!(&mut self.sqp, s => self.weights.apply(s, true))?;
         }
+        self.pinned = fixed_time;
+        self.disturbance = [0.0; N_LAMBDA];
+        self.disturbance_known = false;
+        let layout = self.layout;
+        let nu = layout.nu;
+        let mut x = vec![0.0; layout.nx];
+        for k in 0..=n {
+            let s = s0 + k as f64 * dt * sd;
+            let arm = if k == 0 {
+                *x0
+            } else {
+                self.reference.arm_state(s, sd, 0.0)
+            };
+            self.write_state(&arm, [s, sd, 0.0], &mut x);
+            with_sqp!(&mut self.sqp, q => {
+                if k == 0 {
+                    q.initialize(&x, &vec![0.0; nu])?;
+                } else {
+                    q.set_state_guess(k, &x)?;
+                }
+            });
+            self.plan[k] = arm;
+            self.s_bar[k] = s;
+        }
+        self.shifts = false;
         Ok(())
     }
 
-    /// States of the formulation's OCP (37 or 21).
-    fn nx(&self) -> usize {
-        match self.sqp {
-            Solver::Paper(_) => NX,
-            Solver::Reduced(_) => ocp_reduced::NX,
-        }
+    /// Writes the formulation's state from an extended arm state and a path state.
+    fn write_state(&self, arm: &[f64; NX_ARM], path: [f64; 3], x: &mut [f64]) {
+        let p = self.layout.path;
+        x[..p].copy_from_slice(&arm[..p]);
+        x[p..p + 3].copy_from_slice(&path);
     }
 
     /// Writes the formulation's parameters at `(q, q-dot)` into stage `k`'s slot of `self.p`
-    /// (the reduced one's offset from `self.lambda_offset`).
-    fn fill_stage(&mut self, k: usize, q: &JointVector, qd: &JointVector) -> Result<(), MpcError> {
+    /// (the reduced one's offset from `self.lambda_offset`); returns the system's state.
+    fn fill_stage(
+        &mut self,
+        k: usize,
+        q: &JointVector,
+        qd: &JointVector,
+    ) -> Result<super::system::SystemState, MpcError> {
         let st = self.system.evaluate(&mut self.ws, q, qd)?;
-        let pk = &mut self.p[k * self.np..(k + 1) * self.np];
+        let np = self.layout.np;
+        let pk = &mut self.p[k * np..(k + 1) * np];
         match self.sqp {
             Solver::Paper(_) => {
-                let pk: &mut [f64; super::ocp::NP] =
-                    pk.try_into().expect("stage slot has the paper's NP");
-                self.params.fill(&st, qd, pk);
+                let base: &mut [f64; super::ocp::param_offsets::REFERENCE] = (&mut pk
+                    [..super::ocp::param_offsets::REFERENCE])
+                    .try_into()
+                    .expect("the paper's matrix block");
+                self.params.fill(&st, qd, base);
             }
             Solver::Reduced(_) => {
-                let pk: &mut [f64; ocp_reduced::NP] =
-                    pk.try_into().expect("stage slot has the reduced NP");
-                self.params.fill_reduced(&st, q, pk);
+                let base: &mut [f64; ocp_reduced::param_offsets::REFERENCE] = (&mut pk
+                    [..ocp_reduced::param_offsets::REFERENCE])
+                    .try_into()
+                    .expect("the reduced matrix block");
+                self.params.fill_reduced(&st, q, base);
                 let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
                 pk[off..off + N_LAMBDA].copy_from_slice(&self.lambda_offset);
             }
         }
+        Ok(st)
+    }
+
+    /// The path speed to track at `s`: the commanded speed times the safety factor, capped
+    /// by the planner (the commanded speed itself while s is pinned to time).
+    fn speed_ref(&self, s: f64) -> f64 {
+        if self.pinned {
+            return self.settings.commanded_speed;
+        }
+        (self.settings.commanded_speed * self.safety.speed_factor())
+            .min(self.reference.speed_limit(s))
+    }
+
+    /// Releases the path coordinate from the clock (fixed-time mode after a safety
+    /// trigger): the path jerk becomes free and 0 <= s-dot <= max is enforced.
+    fn unpin(&mut self) -> Result<(), MpcError> {
+        if let Some(b) = &self.released {
+            let first = self.settings.velocity_bound_first_stage;
+            with_sqp!(&mut self.sqp, s => b.apply(s, first))?;
+        }
+        with_sqp!(&mut self.sqp, s => self.weights.apply(s, false))?;
+        self.pinned = false;
         Ok(())
     }
 
-    /// Hands stage `k`'s parameters and the reference for the step at grid index `i` to
-    /// the solver: y_ref = (x*_{i+k}, 0, J_tilt q*_{i+k}).
-    fn set_stage(&mut self, k: usize, i: usize) -> Result<(), MpcError> {
-        let n = self.settings.horizon;
-        let pk = &self.p[k * self.np..(k + 1) * self.np];
-        let xr = self.reference.at(i + k);
-        let mut tilt = [0.0; 2];
-        for (r, t) in tilt.iter_mut().enumerate() {
-            let row = &pk[self.j_tilt + r * NQ..self.j_tilt + (r + 1) * NQ];
-            *t = row.iter().zip(&xr[Q..Q + NQ]).map(|(a, b)| a * b).sum();
-        }
-        with_sqp!(&mut self.sqp, s => s.set_params(k, pk))?;
-        if k < n {
-            self.y_ref[..NX].copy_from_slice(xr);
-            self.y_ref[TILT..TILT + 2].copy_from_slice(&tilt);
-            with_sqp!(&mut self.sqp, s => s.set_reference(k, &self.y_ref))?;
-        } else {
-            self.y_ref_n[..NX].copy_from_slice(xr);
-            self.y_ref_n[TILT_TERMINAL..TILT_TERMINAL + 2].copy_from_slice(&tilt);
-            with_sqp!(&mut self.sqp, s => s.set_terminal_reference(&self.y_ref_n))?;
-        }
-        Ok(())
-    }
-
-    /// One control step at grid index `i` with the measured extended state `x0`
-    /// (tau, q, q-dot, Lambda): parameters, references, SQP-RTI prepare + feedback.
+    /// One control step with the measured extended state `x0` (tau, q, q-dot, Lambda):
+    /// parameters, the path reference of every stage, SQP-RTI prepare + feedback, the
+    /// safety net, and the path state advanced by the applied path jerk.
     ///
-    /// The reduced formulation uses (tau, q, q-dot) of `x0` as its initial state and its
-    /// Lambda for the offset d = Lambda_measured - Lambda(x_0). Allocation-free itself.
-    pub fn step(&mut self, i: usize, x0: &[f64; NX]) -> Result<MpcStep, MpcError> {
+    /// The initial Lambda is the model's Lambda of the measured (tau, q, q-dot) plus the
+    /// disturbance d = measured - model, low-pass filtered with `lambda_filter_gain` (an
+    /// offset-free disturbance observer: the model follows the fast motion, the filter
+    /// averages the sensor noise out of the slow model error). A non-finite Lambda (an F/T
+    /// dropout) keeps the previous d and is reported; a non-finite tau, q or q-dot is an
+    /// error. The reduced formulation uses
+    /// (tau, q, q-dot) of `x0` as its initial state and its Lambda for the offset
+    /// d = Lambda_measured - Lambda(x_0). Allocation-free itself.
+    pub fn step(&mut self, x0: &[f64; NX_ARM]) -> Result<MpcStep, MpcError> {
         let n = self.settings.horizon;
-        let np = self.np;
-        let q = JointVector::from_column_slice(&x0[Q..Q + NQ]);
-        let qd = JointVector::from_column_slice(&x0[QD..QD + NQ]);
-        if let Solver::Reduced(_) = self.sqp {
-            self.lambda_offset = [0.0; N_LAMBDA];
-        }
-        self.fill_stage(0, &q, &qd)?;
-        if let Solver::Reduced(_) = self.sqp {
-            let xr: &[f64; ocp_reduced::NX] = x0[..ocp_reduced::NX].try_into().expect("21 of 37");
-            let p0: &[f64; ocp_reduced::NP] = self.p[..np].try_into().expect("reduced NP");
-            let model = ocp_reduced::contact_coefficients(xr, p0);
-            let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
-            for j in 0..N_LAMBDA {
-                self.lambda_offset[j] = x0[LAMBDA + j] - model[j];
-                self.p[off + j] = self.lambda_offset[j];
+        let dt = self.settings.dt;
+        let layout = self.layout;
+        let np = layout.np;
+        for (index, &value) in x0[..LAMBDA].iter().enumerate() {
+            if !value.is_finite() {
+                let what = ["tau", "q", "q-dot"][index / NQ];
+                return Err(MpcError::Measurement { index, what, value });
             }
         }
+        let mut xm = *x0;
+        let ft_dropout = !xm[LAMBDA..].iter().all(|v| v.is_finite());
+        let q = JointVector::from_column_slice(&xm[Q..Q + NQ]);
+        let qd = JointVector::from_column_slice(&xm[QD..QD + NQ]);
+        let tau = JointVector::from_column_slice(&xm[TAU..TAU + NQ]);
+        self.lambda_offset = [0.0; N_LAMBDA];
+        let st = self.fill_stage(0, &q, &qd)?;
+        let pose = st.frame.placement;
+        // The model's Lambda at the measured (tau, q, q-dot) and the disturbance
+        // d = measured - model, filtered; the initial Lambda is the model's plus d.
+        let model = match self.sqp {
+            Solver::Paper(_) => {
+                let tau_eff = tau - self.params.damping().component_mul(&qd);
+                let w = st.combined.object_wrench_at_torque(&tau_eff, &qd);
+                self.params.contacts().lambda_from_wrench(&w).into()
+            }
+            Solver::Reduced(_) => {
+                ocp_reduced::contact_coefficients(&xm[..ocp_reduced::NX_ARM], &self.p[..np])
+            }
+        };
+        if !ft_dropout {
+            let gain = if self.disturbance_known {
+                self.settings.lambda_filter_gain
+            } else {
+                1.0
+            };
+            for (j, d) in self.disturbance.iter_mut().enumerate() {
+                *d += gain * (xm[LAMBDA + j] - model[j] - *d);
+            }
+            self.disturbance_known = true;
+        }
+        for j in 0..N_LAMBDA {
+            xm[LAMBDA + j] = model[j] + self.disturbance[j];
+        }
+        if let Solver::Reduced(_) = self.sqp {
+            self.lambda_offset = self.disturbance;
+            let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
+            self.p[off..off + N_LAMBDA].copy_from_slice(&self.disturbance);
+        }
+
+        // The safety monitors of the measured state.
+        let s0 = self.path_state[0];
+        let reference_pose = self.reference.path().geometry().pose(s0);
+        let tracking_error = (pose.translation.vector - reference_pose.translation.vector).norm();
+        let normal = pose.rotation * Vector3::z();
+        let normal_ref = reference_pose.rotation * Vector3::z();
+        let tilt = normal.dot(&normal_ref).clamp(-1.0, 1.0).acos();
+        if self.pinned && self.safety.state() != SafetyState::Nominal {
+            self.unpin()?;
+        }
+
+        // Linearisation points: the previous plan's s one stage on (the shift), the last
+        // extrapolated.
+        let f = self.settings.commanded_speed;
+        for k in 0..=n {
+            let from = if self.shifts { k + 1 } else { k };
+            self.s_bar[k] = if k == 0 {
+                s0
+            } else if self.pinned {
+                s0 + k as f64 * dt * f
+            } else if from <= n {
+                self.predicted_path(from)[0]
+            } else {
+                let [s, sd, _] = self.predicted_path(n);
+                s + dt * sd
+            };
+        }
+
+        // Matrices of every stage.
         let held = self.settings.parameter_mode == ParameterMode::HeldOverHorizon;
-        let nx = self.nx();
+        let reference_at = layout.reference;
         if held {
             if let Some(ns) = self.next_stage.as_mut() {
                 ns.write(&mut self.p, np, 0, 0);
             }
             for k in 1..=n {
-                self.p.copy_within(0..np, k * np);
+                self.p.copy_within(0..reference_at, k * np);
             }
         } else {
             for k in 1..=n {
-                // The plan before the shift: its stage k + 1 becomes stage k.
-                let xk = with_sqp!(&self.sqp, s => s.state_plan((k + 1).min(n)));
+                let from = if self.shifts { (k + 1).min(n) } else { k };
+                let xk = &self.plan[from];
                 let qk = JointVector::from_column_slice(&xk[Q..Q + NQ]);
                 let qdk = JointVector::from_column_slice(&xk[QD..QD + NQ]);
                 self.fill_stage(k, &qk, &qdk)?;
@@ -477,167 +907,98 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 }
             }
         }
+        // The path reference of every stage.
         for k in 0..=n {
-            self.set_stage(k, i)?;
+            let speed = self.speed_ref(self.s_bar[k]);
+            let block = &mut self.p[k * np + reference_at..(k + 1) * np];
+            self.reference.write_block(self.s_bar[k], speed, block);
         }
-        let (u0, status) = with_sqp!(&mut self.sqp, s => {
-            let out = s.step(&x0[..nx])?;
-            (JointVector::from_column_slice(out.u0), out.status)
-        });
-        if let Solver::Reduced(s) = &self.sqp {
+        let speed_ref = self.p[reference_at + super::ocp::reference_offsets::SPEED];
+        with_sqp!(&mut self.sqp, s => {
             for k in 0..=n {
-                let xk: &[f64; ocp_reduced::NX] = s.state_plan(k).try_into().expect("21 states");
-                let pk: &[f64; ocp_reduced::NP] =
-                    self.p[k * np..(k + 1) * np].try_into().expect("reduced NP");
-                let lambda = ocp_reduced::contact_coefficients(xk, pk);
-                self.plan[k][..ocp_reduced::NX].copy_from_slice(xk);
-                self.plan[k][LAMBDA..].copy_from_slice(&lambda);
+                s.set_params(k, &self.p[k * np..(k + 1) * np])?;
             }
-        }
+        });
+
+        let mut x0_full = std::mem::take(&mut self.x0);
+        self.write_state(&xm, self.path_state, &mut x0_full);
+        let stepped = with_sqp!(&mut self.sqp, s => {
+            s.step(&x0_full).map(|out| (JointVector::from_column_slice(&out.u0[..NQ]), out.u0[PATH_JERK], out.status))
+        });
+        self.x0 = x0_full;
+        let (u0, jerk, status) = stepped?;
+        self.shifts = true;
+        self.update_plan();
+        let slack = self.lambda_slack();
+
+        let monitors = SafetyMonitors {
+            slack,
+            tracking_error,
+            tilt,
+            qp_failed: !status.is_success(),
+            dropout: ft_dropout,
+            path_speed: self.path_state[1],
+            joint_speed: qd.amax(),
+        };
+        let path = self.path_state;
+        let triggers = self.safety.update(&monitors, dt);
+        // The path state over the interval: the exact triple integrator with the applied
+        // jerk (pinned: s = f t, no jerk).
+        let j = if self.pinned { 0.0 } else { jerk };
+        let [s, sd, sdd] = self.path_state;
+        self.path_state = [
+            s + dt * sd + dt * dt / 2.0 * sdd + dt * dt * dt / 6.0 * j,
+            sd + dt * sdd + dt * dt / 2.0 * j,
+            sdd + dt * j,
+        ];
         let stats = self.stats();
         Ok(MpcStep {
             tau_dot: u0,
             status,
             solve_time: stats.time_prepare + stats.time_feedback,
             qp_iterations: stats.qp_iterations,
-            slack: stats.max_slack,
+            slack,
+            path,
+            speed_ref,
+            safety: self.safety.state(),
+            triggers,
+            ft_dropout,
+            tracking_error,
+            tilt,
         })
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::super::ocp::{NP, NU, NX, Q, QD, TAU};
-    use super::*;
-    use crate::object::Cuboid;
-
-    /// The reduced formulation's rows h(x_k, u_k) are Lambda(x_{k+1}) of the discretised
-    /// prediction: on the plan after a step (which satisfies the affine dynamics up to the
-    /// QP tolerance) h at stage k equals Lambda(x_{k+1}) with stage k + 1's map, for held and
-    /// stage-varying parameters.
-    #[test]
-    fn reduced_rows_are_lambda_of_the_next_stage() {
-        for mode in [ParameterMode::HeldOverHorizon, ParameterMode::StageVarying] {
-            let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
-            let q0 = crate::ik::level_start_configuration(&system).unwrap();
-            let mut ws = system.workspace();
-            let start = system.object_pose(&mut ws, &q0);
-            let kind = crate::sim::TrajectoryKind::Rectangle;
-            let traj = crate::sim::desired_trajectory(&kind, &start, 1.0).unwrap();
-            let settings = ControllerSettings {
-                formulation: Formulation::Reduced,
-                parameter_mode: mode,
-                ..ControllerSettings::default()
-            };
-            let ik = crate::ik::IkSettings::default();
-            let joints =
-                crate::ik::joint_reference(&system, &traj, &q0, settings.dt, 20, &ik).unwrap();
-            let params = ParameterBuilder::new(&system, &settings).unwrap();
-            let reference = StateReference::new(&system, &joints, &params).unwrap();
-            let mut mpc = TrayMpc::new(system, params, reference.clone(), settings, |qp| {
-                ocp_runtime::qp::RiccatiIpm::new(&qp.dims, super::super::rti_qp_settings())
-            })
-            .unwrap();
-            mpc.initialize(reference.at(38), 38).unwrap();
-            for i in 38..=40 {
-                mpc.step(i, reference.at(i)).unwrap();
+    /// The plan as extended states after a step (the reduced one with Lambda(x_k)).
+    fn update_plan(&mut self) {
+        let n = self.settings.horizon;
+        let np = self.layout.np;
+        match &self.sqp {
+            Solver::Paper(s) => {
+                for k in 0..=n {
+                    self.plan[k].copy_from_slice(&s.state_plan(k)[..NX_ARM]);
+                }
             }
-            let s = mpc.reduced_solver().unwrap();
-            let np = mpc.np;
-            for k in 0..settings.horizon {
-                let (x, u) = (s.state_plan(k), s.input_plan(k));
-                let pk = &mpc.p[k * np..(k + 1) * np];
-                let h = tray_reduced::constraints(
-                    &tray_reduced::State::from_array(x.try_into().unwrap()),
-                    &tray_reduced::Input::from_array(u.try_into().unwrap()),
-                    &tray_reduced::Params::from_array(pk.try_into().unwrap()),
-                );
-                let x1: &[f64; ocp_reduced::NX] = s.state_plan(k + 1).try_into().unwrap();
-                let l1 = ocp_reduced::contact_coefficients(x1, &mpc.p[(k + 1) * np..(k + 2) * np]);
-                for j in 0..N_LAMBDA {
-                    assert!(
-                        (h[j] - l1[j]).abs() < 1e-6 * (1.0 + l1[j].abs()),
-                        "{mode:?} stage {k} row {j}: h {} vs Lambda(x_k+1) {}",
-                        h[j],
-                        l1[j]
-                    );
+            Solver::Reduced(s) => {
+                for k in 0..=n {
+                    let xk = &s.state_plan(k)[..ocp_reduced::NX_ARM];
+                    let lambda =
+                        ocp_reduced::contact_coefficients(xk, &self.p[k * np..(k + 1) * np]);
+                    self.plan[k][..ocp_reduced::NX_ARM].copy_from_slice(xk);
+                    self.plan[k][LAMBDA..].copy_from_slice(&lambda);
                 }
             }
         }
     }
 
-    /// The tray dynamics are affine in (x, u) at frozen parameters, so the cached RK4
-    /// Jacobians of [`TrayDynamics`] equal the plain RK4 ones at any other (x, u), and the
-    /// cache runs one sensitivity integration for a repeated p and one more for a new p.
-    #[test]
-    fn cached_sensitivities_equal_plain_rk4_for_the_tray_model() {
-        let sys = TraySystem::iiwa14(Cuboid::paper()).unwrap();
-        let settings = ControllerSettings::default();
-        let b = ParameterBuilder::new(&sys, &settings).unwrap();
-        let mut ws = sys.workspace();
-        let q = JointVector::from_column_slice(&crate::ik::START_CONFIGURATION);
-        let qd = JointVector::from_fn(|i, _| 0.3 * (i as f64 + 1.0).sin());
-        let st = sys.evaluate(&mut ws, &q, &qd).unwrap();
-        let mut p = [0.0; NP];
-        b.fill(&st, &qd, &mut p);
-        let point = |s: f64| {
-            let mut x = [0.0; NX];
-            for i in 0..NQ {
-                x[TAU + i] = st.combined.gravity_vector[i] + s * (i as f64).cos();
-                x[Q + i] = q[i] + 0.1 * s;
-                x[QD + i] = qd[i] * (1.0 - s);
+    /// Largest slack of the soft Lambda rows in the latest QP solution (N).
+    fn lambda_slack(&self) -> f64 {
+        let sol = with_sqp!(&self.sqp, s => s.qp_solution());
+        let mut m: f64 = 0.0;
+        for (k, &count) in self.lambda_soft.iter().enumerate() {
+            for j in 0..count {
+                m = m.max(sol.sl[k][j]).max(sol.su[k][j]);
             }
-            for (i, l) in x[LAMBDA..].iter_mut().enumerate() {
-                *l = 2.0 + s * i as f64;
-            }
-            let u: [f64; NU] = std::array::from_fn(|i| 50.0 * s * (i as f64 + 0.5).sin());
-            (x, u)
-        };
-        let ((x1, u1), (x2, u2)) = (point(0.0), point(1.0));
-        let erk = Erk::<TrayModel>::rk4(settings.dt, 1).unwrap();
-        let mut cached = AffineErk::new(erk.clone());
-        let defect = cached.affinity_defect(&tray::Model, &x1, &u1, &x2, &u2, &p);
-        assert!(
-            defect < 1e-12,
-            "tray dynamics not affine in (x, u): {defect:e}"
-        );
-
-        let mut plain = erk;
-        let (mut f_ref, mut ax_ref, mut bu_ref) = ([0.0; NX], [0.0; NX * NX], [0.0; NX * NU]);
-        let (mut f, mut ax, mut bu) = ([0.0; NX], [0.0; NX * NX], [0.0; NX * NU]);
-        cached.simulate_with_sensitivities(&tray::Model, &x1, &u1, &p, &mut f, &mut ax, &mut bu);
-        cached.simulate_with_sensitivities(&tray::Model, &x2, &u2, &p, &mut f, &mut ax, &mut bu);
-        assert_eq!(cached.sensitivity_evaluations(), 1);
-        plain.simulate_with_sensitivities(
-            &tray::Model,
-            &x2,
-            &u2,
-            &p,
-            &mut f_ref,
-            &mut ax_ref,
-            &mut bu_ref,
-        );
-        assert_eq!(f, f_ref, "F is always integrated, never extrapolated");
-        let rel = |a: &[f64], b: &[f64]| {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (x - y).abs() / (1.0 + y.abs()))
-                .fold(0.0, f64::max)
-        };
-        assert!(rel(&ax, &ax_ref) < 1e-12 && rel(&bu, &bu_ref) < 1e-12);
-        p[0] *= 1.5;
-        cached.simulate_with_sensitivities(&tray::Model, &x2, &u2, &p, &mut f, &mut ax, &mut bu);
-        assert_eq!(cached.sensitivity_evaluations(), 2, "a new p recomputes");
-        plain.simulate_with_sensitivities(
-            &tray::Model,
-            &x2,
-            &u2,
-            &p,
-            &mut f_ref,
-            &mut ax_ref,
-            &mut bu_ref,
-        );
-        assert_eq!(ax, ax_ref);
-        assert_eq!(bu, bu_ref);
+        }
+        m
     }
 }

@@ -1,4 +1,5 @@
-//! The reduced tray OCP: 21 states (tau, q, q-dot), Lambda an affine function of the state.
+//! The reduced tray OCP: 21 arm states (tau, q, q-dot) and the path state, Lambda an affine
+//! function of the state.
 //!
 //! The paper's formulation ([`super::ocp`]) carries the contact force coefficients Lambda
 //! as 16 extra states driven by eq. (7)-(8). Under the same frozen matrices Lambda is not
@@ -59,25 +60,27 @@
 //! wrench of the model's own prediction.
 //!
 //! # The OCP
-//! Dynamics: tau' = u, q' = q-dot, q-dot' = M~^-1 (tau - C q-dot - n~) with C = C~ + D (the
-//! `c` parameter, as in the paper's module). Stage residual y = (tau, q, q-dot, Lambda(x),
-//! tau-dot, J_tilt q) (46 rows, the layout of [`super::ocp`], so the references and weights
-//! are the same); terminal residual y_N = (tau, q, q-dot, Lambda(x), J_tilt q) (39).
-//! Constraints: the non-sliding constraint (5) on the next stage of the discretised
-//! prediction, h(x_k, u_k) = Lambda(x_{k+1}) >= 0 (16 soft general rows, the same L1/L2
-//! penalties as the paper's soft state bounds). For frozen parameters the shooting map of
-//! the runtime (RK4) is affine, x_{k+1} = A_d x_k + B_d u_k + c_d, so
+//! Dynamics: tau' = u_tau, q' = q-dot, q-dot' = M~^-1 (tau - C q-dot - n~) with C = C~ + D
+//! (the `c` parameter, as in the paper's module), and the path coordinate's triple
+//! integrator (s, s-dot, s-ddot)' = (s-dot, s-ddot, u_s): 24 states, 8 inputs. Stage and
+//! terminal residuals are those of [`super::ocp`] (the errors to the path reference, 49 and
+//! 41 rows in the same layout) with Lambda(x) in place of the Lambda state. Constraints: the
+//! non-sliding constraint (5) on the next stage of the discretised prediction,
+//! h(x_k, u_k) = Lambda(x_{k+1}) >= 0 (16 soft general rows, the same L1/L2 penalties as the
+//! paper's soft state bounds). For frozen parameters the shooting map of the runtime (RK4)
+//! is affine, x_{k+1} = A_d x_k + B_d u_k + c_d, so
 //!
 //! ```text
 //! h(x_k, u_k) = H_x x_k + H_u u_k + h_0,   H_x = L' A_d,  H_u = L' B_d,  h_0 = L' c_d + l',
 //! ```
 //!
 //! with L = [L_tau L_q L_qd], l = l_0 + d of the next stage (the same stage when the
-//! parameters are held). The controller computes A_d, B_d, c_d with the same integrator and
-//! writes H_x, H_u, h_0 as parameters. On stages k = 0..N-1 this constrains Lambda on
-//! stages 1..N, exactly the stages of the paper's state bounds (the runtime has path
-//! constraints on 0..N-1 only, and Lambda(x_0) is the measurement). Bounds on tau, q, q-dot
-//! and tau-dot as in the paper's formulation.
+//! parameters are held), over the 21 arm states (the path state does not enter Lambda).
+//! The controller computes A_d, B_d, c_d with the same integrator and writes H_x, H_u, h_0
+//! as parameters. On stages k = 0..N-1 this constrains Lambda on stages 1..N, exactly the
+//! stages of the paper's state bounds (the runtime has path constraints on 0..N-1 only, and
+//! Lambda(x_0) is the measurement). Bounds on tau, q, q-dot, tau-dot and the path state as
+//! in the paper's formulation.
 
 /// The reduced tray OCP module (generated Jacobians, `Model` for `ocp-runtime`).
 ///
@@ -91,7 +94,7 @@ pub mod tray_reduced {
     /// Number of contact force coefficients k n_c.
     pub const NL: usize = 16;
 
-    /// State x = (tau, q, q-dot).
+    /// State x = (tau, q, q-dot) and the path state.
     #[derive(Debug, Clone, Copy, PartialEq)]
     pub struct State {
         /// Joint torques tau (N m).
@@ -100,13 +103,17 @@ pub mod tray_reduced {
         pub q: [f64; 7],
         /// Joint velocities q-dot (rad/s).
         pub qd: [f64; 7],
+        /// Path coordinate and its rates (s, s-dot, s-ddot).
+        pub path: [f64; 3],
     }
 
-    /// Input u = tau-dot (N m/s).
+    /// Input u = (tau-dot, s-dddot).
     #[derive(Debug, Clone, Copy, PartialEq)]
     pub struct Input {
         /// Torque rates (N m/s).
         pub tau_dot: [f64; 7],
+        /// Jerk of the path coordinate.
+        pub path_jerk: f64,
     }
 
     /// Matrices of (2) and the affine Lambda map, held over the horizon (or per stage),
@@ -137,6 +144,31 @@ pub mod tray_reduced {
         pub h_u: [[f64; 7]; 16],
         /// h_0 = L' c_d + l_0' + d (16), N.
         pub h_0: [f64; 16],
+        /// The path reference's linearisation point s-bar (the reference block starts here,
+        /// laid out as in [`super::super::ocp::reference_offsets`]).
+        pub s_bar: f64,
+        /// q*(s-bar) (rad).
+        pub q_ref: [f64; 7],
+        /// q'(s-bar).
+        pub dq_ref: [f64; 7],
+        /// q''(s-bar).
+        pub ddq_ref: [f64; 7],
+        /// Torque coefficient a(s-bar) of s-ddot (N m).
+        pub tau_a: [f64; 7],
+        /// Torque coefficient b(s-bar) of s-dot^2 (N m).
+        pub tau_b: [f64; 7],
+        /// Torque coefficient c(s-bar), the static torque (N m).
+        pub tau_c: [f64; 7],
+        /// Torque coefficient d(s-bar) of s-dot, the damping (N m).
+        pub tau_d: [f64; 7],
+        /// Lambda* coefficient (G F-hat)^+ A(s-bar) of s-ddot (N).
+        pub lambda_a: [f64; 16],
+        /// Lambda* coefficient (G F-hat)^+ B(s-bar) of s-dot^2 (N).
+        pub lambda_b: [f64; 16],
+        /// Lambda* constant (G F-hat)^+ C(s-bar) (N).
+        pub lambda_c: [f64; 16],
+        /// The path speed to track, s-dot_ref.
+        pub speed_ref: f64,
     }
 
     /// Lambda(x) = L_tau tau + L_q q + L_qd q-dot + l_0 + d.
@@ -174,53 +206,60 @@ pub mod tray_reduced {
             tau: u.tau_dot,
             q: x.qd,
             qd: qdd,
+            path: [x.path[1], x.path[2], u.path_jerk],
         }
     }
 
-    /// Stage residual y = (tau, q, q-dot, Lambda(x), tau-dot, J_tilt q), tracked against
-    /// (x*, 0, J_tilt q*).
-    pub fn stage_residual(x: &State, u: &Input, p: &Params) -> [f64; 46] {
-        let mut y = [0.0; 46];
+    /// The errors to the path reference (tau - tau*, q - q*, q-dot - q-dot*,
+    /// Lambda(x) - Lambda*, J_tilt (q - q*), s-dot - s-dot_ref, s-ddot), as in the paper's
+    /// module.
+    fn path_errors(x: &State, p: &Params) -> [f64; 41] {
         let lambda = contact_coefficients(x, p);
-        for r in 0..2 {
-            let mut s = 0.0;
+        let ds = x.path[0] - p.s_bar;
+        let sd = x.path[1];
+        let sdd = x.path[2];
+        let mut e = [0.0; 41];
+        for i in 0..7 {
+            e[i] =
+                x.tau[i] - (p.tau_a[i] * sdd + p.tau_b[i] * sd * sd + p.tau_c[i] + p.tau_d[i] * sd);
+            e[7 + i] = x.q[i] - p.q_ref[i] - p.dq_ref[i] * ds;
+            e[14 + i] = x.qd[i] - (p.dq_ref[i] + p.ddq_ref[i] * ds) * sd;
+        }
+        for i in 0..16 {
+            e[21 + i] = lambda[i] - (p.lambda_a[i] * sdd + p.lambda_b[i] * sd * sd + p.lambda_c[i]);
+        }
+        for k in 0..2 {
+            let mut t = 0.0;
             for j in 0..7 {
-                s += p.j_tilt[r][j] * x.q[j];
+                t += p.j_tilt[k][j] * e[7 + j];
             }
-            y[44 + r] = s;
+            e[37 + k] = t;
+        }
+        e[39] = sd - p.speed_ref;
+        e[40] = sdd;
+        e
+    }
+
+    /// Stage residual y (49, the layout of the paper's module), tracked against 0.
+    pub fn stage_residual(x: &State, u: &Input, p: &Params) -> [f64; 49] {
+        let e = path_errors(x, p);
+        let mut y = [0.0; 49];
+        for i in 0..37 {
+            y[i] = e[i];
         }
         for i in 0..7 {
-            y[i] = x.tau[i];
-            y[7 + i] = x.q[i];
-            y[14 + i] = x.qd[i];
             y[37 + i] = u.tau_dot[i];
         }
-        for i in 0..16 {
-            y[21 + i] = lambda[i];
+        for i in 0..4 {
+            y[44 + i] = e[37 + i];
         }
+        y[48] = u.path_jerk;
         y
     }
 
-    /// Terminal residual y_N = (tau, q, q-dot, Lambda(x), J_tilt q).
-    pub fn terminal_residual(x: &State, p: &Params) -> [f64; 39] {
-        let mut y = [0.0; 39];
-        let lambda = contact_coefficients(x, p);
-        for r in 0..2 {
-            let mut s = 0.0;
-            for j in 0..7 {
-                s += p.j_tilt[r][j] * x.q[j];
-            }
-            y[37 + r] = s;
-        }
-        for i in 0..7 {
-            y[i] = x.tau[i];
-            y[7 + i] = x.q[i];
-            y[14 + i] = x.qd[i];
-        }
-        for i in 0..16 {
-            y[21 + i] = lambda[i];
-        }
-        y
+    /// Terminal residual y_N (41), tracked against 0.
+    pub fn terminal_residual(x: &State, p: &Params) -> [f64; 41] {
+        path_errors(x, p)
     }
 
     /// h(x_k, u_k) = Lambda(x_{k+1}) = H_x x_k + H_u u_k + h_0: the non-sliding constraint
@@ -241,11 +280,17 @@ pub mod tray_reduced {
     }
 }
 
-/// Number of states NX = 21.
+/// Number of states NX = 24.
 pub const NX: usize = tray_reduced::NX;
-/// Number of inputs NU = 7.
+/// Number of arm states (tau, q, q-dot): 21, the columns of the Lambda map.
+pub const NX_ARM: usize = 21;
+/// Offset of the path state (s, s-dot, s-ddot) in the state vector.
+pub const PATH: usize = 21;
+/// Number of inputs NU = 8.
 pub const NU: usize = tray_reduced::NU;
-/// Number of parameters NP = 951.
+/// Number of arm inputs (tau-dot): 7.
+pub const NU_ARM: usize = 7;
+/// Number of parameters NP = 1050.
 pub const NP: usize = tray_reduced::NP;
 /// Number of path constraints NH = 16 (Lambda(x_{k+1})).
 pub const NH: usize = tray_reduced::NH;
@@ -276,16 +321,18 @@ pub mod param_offsets {
     pub const H_U: usize = 823;
     /// h_0.
     pub const H_0: usize = 935;
+    /// The path reference block (laid out as [`super::super::ocp::reference_offsets`]).
+    pub const REFERENCE: usize = 951;
 }
 
 /// Number of contact force coefficients (16).
 pub const NL: usize = tray_reduced::NL;
 
 /// The affine map Lambda(x) = L x + l of parameters `p` (NP): `L` (16 x 21, columns in the
-/// state order tau, q, q-dot) and `l = l_0 + d` (N). Allocation-free.
-pub fn lambda_map(p: &[f64]) -> ([[f64; NX]; NL], [f64; NL]) {
+/// arm-state order tau, q, q-dot) and `l = l_0 + d` (N). Allocation-free.
+pub fn lambda_map(p: &[f64]) -> ([[f64; NX_ARM]; NL], [f64; NL]) {
     use param_offsets as off;
-    let mut l = [[0.0; NX]; NL];
+    let mut l = [[0.0; NX_ARM]; NL];
     let mut c = [0.0; NL];
     for i in 0..NL {
         for j in 0..7 {
@@ -298,19 +345,20 @@ pub fn lambda_map(p: &[f64]) -> ([[f64; NX]; NL], [f64; NL]) {
     (l, c)
 }
 
-/// Lambda(x) of the reduced model for state `x` (21) and parameters `p` (NP): the model's
-/// contact force coefficients (N), including the offset stored in `p`. Allocation-free.
-pub fn contact_coefficients(x: &[f64; NX], p: &[f64]) -> [f64; NL] {
+/// Lambda(x) of the reduced model for the arm state `x` (the first 21 entries of a state)
+/// and parameters `p` (NP): the model's contact force coefficients (N), including the
+/// offset stored in `p`. Allocation-free.
+pub fn contact_coefficients(x: &[f64], p: &[f64]) -> [f64; NL] {
     let (l, c) = lambda_map(p);
-    std::array::from_fn(|i| c[i] + (0..NX).map(|j| l[i][j] * x[j]).sum::<f64>())
+    std::array::from_fn(|i| c[i] + (0..NX_ARM).map(|j| l[i][j] * x[j]).sum::<f64>())
 }
 
 /// Writes the next-stage constraint rows into `out` (NP): with the stage's discretised
 /// dynamics x_{k+1} = A_d x_k + B_d u_k + c_d (`a_d` NX x NX, `b_d` NX x NU row-major, `c_d`
-/// NX) and the next stage's map Lambda = L' x + l', H_x = L' A_d, H_u = L' B_d,
-/// h_0 = L' c_d + l'. Allocation-free.
+/// NX, of the full model; their arm blocks are read) and the next stage's map
+/// Lambda = L' x + l', H_x = L' A_d, H_u = L' B_d, h_0 = L' c_d + l'. Allocation-free.
 pub fn write_next_stage_rows(
-    l: &[[f64; NX]; NL],
+    l: &[[f64; NX_ARM]; NL],
     c: &[f64; NL],
     a_d: &[f64],
     b_d: &[f64],
@@ -319,13 +367,13 @@ pub fn write_next_stage_rows(
 ) {
     use param_offsets as off;
     for i in 0..NL {
-        for j in 0..NX {
-            out[off::H_X + i * NX + j] = (0..NX).map(|m| l[i][m] * a_d[m * NX + j]).sum();
+        for j in 0..NX_ARM {
+            out[off::H_X + i * NX_ARM + j] = (0..NX_ARM).map(|m| l[i][m] * a_d[m * NX + j]).sum();
         }
-        for j in 0..NU {
-            out[off::H_U + i * NU + j] = (0..NX).map(|m| l[i][m] * b_d[m * NU + j]).sum();
+        for j in 0..NU_ARM {
+            out[off::H_U + i * NU_ARM + j] = (0..NX_ARM).map(|m| l[i][m] * b_d[m * NU + j]).sum();
         }
-        out[off::H_0 + i] = c[i] + (0..NX).map(|m| l[i][m] * c_d[m]).sum::<f64>();
+        out[off::H_0 + i] = c[i] + (0..NX_ARM).map(|m| l[i][m] * c_d[m]).sum::<f64>();
     }
 }
 
@@ -336,15 +384,19 @@ mod tests {
 
     #[test]
     fn dimensions_and_layout() {
-        assert_eq!((NX, NU, NP, NH), (21, 7, 951, 16));
+        assert_eq!((NX, NU, NP, NH), (24, 8, 1050, 16));
+        assert_eq!(
+            param_offsets::REFERENCE + super::super::ocp::reference_offsets::LEN,
+            NP
+        );
         assert_eq!(
             (tray_reduced::NY, tray_reduced::NYN),
             (super::super::ocp::NY, super::super::ocp::NYN)
         );
         assert_eq!(param_offsets::J_TILT + 14, param_offsets::H_X);
         assert_eq!(param_offsets::LAMBDA_OFFSET + 16, param_offsets::J_TILT);
-        assert_eq!(param_offsets::H_0 + 16, NP);
-        // Lambda(x_{k+1}) depends on the input through B_d: dense rows.
+        assert_eq!(param_offsets::H_0 + 16, param_offsets::REFERENCE);
+        // Lambda(x_{k+1}) depends on the arm input through B_d: dense rows over the arm.
         assert_eq!(
             <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_U.nnz(),
             16 * 7
@@ -362,11 +414,17 @@ mod tests {
         let p: [f64; NP] = std::array::from_fn(|i| ((i as f64) * 0.13).sin() * 0.5);
         let report = ocp_runtime::check_model(&tray_reduced::Model, &x, &u, &p).unwrap();
         assert!(report.within(1e-6), "{report}");
-        // The residual's Lambda rows are Lambda(x) of `lambda_map`.
+        // The residual's Lambda rows are Lambda(x) - Lambda* of `lambda_map`.
         let (y, _, _) = tray_reduced::stage_residual_jacobian(&x, &u, &p);
         let lx = contact_coefficients(&x, &p);
+        let (r, o) = (
+            param_offsets::REFERENCE,
+            super::super::ocp::reference_offsets::LAMBDA_A,
+        );
+        let (sd, sdd) = (x[PATH + 1], x[PATH + 2]);
         for i in 0..16 {
-            assert!((y[21 + i] - lx[i]).abs() < 1e-12);
+            let star = p[r + o + i] * sdd + p[r + o + 16 + i] * sd * sd + p[r + o + 32 + i];
+            assert!((y[21 + i] - (lx[i] - star)).abs() < 1e-12);
         }
         // The offset enters Lambda one to one.
         let mut p2 = p;

@@ -9,7 +9,7 @@
 
 use nalgebra::{SMatrix, Vector3};
 
-use super::ocp::{param_offsets as off, NP, N_LAMBDA};
+use super::ocp::{param_offsets as off, N_LAMBDA};
 use super::settings::{ContactRates, ControllerSettings};
 use super::system::{JointVector, SystemError, SystemState, TraySystem, NQ};
 use crate::object::{ContactModel, PaperContactModel};
@@ -67,8 +67,9 @@ impl ParameterBuilder {
         out
     }
 
-    /// Writes p(q, q-dot) into `out` (row-major blocks at [`off`]). Allocation-free.
-    pub fn fill(&self, state: &SystemState, qd: &JointVector, out: &mut [f64; NP]) {
+    /// Writes the matrices of p(q, q-dot) into `out`, the parameter vector up to its path
+    /// reference block (row-major blocks at [`off`]). Allocation-free.
+    pub fn fill(&self, state: &SystemState, qd: &JointVector, out: &mut [f64; off::REFERENCE]) {
         let cd = &state.combined;
         let rates = match self.rates {
             ContactRates::Derived => cd.contact_rate_matrices_derived(qd),
@@ -106,9 +107,10 @@ impl ParameterBuilder {
 }
 
 impl ParameterBuilder {
-    /// Writes the reduced OCP's parameters p(q, q-dot) into `out` (row-major blocks at
+    /// Writes the reduced OCP's parameters p(q, q-dot) into `out`, the parameter vector up
+    /// to its path reference block (row-major blocks at
     /// [`super::ocp_reduced::param_offsets`]), with the offset d = 0 (the MPC sets it from
-    /// the measurement). L_tau = (G F-hat)^+ A, L_qd = (G F-hat)^+ K with
+    /// the measurement) and the next-stage rows left as they are (the MPC writes them). L_tau = (G F-hat)^+ A, L_qd = (G F-hat)^+ K with
     /// K = M_o J_o-dot + C_o J_o - A (C-tilde + D), L_q = (G F-hat)^+ N_qd,
     /// l_0 = (G F-hat)^+ (n_o - A n-tilde - N_qd q) (see [`super::ocp_reduced`]).
     /// Allocation-free.
@@ -116,7 +118,7 @@ impl ParameterBuilder {
         &self,
         state: &SystemState,
         q: &JointVector,
-        out: &mut [f64; super::ocp_reduced::NP],
+        out: &mut [f64; super::ocp_reduced::param_offsets::REFERENCE],
     ) {
         use super::ocp_reduced::param_offsets as roff;
         let cd = &state.combined;
@@ -155,7 +157,7 @@ impl ParameterBuilder {
 
 #[cfg(test)]
 mod tests {
-    use super::super::ocp::{tray, LAMBDA, NU, NX, QD, TAU};
+    use super::super::ocp::{tray, LAMBDA, NP, NU, NX, QD, TAU};
     use super::*;
     use crate::object::Cuboid;
 
@@ -194,7 +196,7 @@ mod tests {
         let qd = JointVector::from_fn(|i, _| 0.1 * (i as f64 + 1.0).sin());
         let st = sys.evaluate(&mut ws, &q, &qd).unwrap();
         let mut p = [0.0; NP];
-        b.fill(&st, &qd, &mut p);
+        b.fill(&st, &qd, (&mut p[..off::REFERENCE]).try_into().unwrap());
         let tau = st.combined.gravity_vector + JointVector::repeat(1.5);
         let tau_dot = JointVector::from_fn(|i, _| 10.0 * (i as f64).cos());
         let mut x = [0.0; NX];
@@ -203,7 +205,8 @@ mod tests {
             x[super::super::ocp::Q + i] = q[i];
             x[QD + i] = qd[i];
         }
-        let u: [f64; NU] = tau_dot.into();
+        let mut u = [0.0; NU];
+        u[..NQ].copy_from_slice(tau_dot.as_slice());
         let f = tray::dynamics(
             &tray::State::from_array(&x),
             &tray::Input::from_array(&u),

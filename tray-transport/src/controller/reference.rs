@@ -1,71 +1,167 @@
-//! The reference extended state x* = (tau*, q*, q-dot*, Lambda*) along the whole trajectory.
+//! The controller's reference along the path: each stage's reference block (see
+//! [`super::ocp`]'s module docs), the commanded path speed and its cap by the
+//! time-optimal planner.
 //!
-//! From the precomputed IK ([`crate::ik::JointReference`]) on the controller's grid:
-//! tau* = M-tilde q-ddot* + C-tilde q-dot* + n-tilde (+ D q-dot* when the controller
-//! compensates the joint damping), the combined inverse dynamics of eq. (1) at the reference
-//! `(q*, q-dot*)`, and Lambda* = (G F-hat)^+ F_o* with F_o* the object wrench of the
-//! reference motion. Computed once before the loop; stage k of the step at grid index i reads
-//! row i + k (the last row, the end pose at rest, beyond the end).
+//! The reference is a function of the path state: q*(s), q-dot* = q'(s) s-dot,
+//! tau* = a(s) s-ddot + b(s) s-dot^2 + c(s) + d(s) s-dot (the combined inverse dynamics of
+//! eq. (1), with the joint damping when the controller compensates it) and
+//! Lambda* = (G F-hat)^+ F_o* with F_o* = A(s) s-ddot + B(s) s-dot^2 + C(s) the object
+//! wrench of the reference motion ([`crate::path::PathDynamics`]). The path speed to track
+//! is s-dot_ref(s) = min(f, beta s-dot_max(s)) with f the commanded speed factor and
+//! s-dot_max the time-optimal profile of the controller's own constraint set (joint
+//! velocity and torque limits, Lambda >= margin at mu_ctrl): the profile is the fastest any
+//! controller could follow the path, and it brakes for corners long before the MPC's
+//! 80 ms horizon could see them.
 
-use super::ocp::{LAMBDA, NX, Q, QD, TAU};
+use nalgebra::SMatrix;
+
+use super::ocp::{reference_offsets as off, LAMBDA, NX_ARM, N_LAMBDA, Q, QD, TAU};
 use super::params::ParameterBuilder;
-use super::system::{SystemError, TraySystem, NQ};
-use crate::ik::JointReference;
+use super::settings::ControllerSettings;
+use super::system::{TraySystem, NQ};
+use crate::path::TrayPath;
+use crate::planner::{
+    plan, ArmLimits, ContactCondition, PlannerError, PlannerSettings, TimeOptimalProfile,
+};
 
-/// x* on the controller's time grid. Allocated once (one `[f64; 37]` per grid point).
+/// The path, the controller's contact map and the speed cap: everything a stage's
+/// reference block is computed from. Allocated at construction; allocation-free queries.
 #[derive(Debug, Clone)]
-pub struct StateReference {
-    dt: f64,
-    x: Vec<[f64; NX]>,
+pub struct PathReference {
+    path: TrayPath,
+    pinv: SMatrix<f64, N_LAMBDA, 6>,
+    profile: TimeOptimalProfile,
+    beta: f64,
+    contact: ContactCondition,
 }
 
-impl StateReference {
-    /// x* for every point of `joints` (see the module docs).
+impl PathReference {
+    /// The reference along `path` for the controller of `settings`: Lambda* with the
+    /// controller's minimum-norm map (mu_ctrl), and the speed cap beta times the
+    /// time-optimal profile of the controller's own constraint set: joint velocities at
+    /// `velocity_limit_fraction` of the URDF's, the URDF's torques (less the damping
+    /// allowance), Lambda >= `lambda_margin` on the minimum-norm distribution when
+    /// `non_sliding` (the paper's contact model), s-dot <= `max_path_speed`.
     pub fn new(
         system: &TraySystem,
-        joints: &JointReference,
+        path: TrayPath,
         params: &ParameterBuilder,
-    ) -> Result<Self, SystemError> {
-        let mut ws = system.workspace();
-        let mut x = Vec::with_capacity(joints.len());
-        for i in 0..joints.len() {
-            let (q, qd, qdd) = joints.at(i);
-            let st = system.evaluate(&mut ws, &q, &qd)?;
-            let tau = st.combined.joint_torque(&qdd, &qd) + params.damping().component_mul(&qd);
-            let lambda = params
-                .contacts()
-                .lambda_from_wrench(&st.combined.object_wrench(&qdd, &qd));
-            let mut row = [0.0; NX];
-            for j in 0..NQ {
-                row[TAU + j] = tau[j];
-                row[Q + j] = q[j];
-                row[QD + j] = qd[j];
+        settings: &ControllerSettings,
+    ) -> Result<Self, PlannerError> {
+        let chain = system.chain();
+        let limits = ArmLimits {
+            velocity: chain.velocity_limits() * settings.velocity_limit_fraction,
+            torque: chain.effort_limits(),
+            damping: chain.damping(),
+        };
+        let contact = if settings.non_sliding {
+            ContactCondition::MinimumNorm {
+                margin: settings.lambda_margin,
             }
-            for (j, l) in lambda.iter().enumerate() {
-                row[LAMBDA + j] = *l;
-            }
-            x.push(row);
+        } else {
+            ContactCondition::None
+        };
+        let rows = contact.rows(params.contacts())?;
+        let planner = PlannerSettings {
+            max_path_speed: settings.max_path_speed,
+            ..PlannerSettings::default()
+        };
+        let profile = plan(&path, &limits, rows.as_ref(), &planner)?;
+        Ok(Self {
+            path,
+            pinv: *params.contacts().grasp_edges_pinv(),
+            profile,
+            beta: settings.planner_speed_fraction,
+            contact,
+        })
+    }
+
+    /// The path.
+    pub fn path(&self) -> &TrayPath {
+        &self.path
+    }
+
+    /// The time-optimal profile of the controller's constraint set.
+    pub fn profile(&self) -> &TimeOptimalProfile {
+        &self.profile
+    }
+
+    /// The contact condition of [`Self::profile`].
+    pub fn contact(&self) -> ContactCondition {
+        self.contact
+    }
+
+    /// Path length S.
+    pub fn length(&self) -> f64 {
+        self.path.length()
+    }
+
+    /// The largest path speed the reference asks for at `s`: beta times the upper end of
+    /// the planner's controllable set there (the braking envelope of the path ahead; the
+    /// acceleration from rest is the MPC's own).
+    pub fn speed_limit(&self, s: f64) -> f64 {
+        self.beta * self.profile.controllable_speed_at(s)
+    }
+
+    /// The time the path takes at the commanded speed `f` capped by the planner,
+    /// the integral of ds / min(f, beta s-dot_max(s)) over the planner's grid (s-dot
+    /// taken at segment midpoints).
+    pub fn commanded_time(&self, f: f64) -> f64 {
+        let g = self.profile.grid();
+        g.windows(2)
+            .map(|w| {
+                let v = f.min(self.speed_limit(0.5 * (w[0] + w[1])));
+                if v > 0.0 {
+                    (w[1] - w[0]) / v
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .sum()
+    }
+
+    /// Writes the reference block (`reference_offsets::LEN` entries) of a stage
+    /// linearised at `s_bar`, tracking the path speed `speed_ref`. Allocation-free.
+    pub fn write_block(&self, s_bar: f64, speed_ref: f64, out: &mut [f64]) {
+        let j = self.path.joints().sample(s_bar);
+        let d = self.path.dynamics().sample(s_bar);
+        let la = self.pinv * d.wrench_a;
+        let lb = self.pinv * d.wrench_b;
+        let lc = self.pinv * d.wrench_c;
+        out[off::S_BAR] = s_bar;
+        for i in 0..NQ {
+            out[off::Q + i] = j.q[i];
+            out[off::DQ + i] = j.dq[i];
+            out[off::DDQ + i] = j.ddq[i];
+            out[off::TAU_A + i] = d.torque_a[i];
+            out[off::TAU_B + i] = d.torque_b[i];
+            out[off::TAU_C + i] = d.torque_c[i];
+            out[off::TAU_D + i] = d.torque_d[i];
         }
-        Ok(Self { dt: joints.dt(), x })
+        for i in 0..N_LAMBDA {
+            out[off::LAMBDA_A + i] = la[i];
+            out[off::LAMBDA_B + i] = lb[i];
+            out[off::LAMBDA_C + i] = lc[i];
+        }
+        out[off::SPEED] = speed_ref;
     }
 
-    /// Grid step (s).
-    pub fn dt(&self) -> f64 {
-        self.dt
-    }
-
-    /// Number of grid points.
-    pub fn len(&self) -> usize {
-        self.x.len()
-    }
-
-    /// Whether there are no grid points (never for a constructed reference).
-    pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
-    }
-
-    /// x* at grid index `i`, clamped to the last point.
-    pub fn at(&self, i: usize) -> &[f64; NX] {
-        &self.x[i.min(self.x.len() - 1)]
+    /// The reference extended state x* = (tau*, q*, q-dot*, Lambda*) at path state
+    /// (s, s-dot, s-ddot). Allocation-free.
+    pub fn arm_state(&self, s: f64, sd: f64, sdd: f64) -> [f64; NX_ARM] {
+        let j = self.path.joints().sample(s);
+        let d = self.path.dynamics().sample(s);
+        let tau = d.torque(sd, sdd);
+        let lambda = self.pinv * d.wrench(sd, sdd);
+        let mut x = [0.0; NX_ARM];
+        for i in 0..NQ {
+            x[TAU + i] = tau[i];
+            x[Q + i] = j.q[i];
+            x[QD + i] = j.dq[i] * sd;
+        }
+        for i in 0..N_LAMBDA {
+            x[LAMBDA + i] = lambda[i];
+        }
+        x
     }
 }

@@ -1,5 +1,22 @@
 //! Settings of the tray MPC, each with a documented default, and their validation.
 
+pub use super::safety::SafetySettings;
+
+/// How the MPC moves along the path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PathMode {
+    /// Path following with time scaling: the path coordinate s is a state of the OCP, its
+    /// speed tracks the commanded speed capped by the time-optimal planner's profile, and
+    /// the controller slows down along the path where the commanded timing is infeasible.
+    /// Default.
+    #[default]
+    Following,
+    /// The paper's fixed-time tracking: s = f t (the reference played at the commanded
+    /// speed f whatever the constraints; the tracking error grows where they bind). The
+    /// safety net, when it acts, releases s and slows down along the path.
+    FixedTime,
+}
+
 /// Where the matrices of (2) and (8) come from along the horizon.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ParameterMode {
@@ -58,6 +75,12 @@ pub struct Weights {
     pub tilt: f64,
     /// Q_e = factor * Q on the terminal state. Default 10.
     pub terminal_factor: f64,
+    /// On the path speed error s-dot - s-dot_ref (dimensionless s-dot). Default 10.
+    pub path_speed: f64,
+    /// On the path acceleration s-ddot. Default 1e-3.
+    pub path_acceleration: f64,
+    /// On the path jerk, the path coordinate's input. Default 1e-6.
+    pub path_jerk: f64,
 }
 
 impl Default for Weights {
@@ -70,6 +93,9 @@ impl Default for Weights {
             tau_dot: 2e-5,
             tilt: 2e5,
             terminal_factor: 10.0,
+            path_speed: 10.0,
+            path_acceleration: 1e-3,
+            path_jerk: 1e-6,
         }
     }
 }
@@ -133,6 +159,31 @@ pub struct ControllerSettings {
     /// Which OCP: the paper's 37-state one or the reduced 21-state one. Default paper.
     /// ([`ContactRates`] only matters for the paper's; the reduced one has no rates.)
     pub formulation: Formulation,
+    /// Path following (default) or the paper's fixed-time tracking.
+    pub path_mode: PathMode,
+    /// The commanded speed factor f: the path speed s-dot asked for (1 is the nominal
+    /// timing of the trajectory). Default 1.
+    pub commanded_speed: f64,
+    /// beta: the path speed asked for is at most beta times the time-optimal planner's
+    /// profile of the controller's own constraints (velocity, torque, Lambda >= margin at
+    /// mu_ctrl), leaving the feedback a margin. Default 0.95.
+    pub planner_speed_fraction: f64,
+    /// Upper bound on s-dot in the OCP and the planner. Default 10.
+    pub max_path_speed: f64,
+    /// L1 penalty of the soft path-state bounds s <= S and s-dot >= 0. Default 1e4.
+    pub path_slack_l1: f64,
+    /// L2 penalty of the soft path-state bounds. Default 1e6.
+    pub path_slack_l2: f64,
+    /// Gain of the filter of the measured Lambda's disturbance, in (0, 1]: the MPC's
+    /// initial Lambda is the model's Lambda of the measured (tau, q, q-dot) plus
+    /// d = measured - model, low-pass filtered, d <- d + gain (d_measured - d). 1 feeds the
+    /// measurement back raw, as the paper does. Default 0.1: with the plant's model the
+    /// disturbance is the model error (mass, friction, wrench bias), slow, while a raw
+    /// reading with 0.1 N of F/T noise is off by tenths of a newton, which the MPC answers
+    /// with torque rates.
+    pub lambda_filter_gain: f64,
+    /// The safety net.
+    pub safety: SafetySettings,
 }
 
 impl Default for ControllerSettings {
@@ -154,6 +205,14 @@ impl Default for ControllerSettings {
             velocity_limit_fraction: 0.995,
             velocity_bound_first_stage: 2,
             formulation: Formulation::Paper,
+            path_mode: PathMode::Following,
+            commanded_speed: 1.0,
+            planner_speed_fraction: 0.95,
+            max_path_speed: 10.0,
+            path_slack_l1: 1e4,
+            path_slack_l2: 1e6,
+            lambda_filter_gain: 0.1,
+            safety: SafetySettings::default(),
         }
     }
 }
@@ -210,10 +269,49 @@ impl ControllerSettings {
             ("lambda_slack_l1", self.lambda_slack_l1),
             ("lambda_slack_l2", self.lambda_slack_l2),
             ("lambda_margin", self.lambda_margin),
+            ("weights.path_speed", w.path_speed),
+            ("weights.path_acceleration", w.path_acceleration),
+            ("weights.path_jerk", w.path_jerk),
+            ("path_slack_l1", self.path_slack_l1),
+            ("path_slack_l2", self.path_slack_l2),
         ] {
             nonneg(name, v)?;
         }
         positive("torque_rate_time", self.torque_rate_time)?;
+        positive("commanded_speed", self.commanded_speed)?;
+        positive("max_path_speed", self.max_path_speed)?;
+        if !(self.lambda_filter_gain > 0.0 && self.lambda_filter_gain <= 1.0) {
+            return Err(SettingsError {
+                name: "lambda_filter_gain",
+                value: self.lambda_filter_gain,
+                reason: "must be in (0, 1]",
+            });
+        }
+        if !(self.planner_speed_fraction > 0.0 && self.planner_speed_fraction <= 1.0) {
+            return Err(SettingsError {
+                name: "planner_speed_fraction",
+                value: self.planner_speed_fraction,
+                reason: "must be in (0, 1]",
+            });
+        }
+        let sf = &self.safety;
+        for (name, v) in [
+            ("safety.slack_tolerance", sf.slack_tolerance),
+            ("safety.tracking_bound", sf.tracking_bound),
+            ("safety.tilt_limit", sf.tilt_limit),
+            ("safety.slow_down_time", sf.slow_down_time),
+            ("safety.recovery_time", sf.recovery_time),
+            ("safety.stop_after", sf.stop_after),
+            ("safety.rest_speed", sf.rest_speed),
+        ] {
+            positive(name, v)?;
+        }
+        for (name, v) in [
+            ("safety.qp_failure_limit", sf.qp_failure_limit),
+            ("safety.dropout_limit", sf.dropout_limit),
+        ] {
+            positive(name, v as f64)?;
+        }
         if !(self.friction_factor > 0.0 && self.friction_factor <= 1.0) {
             return Err(SettingsError {
                 name: "friction_factor",

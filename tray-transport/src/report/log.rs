@@ -4,7 +4,8 @@
 //! `time`, `p_o_des_{x,y,z}`, `p_o_{x,y,z}`, `rpy_o_des_{roll,pitch,yaw}`,
 //! `rpy_o_{roll,pitch,yaw}`, `e_p`, `e_o`, `q_{0..6}`, `q_dot_{0..6}`, `tau_{0..6}`,
 //! `tau_dot_{0..6}`, `solve_time_us`, `qp_iterations`, `slip_margin`, `slack`,
-//! `object_displacement`, then `lambda_0 .. lambda_{k n_c - 1}` (variable length, last so
+//! `object_displacement`, `s`, `s_dot`, `s_dot_ref`, `s_dot_max`, `path_deviation`, `tilt`,
+//! `safety`, `ft_dropout`, then `lambda_0 .. lambda_{k n_c - 1}` (variable length, last so
 //! serde's flat CSV encoding stays unambiguous).
 
 use std::fs::File;
@@ -59,6 +60,22 @@ pub struct LogRow {
     pub slack: f64,
     /// Distance the object has slid on the tray from its initial place \[m\].
     pub object_displacement: f64,
+    /// The controller's path coordinate s (the nominal time of the path, \[s\]).
+    pub s: f64,
+    /// The path speed s-dot (1 = the nominal timing).
+    pub s_dot: f64,
+    /// The path speed the controller tracked, s-dot_ref.
+    pub s_dot_ref: f64,
+    /// The time-optimal planner's s-dot at s (the fastest any controller could go there).
+    pub s_dot_max: f64,
+    /// Distance of the object from the path geometry \[m\] (closest point, any s).
+    pub path_deviation: f64,
+    /// Tilt of the tray normal from the path's reference normal \[rad\].
+    pub tilt: f64,
+    /// The safety net's state: 0 nominal, 1 slowing, 2 stopping, 3 stopped.
+    pub safety: u8,
+    /// Whether this step's F/T reading dropped out (non-finite).
+    pub ft_dropout: bool,
     /// Contact force coefficients Lambda (3), k n_c components (plant side, from the
     /// measured wrench).
     pub lambda: Vec<f64>,
@@ -84,6 +101,14 @@ impl LogRow {
             slip_margin: 0.0,
             slack: 0.0,
             object_displacement: 0.0,
+            s: 0.0,
+            s_dot: 0.0,
+            s_dot_ref: 0.0,
+            s_dot_max: 0.0,
+            path_deviation: 0.0,
+            tilt: 0.0,
+            safety: 0,
+            ft_dropout: false,
             lambda: vec![0.0; n_lambda],
         }
     }
@@ -118,6 +143,14 @@ impl LogRow {
                 "slip_margin",
                 "slack",
                 "object_displacement",
+                "s",
+                "s_dot",
+                "s_dot_ref",
+                "s_dot_max",
+                "path_deviation",
+                "tilt",
+                "safety",
+                "ft_dropout",
             ]
             .map(String::from),
         );
@@ -281,6 +314,14 @@ mod tests {
         r.slip_margin = -0.01;
         r.slack = 1e-7;
         r.object_displacement = 2e-4;
+        r.s = 1.25 * t;
+        r.s_dot = 0.5;
+        r.s_dot_ref = 0.75;
+        r.s_dot_max = 1.5;
+        r.path_deviation = 3e-3;
+        r.tilt = 0.02;
+        r.safety = 1;
+        r.ft_dropout = true;
         r.lambda = (0..n).map(|i| 0.25 * i as f64).collect();
         r
     }
@@ -297,9 +338,9 @@ mod tests {
         let text = String::from_utf8(bytes.clone()).unwrap();
         let header = text.lines().next().unwrap();
         assert!(header.starts_with("time,p_o_des_x,p_o_des_y,p_o_des_z,p_o_x"));
-        assert!(header.ends_with("object_displacement,lambda_0,lambda_1,lambda_2,lambda_3,lambda_4,lambda_5,lambda_6,lambda_7,lambda_8,lambda_9,lambda_10,lambda_11,lambda_12,lambda_13,lambda_14,lambda_15"));
+        assert!(header.ends_with("object_displacement,s,s_dot,s_dot_ref,s_dot_max,path_deviation,tilt,safety,ft_dropout,lambda_0,lambda_1,lambda_2,lambda_3,lambda_4,lambda_5,lambda_6,lambda_7,lambda_8,lambda_9,lambda_10,lambda_11,lambda_12,lambda_13,lambda_14,lambda_15"));
         assert_eq!(header.split(',').count(), LogRow::header(n).len());
-        assert_eq!(text.lines().nth(1).unwrap().split(',').count(), 48 + n);
+        assert_eq!(text.lines().nth(1).unwrap().split(',').count(), 56 + n);
         let back = read_log_from_reader(bytes.as_slice(), "mem.csv").unwrap();
         assert_eq!(back, rows);
     }

@@ -15,7 +15,7 @@ pub mod summary;
 
 pub use log::{read_log, read_log_from_reader, LogRow, LogWriter, N_JOINTS};
 pub use plots::{plot_path, plot_tracking, PlotConfig};
-pub use summary::{SolveTimeStats, Summary, SummaryConfig};
+pub use summary::{BindingShares, RunOutcome, SolveTimeStats, Summary, SummaryConfig};
 
 use std::path::PathBuf;
 

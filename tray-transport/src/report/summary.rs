@@ -7,13 +7,24 @@ use serde::{Deserialize, Serialize};
 use super::log::{LogRow, N_JOINTS};
 use super::ReportError;
 
-/// What the summary needs besides the log: the joint-velocity limits and tolerances.
+/// What the summary needs besides the log: the limits and tolerances.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SummaryConfig {
     /// Joint velocity limits q-dot_max [rad/s] (symmetric bounds, from the URDF).
     pub q_dot_max: [f64; N_JOINTS],
-    /// A velocity bound counts as active when |q-dot_i| >= (1 - tolerance) q-dot_max_i.
-    /// Default 0.01.
+    /// Joint torque limits tau_max \[N m\] (symmetric; infinite when not given).
+    pub tau_max: [f64; N_JOINTS],
+    /// Torque-rate limits \[N m/s\] (symmetric; infinite when not given).
+    pub tau_dot_max: [f64; N_JOINTS],
+    /// The non-sliding constraint's margin \[N\]: a step binds it when its Lambda is below
+    /// margin + `lambda_tolerance`.
+    pub lambda_margin: f64,
+    /// See `lambda_margin`. Default 0.002 N.
+    pub lambda_tolerance: f64,
+    /// The commanded path speed f: a step's speed is capped when s-dot_ref < (1 - tol) f.
+    pub commanded_speed: f64,
+    /// A bound counts as active when the value reaches (1 - tolerance) of it (velocity,
+    /// torque, torque rate, speed cap). Default 0.01.
     pub velocity_bound_tolerance: f64,
     /// A step uses the slack of the soft Lambda >= 0 constraint when its slack exceeds this.
     /// Default 1e-6.
@@ -21,14 +32,77 @@ pub struct SummaryConfig {
 }
 
 impl SummaryConfig {
-    /// Limits `q_dot_max` [rad/s] with the default tolerances.
+    /// Limits `q_dot_max` [rad/s] with the default tolerances, no torque or rate limits,
+    /// margin 0, commanded speed 1.
     pub fn new(q_dot_max: [f64; N_JOINTS]) -> Self {
         Self {
             q_dot_max,
+            tau_max: [f64::INFINITY; N_JOINTS],
+            tau_dot_max: [f64::INFINITY; N_JOINTS],
+            lambda_margin: 0.0,
+            lambda_tolerance: 0.002,
+            commanded_speed: 1.0,
             velocity_bound_tolerance: 0.01,
             slack_tolerance: 1e-6,
         }
     }
+}
+
+/// The facts of a run that the log rows do not hold.
+#[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct RunOutcome {
+    /// Whether the path's end was reached at rest.
+    pub completed: bool,
+    /// Time at which the path's end was reached at rest \[s\] (none if it was not).
+    pub completion_time_s: Option<f64>,
+    /// Progress along the path at the end of the run, s / S (0..1).
+    pub progress: f64,
+    /// Distance of the object from the path's end pose at the end of the run \[mm\].
+    pub end_position_error_mm: f64,
+    /// Largest joint speed at the end of the run \[rad/s\].
+    pub end_joint_speed: f64,
+    /// Whether the object fell off the tray (slid past its edge or lifted off).
+    pub object_fell_off: bool,
+    /// Steps whose SQP-RTI call did not end successfully (the fallback input was applied).
+    pub solver_failures: usize,
+    /// QP solves a backup backend took over.
+    pub qp_fallbacks: usize,
+    /// Steps with an F/T dropout (the plan's Lambda used).
+    pub ft_dropouts: usize,
+    /// The safety net's final state.
+    pub safety_final: String,
+    /// The safety triggers that fired during the run (comma separated, empty if none).
+    pub safety_triggers: String,
+    /// Steps in which a safety trigger fired.
+    pub safety_trigger_steps: usize,
+    /// Why the run ended early, if it did (object lost, tray upside down, diverged).
+    pub aborted: Option<String>,
+    /// The planner's T_min \[s\] for the controller's constraint set and contact model.
+    pub planner_t_min_s: Option<f64>,
+    /// The contact model of `planner_t_min_s`.
+    pub planner_contact: String,
+    /// completion_time_s / planner_t_min_s.
+    pub planner_ratio: Option<f64>,
+    /// Time the commanded speed capped by the planner would take, the integral of
+    /// ds / min(f, beta s-dot_max(s)) \[s\].
+    pub commanded_time_s: Option<f64>,
+}
+
+/// Share of the steps (0..1) at which each constraint family binds.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+pub struct BindingShares {
+    /// Some joint at its velocity bound.
+    pub velocity: f64,
+    /// Some joint at its torque limit.
+    pub torque: f64,
+    /// Some joint at its torque-rate limit.
+    pub torque_rate: f64,
+    /// The non-sliding constraint: the plant's smallest Lambda at the margin.
+    pub lambda: f64,
+    /// The path speed capped below the commanded one (by the planner or the safety net).
+    pub speed_cap: f64,
+    /// The plan used the non-sliding slack.
+    pub slack: f64,
 }
 
 /// Statistics of the MPC solve time over a run \[us\].
@@ -44,11 +118,24 @@ pub struct SolveTimeStats {
     pub max: f64,
 }
 
-/// The metrics of one closed-loop run (the list), as written to `summary.json`.
+/// The metrics of one closed-loop run, as written to `summary.json`.
 ///
-/// Errors in the paper's units: e_p in mm, e_o in degrees.
+/// Errors in the paper's units: e_p in mm, e_o in degrees. e_p is measured against the
+/// reference point on the path at the controller's path coordinate s (in fixed-time
+/// tracking s = f t, the paper's time-indexed error); `path_deviation_*` against the
+/// closest point of the path geometry.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// What happened: completion, the object, the solver, the safety net, the planner.
+    pub outcome: RunOutcome,
+    /// Largest distance of the object from the path geometry \[mm\].
+    pub path_deviation_max_mm: f64,
+    /// RMS distance of the object from the path geometry \[mm\].
+    pub path_deviation_rms_mm: f64,
+    /// Largest tilt of the tray from the path's reference normal \[deg\].
+    pub tilt_max_deg: f64,
+    /// Share of the steps each constraint family binds.
+    pub binding_share: BindingShares,
     /// Number of control steps (log rows).
     pub steps: usize,
     /// Time of the last row minus time of the first \[s\].
@@ -96,9 +183,13 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Computes the summary of a run from its log rows (allocates one sorted copy of the
-    /// solve times for the percentile).
-    pub fn from_rows(rows: &[LogRow], config: &SummaryConfig) -> Result<Self, ReportError> {
+    /// Computes the summary of a run from its log rows and outcome (allocates one sorted
+    /// copy of the solve times for the percentile).
+    pub fn from_rows(
+        rows: &[LogRow],
+        config: &SummaryConfig,
+        outcome: RunOutcome,
+    ) -> Result<Self, ReportError> {
         let first = rows.first().ok_or(ReportError::EmptyLog)?;
         let last = rows.last().ok_or(ReportError::EmptyLog)?;
         let n = rows.len() as f64;
@@ -129,6 +220,20 @@ impl Summary {
         };
         let share =
             |pred: &dyn Fn(&LogRow) -> bool| rows.iter().filter(|r| pred(r)).count() as f64 / n;
+        let near = 1.0 - config.velocity_bound_tolerance;
+        let at_limit = |v: &[f64; N_JOINTS], lim: &[f64; N_JOINTS]| {
+            v.iter().zip(lim).any(|(v, l)| v.abs() >= near * l)
+        };
+        let binding_share = BindingShares {
+            velocity: share(&bound_active),
+            torque: share(&|r: &LogRow| at_limit(&r.tau, &config.tau_max)),
+            torque_rate: share(&|r: &LogRow| at_limit(&r.tau_dot, &config.tau_dot_max)),
+            lambda: share(&|r: &LogRow| {
+                r.lambda_min() < config.lambda_margin + config.lambda_tolerance
+            }),
+            speed_cap: share(&|r: &LogRow| r.s_dot_ref < near * config.commanded_speed),
+            slack: share(&|r: &LogRow| r.slack > config.slack_tolerance),
+        };
 
         // Total variation of Lambda, all steps and the steps starting at an active bound.
         let (mut tv, mut tv_span, mut tv_b, mut tv_b_span) = (0.0, 0.0, 0.0, 0.0);
@@ -156,6 +261,11 @@ impl Summary {
         let rank = ((0.99 * n).ceil() as usize).clamp(1, times.len());
 
         Ok(Self {
+            outcome,
+            path_deviation_max_mm: 1e3 * max(|r| r.path_deviation),
+            path_deviation_rms_mm: 1e3 * rms(|r| r.path_deviation),
+            tilt_max_deg: max(|r| r.tilt).to_degrees(),
+            binding_share,
             steps: rows.len(),
             duration_s: last.time - first.time,
             e_p_rms_mm: 1e3 * rms(|r| r.e_p),
@@ -228,6 +338,8 @@ mod tests {
                 };
                 r.object_displacement = if k >= 40 { 1.5e-3 } else { 0.0 };
                 r.slack = if k == 41 { 0.02 } else { 0.0 };
+                r.path_deviation = if k == 20 { 2e-3 } else { 1e-3 };
+                r.tilt = if k == 3 { 1f64.to_radians() } else { 0.0 };
                 // Solve times 1..=100 us.
                 r.solve_time_us = (k + 1) as f64;
                 r.qp_iterations = (k % 10) as u32;
@@ -238,7 +350,12 @@ mod tests {
 
     #[test]
     fn metrics_from_rows() {
-        let s = Summary::from_rows(&rows(), &SummaryConfig::new([1.5; N_JOINTS])).unwrap();
+        let s = Summary::from_rows(
+            &rows(),
+            &SummaryConfig::new([1.5; N_JOINTS]),
+            RunOutcome::default(),
+        )
+        .unwrap();
         assert_eq!(s.steps, 100);
         assert!((s.duration_s - 0.792).abs() < 1e-12);
         assert!((s.e_p_rms_mm - 12.5f64.sqrt()).abs() < 1e-9);
@@ -262,13 +379,21 @@ mod tests {
         assert_eq!((st.p99, st.max), (99.0, 100.0));
         assert!((s.qp_iterations_mean - 4.5).abs() < 1e-12);
         assert_eq!(s.qp_iterations_max, 9);
+        // Lambda below margin + 0.002 N at step 7 only; slack at step 41; the speed cap
+        // (s-dot_ref 0 < f = 1) at every step; no torque limits given.
+        let b = s.binding_share;
+        assert!((b.velocity - 0.2).abs() < 1e-12);
+        assert!((b.lambda - 0.01).abs() < 1e-12 && (b.slack - 0.01).abs() < 1e-12);
+        assert_eq!((b.torque, b.torque_rate, b.speed_cap), (0.0, 0.0, 1.0));
+        assert_eq!(s.path_deviation_max_mm, 2.0);
+        assert!((s.tilt_max_deg - 1.0).abs() < 1e-9);
     }
 
     #[test]
     fn tighter_tolerance_sees_no_bound_and_json_round_trips() {
         let mut c = SummaryConfig::new([1.5; N_JOINTS]);
         c.velocity_bound_tolerance = 0.001;
-        let s = Summary::from_rows(&rows(), &c).unwrap();
+        let s = Summary::from_rows(&rows(), &c, RunOutcome::default()).unwrap();
         assert_eq!(s.velocity_bound_active_share, 0.0);
         let dir = std::env::temp_dir().join(format!("tray-summary-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -278,7 +403,7 @@ mod tests {
         assert_eq!(back, s);
         std::fs::remove_dir_all(&dir).unwrap();
         assert!(matches!(
-            Summary::from_rows(&[], &c),
+            Summary::from_rows(&[], &c, RunOutcome::default()),
             Err(ReportError::EmptyLog)
         ));
     }

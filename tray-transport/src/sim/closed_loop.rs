@@ -6,29 +6,33 @@
 //!    feeding the PD loop's output back would close an algebraic loop through the set
 //!    points: a leading set point raises the PD torque, which the MPC then extrapolates into
 //!    a further leading plan), q and q-dot from the plant, Lambda = (G F-hat)^+ F_o from the
-//!    simulated F/T reading (tray dynamics removed);
-//! 2. run the MPC (parameters of (2)/(8) from x0, x* from the precomputed IK, SQP-RTI);
+//!    simulated F/T reading (tray dynamics removed; NaN during a simulated dropout);
+//! 2. run the MPC (parameters of (2)/(8) from x0, the path reference of every stage,
+//!    SQP-RTI, the safety net);
 //! 3. advance the plant over dt in plant steps (RK4, 1 ms by default), applying the torque of
 //!    the actuation mode; at every plant step check slip with the plant's true mu and
 //!    integrate the object's sliding;
 //! 4. log a [`LogRow`] (its Lambda: the measured wrench in the plant's true pyramids).
 //!
-//! The run covers the trajectory plus a settling time at the end pose.
+//! The run ends `settle_time` after the path's end is reached at rest (or after the safety
+//! net stopped the arm), at the time budget, or at once when the object is lost (it slid
+//! off or lifted off the tray) or the tray is upside down.
 
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use ocp_runtime::qp::{OcpQp, QpSolver};
 
 use super::ft::{FtSensor, SensorError, WrenchNoise};
 use super::plant::{PdGains, Plant};
 use super::sliding::SlidingObject;
-use crate::controller::ocp::{LAMBDA, NX, N_LAMBDA, Q, QD, TAU};
+use crate::controller::ocp::{LAMBDA, NX_ARM, N_LAMBDA, Q, QD, TAU};
 use crate::controller::system::{JointVector, SystemError, TraySystem, NQ};
-use crate::controller::{ControllerSettings, MpcError, ParameterBuilder, StateReference, TrayMpc};
-use crate::ik::{joint_reference, IkError, IkSettings};
+use crate::controller::{ControllerSettings, MpcError, PathMode, SafetyState, TrayMpc};
+use crate::ik::IkError;
 use crate::object::{
     ContactModel, Cuboid, ObjectError, ObjectMotion, PaperContactModel, SlipCheck,
 };
-use crate::report::{LogRow, ReportError, Summary, SummaryConfig};
+use crate::planner::TimeOptimalProfile;
+use crate::report::{LogRow, ReportError, RunOutcome, Summary, SummaryConfig};
 use crate::trajectory::Trajectory;
 
 /// How the arm is actuated.
@@ -72,10 +76,26 @@ pub struct SimulationSettings {
     pub plant_mass_factor: f64,
     /// True mu = factor * the controller's believed mu. Default 1.
     pub plant_mu_factor: f64,
-    /// Time simulated at the end pose after the trajectory (s). Default 0.3.
+    /// Time simulated after the path's end is reached at rest, or after the safety net
+    /// stopped the arm (s). Default 0.3.
     pub settle_time: f64,
-    /// Stop after this much simulated time (s) if given (shortened runs). Default none.
+    /// Stop after this much simulated time (s) if given (shortened runs). Default none:
+    /// the budget is twice the time of the commanded speed capped by the planner, plus
+    /// 1 s and the settling time.
     pub max_time: Option<f64>,
+    /// Simulated F/T dropouts: the reading is NaN for `steps` control steps every
+    /// `period` seconds. Default none.
+    pub ft_dropout: Option<FtDropout>,
+}
+
+/// Periodic F/T dropouts: `steps` control steps of NaN readings, the first at `period`,
+/// then every `period` seconds.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FtDropout {
+    /// Time between the starts of two dropouts (s).
+    pub period: f64,
+    /// Length of a dropout (control steps).
+    pub steps: usize,
 }
 
 impl Default for SimulationSettings {
@@ -93,6 +113,7 @@ impl Default for SimulationSettings {
             plant_mu_factor: 1.0,
             settle_time: 0.3,
             max_time: None,
+            ft_dropout: None,
         }
     }
 }
@@ -143,17 +164,16 @@ pub enum SimError {
 pub struct RunResult {
     /// One row per control step.
     pub rows: Vec<LogRow>,
-    /// Metrics of the run.
+    /// Metrics of the run (its `outcome` says what happened).
     pub summary: Summary,
-    /// Control steps whose SQP-RTI call did not end successfully (the fallback input was
-    /// applied).
-    pub solver_failures: usize,
     /// Smallest Lambda over the run (N) of the measured wrench in the plant's true friction
     /// pyramids (mu of the plant; the logged Lambda). The controller is fed the Lambda of
     /// its own pyramids (mu_ctrl).
     pub lambda_min_measured: f64,
-    /// Whether the object slid off the tray.
-    pub object_fell_off: bool,
+    /// The planner's time-optimal profile of the controller's constraint set.
+    pub profile: TimeOptimalProfile,
+    /// Path length S.
+    pub path_length: f64,
 }
 
 /// The torque law of the actuation mode over one control interval.
@@ -174,7 +194,7 @@ impl Actuator {
         s: f64,
         tau_k: &JointVector,
         u: &JointVector,
-        setpoints: &[[f64; NX]; 2],
+        setpoints: &[[f64; NX_ARM]; 2],
         q: &JointVector,
         qd: &JointVector,
         gravity: impl FnOnce() -> JointVector,
@@ -223,15 +243,17 @@ fn plant_cuboid(c: &Cuboid, s: &SimulationSettings) -> Result<Cuboid, ObjectErro
     .placed_at(pose.translation.x, pose.translation.y, yaw)
 }
 
-/// Runs the closed loop of `system` (the controller's model) along `trajectory` from the
-/// configuration `q_start` (the object must start at the trajectory's start pose).
+/// Runs the closed loop of `system` (the controller's model) along the path of `nominal`
+/// (the desired trajectory at its nominal timing: its time is the path coordinate) from
+/// the configuration `q_start` (the object must start at the path's start pose), at the
+/// commanded speed `controller.commanded_speed`.
 ///
-/// `progress(step, steps)` is called after every control step (the CLI draws a bar).
-/// Allocates the IK and reference tables, the solver and the log before the loop; the loop
-/// itself only pushes log rows.
+/// `progress(step, steps)` is called after every control step (the CLI draws a bar;
+/// `steps` is the step budget). Allocates the path, the planner's profile, the solver and
+/// the log before the loop; the loop itself only pushes log rows.
 pub fn run<QS: QpSolver, E: std::fmt::Display>(
     system: &TraySystem,
-    trajectory: &impl Trajectory,
+    nominal: &impl Trajectory,
     q_start: &JointVector,
     controller: &ControllerSettings,
     sim: &SimulationSettings,
@@ -248,29 +270,57 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
             reason: "must be positive and divide the control cycle dt",
         });
     }
-    if !(sim.plant_mass_factor > 0.0 && sim.plant_mu_factor > 0.0 && sim.settle_time >= 0.0) {
+    if !(sim.plant_mass_factor.is_finite() && sim.plant_mass_factor > 0.0) {
         return Err(SimError::InvalidSetting {
-            name: "plant_mass_factor / plant_mu_factor / settle_time",
-            reason: "factors must be positive, the settling time >= 0",
+            name: "plant_mass_factor",
+            reason: "must be finite and positive",
         });
     }
-    let total = trajectory.duration() + sim.settle_time;
-    let total = sim.max_time.map_or(total, |m| m.min(total));
-    let steps = (total / dt).round() as usize;
+    if !(sim.plant_mu_factor.is_finite() && sim.plant_mu_factor > 0.0) {
+        return Err(SimError::InvalidSetting {
+            name: "plant_mu_factor",
+            reason: "must be finite and positive",
+        });
+    }
+    if !(sim.settle_time.is_finite() && sim.settle_time >= 0.0) {
+        return Err(SimError::InvalidSetting {
+            name: "settle_time",
+            reason: "must be finite and >= 0",
+        });
+    }
+    if let Some(m) = sim.max_time {
+        if !(m.is_finite() && m > 0.0) {
+            return Err(SimError::InvalidSetting {
+                name: "max_time",
+                reason: "must be finite and positive",
+            });
+        }
+    }
+    if let Some(d) = sim.ft_dropout {
+        if !(d.period.is_finite() && d.period > 0.0 && d.steps >= 1) {
+            return Err(SimError::InvalidSetting {
+                name: "ft_dropout",
+                reason: "the period must be finite and positive and a dropout at least one step",
+            });
+        }
+    }
     let n = controller.horizon;
+    let f = controller.commanded_speed;
 
-    // Before the loop: IK, x*, the controller.
-    let joints = joint_reference(
-        system,
-        trajectory,
-        q_start,
-        dt,
-        n + steps,
-        &IkSettings::default(),
-    )?;
-    let params = ParameterBuilder::new(system, controller)?;
-    let reference = StateReference::new(system, &joints, &params)?;
-    let mut mpc = TrayMpc::new(system.clone(), params, reference, *controller, make_qp)?;
+    // Before the loop: the path, the planner, the controller.
+    let mut mpc = TrayMpc::along(system, nominal, q_start, *controller, make_qp)?;
+    let reference = mpc.reference();
+    let path_length = reference.length();
+    let commanded_time = match controller.path_mode {
+        PathMode::Following => reference.commanded_time(f),
+        PathMode::FixedTime => path_length / f,
+    };
+    let budget = sim
+        .max_time
+        .unwrap_or(2.0 * commanded_time + 1.0 + sim.settle_time);
+    let steps = (budget / dt).round().max(1.0) as usize;
+    let profile = reference.profile().clone();
+    let planner_contact = reference.contact().name().to_string();
     let q_dot_max: [f64; NQ] = system.chain().velocity_limits().into();
 
     // The plant with its true object, the sensor, the slip check and the sliding model.
@@ -294,23 +344,30 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
     )?;
     let mut ctrl_ws = system.workspace();
 
-    // Initial torque: the reference's (gravity compensation at rest).
-    let mut tau_cmd = JointVector::from_column_slice(&mpc.reference().at(0)[TAU..TAU + NQ]);
+    // Initial torque: the static torque of the path's start (gravity compensation at rest).
+    let start = mpc.reference().arm_state(0.0, 0.0, 0.0);
+    let mut tau_cmd = JointVector::from_column_slice(&start[TAU..TAU + NQ]);
     let mut tau_applied = tau_cmd;
     let (mut qdd, mut st) = plant.acceleration(&tau_applied)?;
     let mut rows = Vec::with_capacity(steps);
-    let mut x0 = [0.0; NX];
+    let mut x0 = [0.0; NX_ARM];
     let mut solver_failures = 0;
+    let mut ft_dropouts = 0;
     let mut lambda_min_measured = f64::INFINITY;
     let la = sim.pd_lookahead.min(n);
     let lb = (sim.pd_lookahead + 1).min(n);
-    let mut setpoints = [[0.0; NX]; 2];
+    let mut setpoints = [[0.0; NX_ARM]; 2];
     let actuator = Actuator {
         mode: sim.mode,
         feedforward: sim.pd_feedforward,
         gains,
         dt,
     };
+    let geometry = mpc.reference().path().geometry().clone();
+    let end_pose = geometry.pose(path_length);
+    let mut completion_time = None;
+    let mut stop_time = None;
+    let mut aborted = None;
 
     for i in 0..steps {
         let t = i as f64 * dt;
@@ -324,6 +381,10 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         wrench[1] = f_t.y;
         let tray_motion = sensor.motion(&plant_system, plant.workspace(), &q, &qd, &qdd);
         let reading = sensor.read(&tray_motion, &wrench, &gravity);
+        let dropout = sim.ft_dropout.is_some_and(|d| {
+            let period = (d.period / dt).round().max(1.0) as usize;
+            i >= period && (i % period) < d.steps
+        });
         let lambda = mpc.parameters().contacts().lambda_from_measurement(
             &reading,
             sensor.tray(),
@@ -344,16 +405,17 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
             x0[QD + j] = qd[j];
         }
         for j in 0..N_LAMBDA {
-            x0[LAMBDA + j] = lambda[j];
+            x0[LAMBDA + j] = if dropout { f64::NAN } else { lambda[j] };
         }
+        ft_dropouts += usize::from(dropout);
         lambda_min_measured = lambda_min_measured.min(lambda_plant.min());
         if i == 0 {
-            mpc.initialize(&x0, 0)?;
+            mpc.initialize(&x0, 0.0)?;
         }
 
         let tau_logged = tau_applied;
         // 2. Control.
-        let out = mpc.step(i, &x0)?;
+        let out = mpc.step(&x0)?;
         if !out.status.is_success() {
             solver_failures += 1;
         }
@@ -414,7 +476,8 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         // 4. Log (the state at t_i, the input and the outcome of the interval).
         let mut row = LogRow::zeros(N_LAMBDA);
         row.time = t;
-        let desired = trajectory.sample(t).pose();
+        let [s, s_dot, _] = out.path;
+        let desired = geometry.pose(s);
         let pose_o = plant_system.object_pose(&mut ctrl_ws, &q);
         let offset = sliding.offset();
         let actual = pose_o
@@ -432,16 +495,85 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         row.slip_margin = margin_min;
         row.slack = out.slack;
         row.object_displacement = sliding.displacement();
+        row.s = s;
+        row.s_dot = s_dot;
+        row.s_dot_ref = out.speed_ref;
+        row.s_dot_max = profile.speed_at(s);
+        row.path_deviation = geometry
+            .distance(&Point3::from(actual.translation.vector))
+            .0;
+        row.tilt = out.tilt;
+        row.safety = out.safety as u8;
+        row.ft_dropout = dropout;
         row.lambda.copy_from_slice(lambda_plant.as_slice());
         rows.push(row);
         progress(i + 1, steps);
+
+        // 5. Completion, stop, loss.
+        let [s1, sd1, _] = mpc.path_state();
+        let at_end = match controller.path_mode {
+            PathMode::Following => s1 >= path_length - 1e-6 && sd1.abs() < 1e-3,
+            PathMode::FixedTime => s1 >= path_length,
+        };
+        if completion_time.is_none() && at_end {
+            completion_time = Some(t + dt);
+        }
+        if stop_time.is_none() && matches!(out.safety, SafetyState::Stopped) {
+            stop_time = Some(t + dt);
+        }
+        if sliding.fell_off() {
+            aborted = Some(format!(
+                "the object fell off the tray at t = {:.3} s",
+                t + dt
+            ));
+        } else if out.tilt > std::f64::consts::FRAC_PI_2 {
+            aborted = Some(format!("the tray was upside down at t = {:.3} s", t + dt));
+        }
+        let done = completion_time.or(stop_time);
+        if aborted.is_some() || done.is_some_and(|d| t + dt >= d + sim.settle_time - 1e-9) {
+            break;
+        }
     }
-    let summary = Summary::from_rows(&rows, &SummaryConfig::new(q_dot_max))?;
+    let last = rows.last().ok_or(ReportError::EmptyLog)?;
+    let end_position_error_mm =
+        1e3 * (Vector3::from(last.p_o) - end_pose.translation.vector).norm();
+    let end_joint_speed = last.q_dot.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+    let t_min = profile.duration();
+    let outcome = RunOutcome {
+        completed: completion_time.is_some(),
+        completion_time_s: completion_time,
+        progress: (mpc.path_state()[0] / path_length).clamp(0.0, 1.0),
+        end_position_error_mm,
+        end_joint_speed,
+        object_fell_off: sliding.fell_off(),
+        solver_failures,
+        qp_fallbacks: mpc.qp_fallbacks(),
+        ft_dropouts,
+        safety_final: format!("{:?}", mpc.safety().state()).to_lowercase(),
+        safety_triggers: mpc.safety().fired().names(),
+        safety_trigger_steps: mpc.safety().trigger_steps(),
+        aborted,
+        planner_t_min_s: t_min.is_finite().then_some(t_min),
+        planner_contact,
+        planner_ratio: completion_time.map(|c| c / t_min),
+        commanded_time_s: commanded_time.is_finite().then_some(commanded_time),
+    };
+    let chain = system.chain();
+    let mut config = SummaryConfig::new(q_dot_max);
+    config.tau_max = chain.effort_limits().into();
+    config.tau_dot_max = (chain.effort_limits() / controller.torque_rate_time).into();
+    config.lambda_margin = if controller.non_sliding {
+        controller.lambda_margin
+    } else {
+        f64::NEG_INFINITY
+    };
+    config.commanded_speed = f;
+    let summary = Summary::from_rows(&rows, &config, outcome)?;
     Ok(RunResult {
         rows,
         summary,
-        solver_failures,
         lambda_min_measured,
-        object_fell_off: sliding.fell_off(),
+        profile,
+        path_length,
     })
 }

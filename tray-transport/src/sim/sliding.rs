@@ -12,6 +12,7 @@
 //! and at rest (v = 0) the object stays while |f_t| <= mu f_n, otherwise it starts sliding
 //! opposite to the force it would need, with the kinetic friction mu f_n along f_t. Sliding
 //! stops (v = 0) when a step would reverse v and the static condition holds again.
+//! A needed normal force f_n <= 0 means the object lifts off the tray: it is lost.
 //! Neglected: the tray's rotation (Coriolis and centrifugal terms of the moving tray frame,
 //! small for a level tray with small angular velocity), tipping, and the reaction of the
 //! sliding object on the arm (0.236 kg against the arm's tens of kg). Semi-implicit Euler at
@@ -67,7 +68,8 @@ impl SlidingObject {
         self.offset.norm()
     }
 
-    /// Whether the object has slid off the tray (offset beyond [`TRAY_HALF_WIDTH`] along x or y).
+    /// Whether the object has left the tray: slid off (offset beyond [`TRAY_HALF_WIDTH`]
+    /// along x or y) or lifted off (the tray would have to pull it down).
     pub fn fell_off(&self) -> bool {
         self.fell_off
     }
@@ -96,6 +98,12 @@ impl SlidingObject {
     /// found that force inside the friction cones.
     pub fn step(&mut self, force: &Vector3<f64>, sticks: bool, dt: f64) {
         if self.fell_off {
+            return;
+        }
+        if force.z <= 0.0 {
+            // The tray would have to pull the object down: it lifts off and is lost.
+            self.fell_off = true;
+            self.velocity = Vector2::zeros();
             return;
         }
         let f_t = Vector2::new(force.x, force.y);

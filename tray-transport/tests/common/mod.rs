@@ -16,7 +16,7 @@ use tray_transport::sim::{
 /// baseline's wrench stays inside the true cones, at 1.1 it slides about 1 mm).
 pub const SLIDING_SPEED: f64 = 1.1;
 
-/// Runs the closed loop on `kind` at `speed` with the given settings.
+/// Runs the closed loop on `kind` at the commanded `speed` with the given settings.
 pub fn simulate(
     kind: TrajectoryKind,
     speed: f64,
@@ -28,7 +28,8 @@ pub fn simulate(
     })
 }
 
-/// Runs the closed loop on `kind` at `speed` with the QP solver `make_qp` builds.
+/// Runs the closed loop on `kind` at the commanded `speed` with the QP solver `make_qp`
+/// builds (the path is the trajectory at its nominal timing).
 pub fn simulate_with<QS: QpSolver, E: std::fmt::Display>(
     kind: TrajectoryKind,
     speed: f64,
@@ -40,7 +41,11 @@ pub fn simulate_with<QS: QpSolver, E: std::fmt::Display>(
     let q0 = start_configuration(&system, &kind).unwrap();
     let mut ws = system.workspace();
     let start = system.object_pose(&mut ws, &q0);
-    let trajectory = desired_trajectory(&kind, &start, speed).unwrap();
+    let trajectory = desired_trajectory(&kind, &start, 1.0).unwrap();
+    let controller = ControllerSettings {
+        commanded_speed: speed,
+        ..controller
+    };
     let result = run(
         &system,
         &trajectory,
@@ -96,6 +101,14 @@ pub fn assert_no_slip(result: &RunResult) {
         s.slip_margin_min
     );
     assert_eq!(s.object_displacement_max_mm, 0.0);
-    assert!(!result.object_fell_off);
-    assert_eq!(result.solver_failures, 0);
+    assert!(!s.outcome.object_fell_off);
+    assert_eq!(s.outcome.solver_failures, 0);
+}
+
+/// The paper's fixed-time tracking (s = f t).
+pub fn fixed_time() -> ControllerSettings {
+    ControllerSettings {
+        path_mode: tray_transport::controller::PathMode::FixedTime,
+        ..ControllerSettings::default()
+    }
 }

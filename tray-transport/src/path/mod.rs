@@ -1,0 +1,106 @@
+//! The path: a desired trajectory's geometry, parameterised by a path coordinate s.
+//!
+//! The path coordinate is the trajectory's nominal time: s in [0, S] with S its duration at
+//! speed 1, so the path speed s-dot = ds/dt is the time-scaling
+//! rate and the commanded speed factor f of `--speed` is s-dot = f. The geometry p(s), R(s)
+//! is the nominal trajectory's pose at t = s; a closed loop that follows the path at any
+//! s-dot >= 0 stays on the same geometric path.
+//!
+//! - [`JointPath`]: q(s), q'(s), q''(s), the IK of the geometry;
+//! - [`PathDynamics`]: tau and the object wrench along the path as a(s) s-ddot + b(s) s-dot^2
+//!   + c(s) (TOPP's second-order form), for the planner and the controller's references;
+//! - [`PathGeometry`]: the poses along the path and the distance of a point from it.
+
+mod dynamics;
+mod geometry;
+mod joint_path;
+
+pub use dynamics::{coefficients_at, PathDynamics, PathDynamicsSample};
+pub use geometry::PathGeometry;
+pub use joint_path::{JointPath, JointPathSample};
+
+use crate::controller::system::{JointVector, SystemError, TraySystem};
+use crate::ik::{IkError, IkSettings};
+use crate::trajectory::Trajectory;
+
+/// Why a path could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum PathError {
+    /// The IK of the path failed.
+    #[error(transparent)]
+    Ik(#[from] IkError),
+    /// The robot/object model failed along the path.
+    #[error(transparent)]
+    System(#[from] SystemError),
+    /// A setting is out of range.
+    #[error("invalid path setting `{name}` = {value}: {reason}")]
+    InvalidSetting {
+        /// Setting name.
+        name: &'static str,
+        /// Offending value.
+        value: f64,
+        /// The valid range.
+        reason: &'static str,
+    },
+}
+
+/// A path of the tray: its joint path, path dynamics and geometry, all on one grid of s.
+///
+/// Built once before a run (the IK and one rigid-body evaluation per grid point); every
+/// query is allocation-free.
+#[derive(Debug, Clone)]
+pub struct TrayPath {
+    joints: JointPath,
+    dynamics: PathDynamics,
+    geometry: PathGeometry,
+}
+
+impl TrayPath {
+    /// The path of `nominal` (the trajectory at speed 1) for `system`, the IK started at
+    /// `q_start`, on a uniform grid of step at most `step` (units of s) ending at S, with
+    /// the joint damping `damping` in the torque coefficients.
+    pub fn new(
+        system: &TraySystem,
+        nominal: &impl Trajectory,
+        q_start: &JointVector,
+        step: f64,
+        damping: &JointVector,
+    ) -> Result<Self, PathError> {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(PathError::InvalidSetting {
+                name: "step",
+                value: step,
+                reason: "must be finite and positive",
+            });
+        }
+        let joints =
+            JointPath::from_trajectory(system, nominal, q_start, step, &IkSettings::default())?;
+        let dynamics = PathDynamics::new(system, &joints, damping)?;
+        let geometry = PathGeometry::new(nominal, joints.length(), (step / 4.0).min(0.002));
+        Ok(Self {
+            joints,
+            dynamics,
+            geometry,
+        })
+    }
+
+    /// Path length S (the end of the path coordinate).
+    pub fn length(&self) -> f64 {
+        self.joints.length()
+    }
+
+    /// The joint path q(s).
+    pub fn joints(&self) -> &JointPath {
+        &self.joints
+    }
+
+    /// The path dynamics coefficients.
+    pub fn dynamics(&self) -> &PathDynamics {
+        &self.dynamics
+    }
+
+    /// The geometry p(s), R(s).
+    pub fn geometry(&self) -> &PathGeometry {
+        &self.geometry
+    }
+}
