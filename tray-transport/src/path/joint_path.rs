@@ -66,6 +66,36 @@ impl JointPath {
         })
     }
 
+    /// A joint path from samples on the grid s_i = i `h`: q, q' and q'' at every grid point
+    /// (at least two). Errors name the first inconsistency.
+    pub fn from_samples(
+        h: f64,
+        q: Vec<JointVector>,
+        dq: Vec<JointVector>,
+        ddq: Vec<JointVector>,
+    ) -> Result<Self, String> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(format!("grid step {h} is not finite and positive"));
+        }
+        if q.len() < 2 || dq.len() != q.len() || ddq.len() != q.len() {
+            return Err(format!(
+                "{} positions, {} first and {} second derivatives: need the same number, at least 2",
+                q.len(),
+                dq.len(),
+                ddq.len()
+            ));
+        }
+        let bad = q
+            .iter()
+            .chain(&dq)
+            .chain(&ddq)
+            .position(|v| !v.iter().all(|x| x.is_finite()));
+        if let Some(i) = bad {
+            return Err(format!("sample {} is not finite", i % q.len()));
+        }
+        Ok(Self { h, q, dq, ddq })
+    }
+
     /// Grid step h (units of s).
     pub fn step(&self) -> f64 {
         self.h

@@ -84,6 +84,22 @@ impl TrayPath {
         })
     }
 
+    /// A path from a given joint path (see [`JointPath::from_samples`]) and geometry, with
+    /// the joint damping `damping` in the torque coefficients.
+    pub fn from_parts(
+        system: &TraySystem,
+        joints: JointPath,
+        geometry: PathGeometry,
+        damping: &JointVector,
+    ) -> Result<Self, PathError> {
+        let dynamics = PathDynamics::new(system, &joints, damping)?;
+        Ok(Self {
+            joints,
+            dynamics,
+            geometry,
+        })
+    }
+
     /// Path length S (the end of the path coordinate).
     pub fn length(&self) -> f64 {
         self.joints.length()

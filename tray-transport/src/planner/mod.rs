@@ -217,7 +217,8 @@ impl TimeOptimalProfile {
                 .filter(|&i| self.binding[i] == Some(fam))
                 .map(|i| self.t[i + 1] - self.t[i])
                 .sum();
-            out.push((fam, if total > 0.0 { t / total } else { 0.0 }));
+            // (`+ 0.0`: an empty float sum is -0.0.)
+            out.push((fam, if total > 0.0 { t / total + 0.0 } else { 0.0 }));
         }
         out
     }

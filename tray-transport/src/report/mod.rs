@@ -14,7 +14,7 @@ pub mod plots;
 pub mod summary;
 
 pub use log::{read_log, read_log_from_reader, LogRow, LogWriter, N_JOINTS};
-pub use plots::{plot_path, plot_tracking, PlotConfig};
+pub use plots::{plot_path, plot_profile, plot_tracking, PlotConfig, ProfileSeries};
 pub use summary::{BindingShares, RunOutcome, SolveTimeStats, Summary, SummaryConfig};
 
 use std::path::PathBuf;

@@ -64,6 +64,30 @@ pub enum TrajectoryKind {
 }
 
 impl TrajectoryKind {
+    /// The names of the built-in trajectories.
+    pub const NAMES: [&'static str; 2] = ["rectangle", "lemniscate"];
+
+    /// A built-in trajectory by name, or a CSV file of timed waypoints by path; the error
+    /// names the valid choices (a path must be an existing file).
+    pub fn from_arg(arg: &str) -> Result<Self, String> {
+        match arg {
+            "rectangle" => Ok(Self::Rectangle),
+            "lemniscate" => Ok(Self::Lemniscate),
+            _ => {
+                let path = PathBuf::from(arg);
+                if path.is_file() {
+                    Ok(Self::Csv(path))
+                } else {
+                    Err(format!(
+                        "unknown trajectory `{arg}`: expected {} or a CSV file of timed waypoints \
+                         (t, x, y, z[, qw, qx, qy, qz]); no file `{arg}` exists",
+                        Self::NAMES.join(", ")
+                    ))
+                }
+            }
+        }
+    }
+
     /// A short name for titles and output directories.
     pub fn name(&self) -> String {
         match self {

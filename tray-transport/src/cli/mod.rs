@@ -1,0 +1,5 @@
+//! The commands of the `tray-transport` binary.
+
+pub mod args;
+pub mod plan;
+pub mod simulate;

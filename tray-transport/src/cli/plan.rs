@@ -1,0 +1,253 @@
+//! `tray-transport plan`: the time-optimal path parameterisation (TOPP-RA) of a path for
+//! this robot and object, in every contact model, with its profile figure.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use tray_transport::controller::mpc::PATH_GRID_REFINEMENT;
+use tray_transport::controller::{ControllerSettings, ParameterBuilder, PathReference, TraySystem};
+use tray_transport::object::{ContactModel, Cuboid, PaperContactModel};
+use tray_transport::path::TrayPath;
+use tray_transport::planner::{
+    plan, ArmLimits, ConstraintFamily, ContactCondition, PlannerSettings, TimeOptimalProfile,
+};
+use tray_transport::report::{plot_profile, ProfileSeries};
+use tray_transport::sim::{desired_trajectory, start_configuration};
+use tray_transport::trajectory::Trajectory;
+
+use super::args::PathArgs;
+
+/// Plan the time-optimal timing of a path (TOPP-RA) and write plan.json, profile.csv,
+/// path.csv and the profile figure.
+#[derive(clap::Args, Debug)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    pub path: PathArgs,
+}
+
+/// One planned case.
+struct Case {
+    name: &'static str,
+    what: String,
+    profile: TimeOptimalProfile,
+}
+
+/// Runs the command.
+pub fn plan_command(args: &PlanArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let kind = &args.path.trajectory;
+    let system = TraySystem::iiwa14(Cuboid::paper())?;
+    let q0 = start_configuration(&system, kind)?;
+    let mut ws = system.workspace();
+    let start = system.object_pose(&mut ws, &q0);
+    let nominal = desired_trajectory(kind, &start, 1.0)?;
+    let settings = ControllerSettings {
+        friction_factor: args.path.friction_factor,
+        commanded_speed: args.path.speed,
+        ..ControllerSettings::default()
+    };
+    settings.validate()?;
+    let chain = system.chain();
+    let step = settings.dt / PATH_GRID_REFINEMENT as f64;
+    let path = TrayPath::new(&system, &nominal, &q0, step, &chain.damping())?;
+    let physical = ArmLimits {
+        velocity: chain.velocity_limits(),
+        torque: chain.effort_limits(),
+        damping: chain.damping(),
+    };
+    let contacts: PaperContactModel = ContactModel::new(system.cuboid())?;
+    let planner = PlannerSettings::default();
+    let mut cases = Vec::new();
+    for (name, condition) in [
+        ("arm_limits", ContactCondition::None),
+        (
+            "minimum_norm",
+            ContactCondition::MinimumNorm { margin: 0.0 },
+        ),
+        ("cone", ContactCondition::ConeExists),
+    ] {
+        let rows = condition.rows(&contacts)?;
+        let profile = plan(&path, &physical, rows.as_ref(), &planner)?;
+        cases.push(Case {
+            name,
+            what: format!(
+                "{}, URDF velocity and torque limits, mu = {}",
+                condition.name(),
+                system.cuboid().friction_coefficient()
+            ),
+            profile,
+        });
+    }
+    let params = ParameterBuilder::new(&system, &settings)?;
+    let reference = PathReference::new(&system, path.clone(), &params, &settings)?;
+    cases.push(Case {
+        name: "controller",
+        what: format!(
+            "the controller's: minimum-norm Lambda >= {} N at mu_ctrl = {}, {} of the velocity limits",
+            settings.lambda_margin,
+            system.cuboid().friction_coefficient() * settings.friction_factor,
+            settings.velocity_limit_fraction
+        ),
+        profile: reference.profile().clone(),
+    });
+
+    println!(
+        "{}: nominal duration {:.3} s (grid of {} points, {:.1} ms of s)",
+        kind.name(),
+        nominal.duration(),
+        path.joints().len(),
+        1e3 * path.joints().step()
+    );
+    println!("| constraints | T_min [s] | velocity | torque | contact | path-speed cap |");
+    println!("|---|---|---|---|---|---|");
+    for c in &cases {
+        let shares = c.profile.binding_shares();
+        let share = |f: ConstraintFamily| {
+            shares
+                .iter()
+                .find(|(g, _)| *g == f)
+                .map_or(0.0, |(_, v)| 100.0 * v)
+        };
+        println!(
+            "| {} | {:.3} | {:.0} % | {:.0} % | {:.0} % | {:.0} % |",
+            c.what,
+            c.profile.duration(),
+            share(ConstraintFamily::Velocity),
+            share(ConstraintFamily::Torque),
+            share(ConstraintFamily::Contact),
+            share(ConstraintFamily::PathSpeed),
+        );
+    }
+    let commanded = reference.commanded_time(args.path.speed);
+    println!(
+        "commanded speed x{}: {:.3} s at the nominal timing, {:.3} s capped at {} of the controller's profile",
+        args.path.speed,
+        nominal.duration() / args.path.speed,
+        commanded,
+        settings.planner_speed_fraction
+    );
+
+    let out = args
+        .path
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(kind.name()).join("plan"));
+    std::fs::create_dir_all(&out)?;
+    write_json(
+        &out,
+        kind.name(),
+        &nominal,
+        &cases,
+        commanded,
+        args.path.speed,
+    )?;
+    write_profiles(&out.join("profile.csv"), &cases)?;
+    write_path(&out.join("path.csv"), &path)?;
+    let mut series: Vec<ProfileSeries> = cases
+        .iter()
+        .enumerate()
+        .map(|(i, c)| ProfileSeries {
+            label: format!("{} ({:.2} s)", c.what, c.profile.duration()),
+            points: c
+                .profile
+                .grid()
+                .iter()
+                .copied()
+                .zip(c.profile.speeds())
+                .collect(),
+            color: [7, 0, 1, 3][i % 4],
+            dashed: false,
+        })
+        .collect();
+    series.push(ProfileSeries {
+        label: format!("commanded speed x{}", args.path.speed),
+        points: vec![(0.0, args.path.speed), (path.length(), args.path.speed)],
+        color: 2,
+        dashed: true,
+    });
+    plot_profile(
+        &format!("{}: time-optimal path speed (TOPP-RA)", kind.name()),
+        &series,
+        out.join("profile"),
+    )?;
+    println!(
+        "output in {} (plan.json, profile.csv, path.csv, profile.png/.svg)",
+        out.display()
+    );
+    Ok(())
+}
+
+fn write_json(
+    out: &Path,
+    name: String,
+    nominal: &impl Trajectory,
+    cases: &[Case],
+    commanded: f64,
+    speed: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let mut t_min = serde_json::Map::new();
+    for c in cases {
+        t_min.insert(
+            c.name.to_string(),
+            serde_json::json!({
+                "constraints": c.what,
+                "t_min_s": c.profile.duration(),
+                "binding_share": c.profile.binding_shares().iter()
+                    .map(|(f, v)| (format!("{f:?}").to_lowercase(), serde_json::json!(v)))
+                    .collect::<serde_json::Map<_, _>>(),
+            }),
+        );
+    }
+    let json = serde_json::json!({
+        "trajectory": name,
+        "nominal_duration_s": nominal.duration(),
+        "commanded_speed": speed,
+        "commanded_time_s": commanded,
+        "t_min": t_min,
+    });
+    std::fs::write(
+        out.join("plan.json"),
+        serde_json::to_string_pretty(&json)? + "\n",
+    )?;
+    Ok(())
+}
+
+/// s and s-dot of every case on the shared grid.
+fn write_profiles(file: &Path, cases: &[Case]) -> Result<(), Box<dyn std::error::Error>> {
+    let mut w = csv::Writer::from_path(file)?;
+    let mut header = vec!["s".to_string()];
+    header.extend(cases.iter().map(|c| format!("s_dot_{}", c.name)));
+    header.push("s_dot_controller_envelope".into());
+    w.write_record(&header)?;
+    let speeds: Vec<Vec<f64>> = cases.iter().map(|c| c.profile.speeds()).collect();
+    let last = cases.last().expect("four cases");
+    let envelope = last.profile.controllable_speeds();
+    for (i, s) in last.profile.grid().iter().enumerate() {
+        let mut rec = vec![format!("{s}")];
+        rec.extend(speeds.iter().map(|v| format!("{}", v[i])));
+        rec.push(format!("{}", envelope[i].1));
+        w.write_record(&rec)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// The joint path on its grid: s, q, q', q'' (for the toppra reference of tools/).
+fn write_path(file: &Path, path: &TrayPath) -> Result<(), Box<dyn std::error::Error>> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(file)?);
+    let mut header = vec!["s".to_string()];
+    for name in ["q", "dq", "ddq"] {
+        header.extend((0..7).map(|j| format!("{name}_{j}")));
+    }
+    writeln!(f, "{}", header.join(","))?;
+    let j = path.joints();
+    for i in 0..j.len() {
+        let p = j.at_grid(i);
+        let mut rec = vec![format!("{:.17e}", j.grid_point(i))];
+        for v in [&p.q, &p.dq, &p.ddq] {
+            rec.extend(v.iter().map(|x| format!("{x:.17e}")));
+        }
+        writeln!(f, "{}", rec.join(","))?;
+    }
+    f.flush()?;
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! The `tray-transport` binary as a user runs it: every numeric flag's bad value is refused
+//! up front with the flag named and no panic, an unknown trajectory lists the valid names,
+//! and `plan` writes its outputs.
+
+use std::process::Command;
+
+fn run(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_tray-transport"))
+        .args(args)
+        .output()
+        .expect("the binary runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// (flag, bad value, what the message must say).
+const BAD_SIMULATE: &[(&str, &str, &str)] = &[
+    ("--speed", "0", "not > 0"),
+    ("--speed", "-1.5", "not > 0"),
+    ("--speed", "nan", "not a finite number"),
+    ("--speed", "fast", "not a number"),
+    ("--speed", "inf", "not a finite number"),
+    ("--friction-factor", "1.2", "(0, 1]"),
+    ("--friction-factor", "0", "(0, 1]"),
+    ("--horizon", "0", "at least 1"),
+    ("--horizon", "ten", "whole number"),
+    ("--plant-mu-factor", "0", "not > 0"),
+    ("--plant-mass-factor", "-1", "not > 0"),
+    ("--wrench-noise", "-0.1", "negative"),
+    ("--ft-dropout-steps", "0", "at least 1"),
+    ("--ft-dropout-period", "0", "not > 0"),
+    ("--lambda-filter-gain", "0", "(0, 1]"),
+    ("--planner-fraction", "1.5", "(0, 1]"),
+    ("--w-q", "-1", "negative"),
+    ("--w-qd", "x", "not a number"),
+    ("--w-tau", "-1", "negative"),
+    ("--w-lambda", "-1", "negative"),
+    ("--w-u", "-1", "negative"),
+    ("--w-tilt", "-1", "negative"),
+    ("--w-speed", "-1", "negative"),
+    ("--w-terminal", "-1", "negative"),
+    ("--slack-l1", "-1", "negative"),
+    ("--slack-l2", "-1", "negative"),
+    ("--lambda-margin", "-0.01", "negative"),
+    ("--velocity-bound-first-stage", "0", "at least 1"),
+    ("--pd-bandwidth", "0", "not > 0"),
+    ("--pd-lookahead", "-1", "invalid value"),
+    ("--max-time", "0", "not > 0"),
+    ("--max-time", "-2", "not > 0"),
+];
+
+#[test]
+fn bad_flag_values_are_refused_with_the_flag_named() {
+    for &(flag, value, says) in BAD_SIMULATE {
+        let arg = format!("{flag}={value}");
+        let (ok, _, err) = run(&["simulate", &arg]);
+        assert!(!ok, "{arg} was accepted");
+        assert!(
+            err.contains(flag),
+            "{arg}: the message does not name the flag: {err}"
+        );
+        assert!(err.contains(says), "{arg}: expected `{says}` in: {err}");
+        assert!(!err.contains("panicked"), "{arg}: {err}");
+    }
+    for &(flag, value, says) in &BAD_SIMULATE[..6] {
+        let arg = format!("{flag}={value}");
+        let (ok, _, err) = run(&["plan", &arg]);
+        assert!(
+            !ok && err.contains(flag) && err.contains(says),
+            "plan {arg}: {err}"
+        );
+    }
+}
+
+#[test]
+fn a_setting_checked_against_another_names_it() {
+    // Valid on its own, beyond the horizon together.
+    let (ok, _, err) = run(&[
+        "simulate",
+        "--horizon",
+        "5",
+        "--velocity-bound-first-stage",
+        "6",
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("velocity_bound_first_stage") && err.contains("1..=horizon"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_unknown_trajectory_lists_the_valid_names() {
+    for cmd in ["simulate", "plan"] {
+        let (ok, _, err) = run(&[cmd, "--trajectory", "square"]);
+        assert!(!ok);
+        assert!(
+            err.contains("unknown trajectory `square`") && err.contains("rectangle, lemniscate"),
+            "{err}"
+        );
+        assert!(!err.contains("cannot read waypoint file"), "{err}");
+    }
+}
+
+#[test]
+fn plan_writes_its_outputs() {
+    let dir = std::env::temp_dir().join(format!("tray-plan-{}", std::process::id()));
+    let (ok, out, err) = run(&[
+        "plan",
+        "--trajectory",
+        "lemniscate",
+        "--speed",
+        "2",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("T_min") && out.contains("commanded speed x2"),
+        "{out}"
+    );
+    for file in [
+        "plan.json",
+        "profile.csv",
+        "path.csv",
+        "profile.png",
+        "profile.svg",
+    ] {
+        let meta = std::fs::metadata(dir.join(file)).unwrap_or_else(|_| panic!("{file} missing"));
+        assert!(meta.len() > 100, "{file} is nearly empty");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let t = |k: &str| json["t_min"][k]["t_min_s"].as_f64().unwrap();
+    // Tighter contact conditions take longer; the cone allows more than the minimum norm.
+    assert!(
+        t("arm_limits") < t("cone") && t("cone") < t("minimum_norm"),
+        "{json}"
+    );
+    assert!(t("minimum_norm") <= t("controller"), "{json}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
