@@ -98,6 +98,9 @@ pub struct MpcStep {
     pub tracking_error: f64,
     /// Angle of the tray normal from the reference's at the step's start (rad).
     pub tilt: f64,
+    /// How far the linearised joint reference q*(s-bar) + q'(s-bar) (s - s-bar) is from the
+    /// exact q*(s) at the new plan's s, largest over the stages and joints (rad).
+    pub reference_linearisation_error: f64,
 }
 
 /// The reduced formulation's discretised dynamics at one stage's parameters, for the
@@ -930,6 +933,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
         self.shifts = true;
         self.update_plan();
         let slack = self.lambda_slack();
+        let reference_linearisation_error = self.reference_linearisation_error();
 
         let monitors = SafetyMonitors {
             slack,
@@ -965,7 +969,23 @@ impl<QS: QpSolver> TrayMpc<QS> {
             ft_dropout,
             tracking_error,
             tilt,
+            reference_linearisation_error,
         })
+    }
+
+    /// The largest |q*(s_k) - q*(s-bar_k) - q'(s-bar_k) (s_k - s-bar_k)| over the stages of
+    /// the latest plan (rad).
+    fn reference_linearisation_error(&self) -> f64 {
+        let joints = self.reference.path().joints();
+        let mut worst: f64 = 0.0;
+        for k in 0..=self.settings.horizon {
+            let s = self.predicted_path(k)[0];
+            let at = joints.sample(s);
+            let lin = joints.sample(self.s_bar[k]);
+            let ds = s - self.s_bar[k];
+            worst = worst.max((at.q - lin.q - lin.dq * ds).amax());
+        }
+        worst
     }
 
     /// The plan as extended states after a step (the reduced one with Lambda(x_k)).

@@ -136,6 +136,9 @@ pub struct Summary {
     pub tilt_max_deg: f64,
     /// Share of the steps each constraint family binds.
     pub binding_share: BindingShares,
+    /// Largest error of the plans' linearised joint references against the exact q*(s)
+    /// \[rad\] (the s-linearisation's one-step error, over all stages).
+    pub reference_linearisation_error_max_rad: f64,
     /// Number of control steps (log rows).
     pub steps: usize,
     /// Time of the last row minus time of the first \[s\].
@@ -266,6 +269,7 @@ impl Summary {
             path_deviation_rms_mm: 1e3 * rms(|r| r.path_deviation),
             tilt_max_deg: max(|r| r.tilt).to_degrees(),
             binding_share,
+            reference_linearisation_error_max_rad: max(|r| r.reference_linearisation_error),
             steps: rows.len(),
             duration_s: last.time - first.time,
             e_p_rms_mm: 1e3 * rms(|r| r.e_p),

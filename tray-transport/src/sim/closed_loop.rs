@@ -505,6 +505,7 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         row.tilt = out.tilt;
         row.safety = out.safety as u8;
         row.ft_dropout = dropout;
+        row.reference_linearisation_error = out.reference_linearisation_error;
         row.lambda.copy_from_slice(lambda_plant.as_slice());
         rows.push(row);
         progress(i + 1, steps);
