@@ -1,7 +1,10 @@
-//! Examples and cross-crate tests of the ocp-derive / ocp-runtime / tray-transport toolkit.
+#![doc = include_str!("../README.md")]
 //!
-//! The package's library holds only the example models in [`models`], so that an example,
-//! a test and a benchmark use the same model without copying it.
+//! # This crate
+//!
+//! The workspace's root package: the README above (its code blocks run as this crate's
+//! doctests), the example models in [`models`] shared by `examples/`, `tests/` and
+//! `benches/`, and the cross-crate tests.
 #![deny(missing_docs)]
 
 pub mod models;

@@ -2,6 +2,29 @@
 //! residuals and Jacobians generated at compile time.
 //!
 //! See the [`ocp`] attribute for what a module may contain and what is generated.
+//!
+//! ```
+//! #[ocp_derive::ocp]
+//! pub mod decay {
+//!     pub struct State { pub x: f64 }
+//!     pub struct Input { pub u: f64 }
+//!     pub struct Params { pub k: f64 }
+//!     pub fn dynamics(x: &State, u: &Input, p: &Params) -> State {
+//!         State { x: -p.k * x.x * x.x + u.u }
+//!     }
+//!     pub fn stage_residual(x: &State, u: &Input, _p: &Params) -> [f64; 2] { [x.x, u.u] }
+//!     pub fn terminal_residual(x: &State, _p: &Params) -> [f64; 1] { [x.x] }
+//! }
+//!
+//! // Values and exact Jacobians over fixed-size arrays, row-major.
+//! let (f, df_dx, df_du) = decay::dynamics_jacobian(&[2.0], &[0.5], &[3.0]);
+//! assert_eq!(f, [-3.0 * 4.0 + 0.5]);
+//! assert_eq!(df_dx, [[-2.0 * 3.0 * 2.0]]);
+//! assert_eq!(df_du, [[1.0]]);
+//! // The structural non-zeros, and the model for `ocp-runtime`.
+//! assert_eq!(decay::DYNAMICS_JAC_X.nonzeros, &[(0, 0)]);
+//! assert_eq!(<decay::Model as ocp_runtime::OcpModel>::NX, 1);
+//! ```
 
 mod check;
 mod dag;

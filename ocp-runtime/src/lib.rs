@@ -6,6 +6,32 @@
 //! - [`sqp_rti`]: SQP real-time iterations (`prepare` / `feedback`), [`stats`], [`error`].
 //! - [`check`]: the derivative checker (central finite differences) for tests.
 //!
+//! ```
+//! use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+//! use ocp_runtime::{Erk, SqpRti, SqpSettings};
+//!
+//! // A double integrator driven to the origin, its force bounded.
+//! #[ocp_derive::ocp]
+//! pub mod cart {
+//!     pub struct State { pub p: f64, pub v: f64 }
+//!     pub struct Input { pub f: f64 }
+//!     pub fn dynamics(x: &State, u: &Input) -> State { State { p: x.v, v: u.f } }
+//!     pub fn stage_residual(x: &State, u: &Input) -> [f64; 3] { [x.p, x.v, u.f] }
+//!     pub fn terminal_residual(x: &State) -> [f64; 2] { [x.p, x.v] }
+//! }
+//!
+//! let mut mpc = SqpRti::new(cart::Model, Erk::rk4(0.1, 1)?, 20, &[], SqpSettings::default(),
+//!     |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()))?;
+//! mpc.set_weight_diag_all(&[10.0, 1.0, 0.1])?;
+//! mpc.set_terminal_weight_diag(&[100.0, 10.0])?;
+//! mpc.set_input_bounds_all(&[-1.0], &[1.0])?;
+//! let step = mpc.step(&[1.0, 0.0])?;          // prepare + feedback at x0 = (1, 0)
+//! assert!(step.status.is_success());
+//! assert!(step.u0[0] < 0.0 && step.u0[0] >= -1.0 - 1e-6, "pushes back, within its bound");
+//! assert_eq!(mpc.state_plan(0), &[1.0, 0.0]);
+//! # Ok::<(), ocp_runtime::Error>(())
+//! ```
+//!
 //! Panic policy: nothing in a solve or control-loop path panics on data; bad data are
 //! reported as errors or statuses. Slices of the wrong length passed to a model are a
 //! caller bug and may panic.

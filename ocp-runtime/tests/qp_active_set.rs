@@ -111,7 +111,7 @@ fn shape(kind: Kind) -> impl Strategy<Value = Shape> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+    #![proptest_config(qp_common::proptest_config(96))]
     /// Random QPs solved cold, then warm along x0 moved in small steps (an RTI-like
     /// sequence): the phase on and off agree at every step.
     #[test]

@@ -165,7 +165,7 @@ fn compare(sh: &Shape) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
+    #![proptest_config(qp_common::proptest_config(160))]
     #[test]
     fn agrees_on_regular_qps(sh in shape(Kind::Regular)) {
         compare(&sh)?;
@@ -173,7 +173,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 60, ..ProptestConfig::default() })]
+    #![proptest_config(qp_common::proptest_config(60))]
     #[test]
     fn agrees_on_degenerate_qps(sh in shape(Kind::Degenerate)) {
         compare(&sh)?;

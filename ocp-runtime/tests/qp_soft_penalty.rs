@@ -258,7 +258,7 @@ fn heavy_shape() -> impl Strategy<Value = (Shape, f64, f64, bool)> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+    #![proptest_config(qp_common::proptest_config(200))]
     #[test]
     fn large_l1_penalties_agree_with_clarabel((sh, log_z1, gap, warm) in heavy_shape()) {
         let qp = soft_heavy(&sh, log_z1, gap);

@@ -135,7 +135,7 @@ fn compare(sh: &Shape) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
+    #![proptest_config(qp_common::proptest_config(160))]
     #[test]
     fn agrees_on_regular_qps(sh in shape(Kind::Regular)) {
         compare(&sh)?;
@@ -171,7 +171,7 @@ fn degenerate_cases_with_an_inexact_reference() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 60, ..ProptestConfig::default() })]
+    #![proptest_config(qp_common::proptest_config(60))]
     #[test]
     fn agrees_on_degenerate_qps(sh in shape(Kind::Degenerate)) {
         compare(&sh)?;
@@ -184,7 +184,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 40, ..ProptestConfig::default() })]
+    #![proptest_config(qp_common::proptest_config(40))]
     #[test]
     fn both_detect_infeasible_qps(sh in shape(Kind::Infeasible)) {
         compare(&sh)?;

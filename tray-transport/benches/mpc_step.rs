@@ -3,8 +3,9 @@
 //! net) on the rectangle at the commanded speed 2 (infeasible: the planner's cap and the
 //! non-sliding constraint bind at every corner), the plant simulated in full.
 //!
-//! Printed tables (median and p99 over the closed loop's steps, from the log's per-step
-//! solve time):
+//! Printed tables (median and p99 over the closed loop's steps of the per-step solve time,
+//! each step's fastest of [`RUNS`] runs of the same, deterministic loop: a shared VM preempts
+//! single steps by a timer tick, 4 ms here, which no solver change can move):
 //!
 //! - the step at N = 10 with each QP backend (the default dual active set backed by the
 //!   Riccati IPM, the Riccati IPM alone, Clarabel) in both formulations, and in the paper's
@@ -39,6 +40,9 @@ use tray_transport::sim::{
     desired_trajectory, run, Plant, RunResult, SimulationSettings, TrajectoryKind,
 };
 use tray_transport::trajectory::{DesiredTrajectory, TimeScaled};
+
+/// Runs of every closed loop; each step's time is its fastest.
+const RUNS: usize = 5;
 
 /// Horizons of the scaling table.
 const HORIZONS: [usize; 4] = [5, 10, 20, 40];
@@ -75,22 +79,43 @@ impl Fixture {
         }
     }
 
-    /// The closed loop with `settings` and the QP backend `make_qp`.
+    /// The closed loop with `settings` and the QP backend `make_qp`, run [`RUNS`] times:
+    /// the first run's log with every step's solve time the fastest of the runs.
     fn run<QS: QpSolver, E: std::fmt::Display>(
         &self,
         settings: &ControllerSettings,
-        make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+        make_qp: impl Fn(&OcpQp) -> Result<QS, E> + Copy,
     ) -> RunResult {
-        run(
-            &self.system,
-            &self.trajectory,
-            &self.q0,
-            settings,
-            &SimulationSettings::default(),
-            make_qp,
-            |_, _| {},
-        )
-        .unwrap()
+        self.run_best_of(settings, make_qp, RUNS)
+    }
+
+    /// [`Self::run`] with `runs` runs.
+    fn run_best_of<QS: QpSolver, E: std::fmt::Display>(
+        &self,
+        settings: &ControllerSettings,
+        make_qp: impl Fn(&OcpQp) -> Result<QS, E> + Copy,
+        runs: usize,
+    ) -> RunResult {
+        let once = || {
+            run(
+                &self.system,
+                &self.trajectory,
+                &self.q0,
+                settings,
+                &SimulationSettings::default(),
+                make_qp,
+                |_, _| {},
+            )
+            .unwrap()
+        };
+        let mut best = once();
+        for _ in 1..runs {
+            let again = once();
+            for (b, a) in best.rows.iter_mut().zip(&again.rows) {
+                b.solve_time_us = b.solve_time_us.min(a.solve_time_us);
+            }
+        }
+        best
     }
 
     fn mpc(
@@ -199,10 +224,13 @@ fn step_table(fx: &Fixture, default: &RunResult) {
         });
         row("Riccati IPM", &format!("{formulation:?}"), &r);
     }
-    let r = fx.run(&fx.settings(Formulation::Paper, 10), |qp| {
-        ClarabelQp::new(&qp.dims, ClarabelSettings::default())
-    });
-    row("Clarabel", "Paper", &r);
+    // One run: Clarabel allocates per solve and is the reference, not a real-time backend.
+    let r = fx.run_best_of(
+        &fx.settings(Formulation::Paper, 10),
+        |qp| ClarabelQp::new(&qp.dims, ClarabelSettings::default()),
+        1,
+    );
+    row("Clarabel (one run)", "Paper", &r);
     let fixed = ControllerSettings {
         path_mode: PathMode::FixedTime,
         commanded_speed: 1.0,

@@ -8,8 +8,31 @@ use tray_transport::trajectory::{
     TimeLaw, TimeScaled, Trajectory, WaypointTrajectory, GRAVITY,
 };
 
+/// 64 cases from a fixed seed (`PROPTEST_RNG_SEED=<u64>` or `random`, `PROPTEST_CASES=<n>`
+/// widen it; see `tools/property_tests.sh`).
+fn config() -> ProptestConfig {
+    use proptest::test_runner::RngSeed;
+    let rng_seed = match std::env::var("PROPTEST_RNG_SEED").ok().as_deref() {
+        None => RngSeed::Fixed(20_261_219),
+        Some("random") => RngSeed::Random,
+        Some(s) => s
+            .parse()
+            .map(RngSeed::Fixed)
+            .unwrap_or(RngSeed::Fixed(20_261_219)),
+    };
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(64);
+    ProptestConfig {
+        cases,
+        rng_seed,
+        ..ProptestConfig::default()
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
+    #![proptest_config(config())]
 
     #[test]
     fn random_rectangles_rest_at_ends_and_peak_at_cruise_speed(

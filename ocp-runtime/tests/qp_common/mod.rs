@@ -356,3 +356,31 @@ pub fn soft_pendulum(n: usize, z1: f64, z2: f64) -> OcpQp {
     qp.x0 = DVector::from_row_slice(&[0.0, 4.0]);
     qp
 }
+
+/// The property tests' configuration: `cases` cases from a fixed seed, so that every run
+/// (CI's included) draws the same QPs. `PROPTEST_RNG_SEED=<u64>` picks another seed,
+/// `PROPTEST_RNG_SEED=random` a fresh one each run, `PROPTEST_CASES=<n>` another number of
+/// cases (the wider check: `tools/property_tests.sh`).
+pub fn proptest_config(cases: u32) -> proptest::test_runner::Config {
+    use proptest::test_runner::{Config, RngSeed};
+    let env = |k: &str| std::env::var(k).ok();
+    let rng_seed = match env("PROPTEST_RNG_SEED").as_deref() {
+        None => RngSeed::Fixed(FIXED_SEED),
+        Some("random") => RngSeed::Random,
+        Some(s) => s
+            .parse()
+            .map(RngSeed::Fixed)
+            .unwrap_or(RngSeed::Fixed(FIXED_SEED)),
+    };
+    let cases = env("PROPTEST_CASES")
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(cases);
+    Config {
+        cases,
+        rng_seed,
+        ..Config::default()
+    }
+}
+
+/// The property tests' seed unless `PROPTEST_RNG_SEED` says otherwise.
+pub const FIXED_SEED: u64 = 20_261_219;

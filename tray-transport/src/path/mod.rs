@@ -17,7 +17,7 @@ mod joint_path;
 
 pub use dynamics::{coefficients_at, PathDynamics, PathDynamicsSample};
 pub use geometry::PathGeometry;
-pub use joint_path::{JointPath, JointPathSample};
+pub use joint_path::{JointPath, JointPathSample, NULL_SPACE_GAIN_STEP};
 
 use crate::controller::system::{JointVector, SystemError, TraySystem};
 use crate::ik::{IkError, IkSettings};

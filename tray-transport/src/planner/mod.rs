@@ -3,7 +3,7 @@
 //! IEEE T-RO 2018).
 //!
 //! Along the path coordinate s (see [`crate::path`]) with x = s-dot^2 and u = s-ddot, every
-//! constraint at a grid point s_i is a half-plane in (u, x) ([`constraints`]): joint velocity,
+//! constraint at a grid point s_i is a half-plane in (u, x) (`constraints.rs`): joint velocity,
 //! joint torque with the full rigid-body dynamics of arm, tray and object, and the contact
 //! condition on the object wrench, in either contact model ([`ContactCondition`]). With x
 //! piecewise linear in s (u constant on each segment, x_{i+1} = x_i + 2 Delta_i u_i):
