@@ -1,9 +1,8 @@
 //! Generated value + Jacobian evaluation vs central finite differences vs plain `f`.
 //!
 //! For the tray-shaped models `arm37` (37 states, 7 inputs, 352 parameters) and `arm21`:
-//! value plus dense `d f/d x` and `d f/d u`, the quantity CasADi's generated C computes in
-//! the reference (about 390 ns at -O3 -march=native, 475 ns at -O2 for 37 states;
-//! about 110 ns for 21). Inputs are seeded and reproducible.
+//! value plus dense `d f/d x` and `d f/d u`, the quantity CasADi's generated C computes for
+//! the same functions. Inputs are seeded and reproducible.
 //!
 //! `cargo bench -p ocp-toolkit --bench jacobians`
 

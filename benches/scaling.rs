@@ -1,6 +1,6 @@
 //! Scaling of the full SQP-RTI step (prepare + feedback, with the Riccati IPM and with the
 //! dual active-set QP solver) with the horizon N = 5, 10, 20, 40 and with 7 vs 14 joints'
-//! worth of states (issue 6).
+//! worth of states.
 //!
 //! Models: the tray-shaped `arm37` (7 joints: 37 states = 7 x 3 + 16 Lambda, 7 inputs) and
 //! `arm58` (14 joints: 58 states = 14 x 3 + 16 Lambda, 14 inputs), both with the 16

@@ -1,5 +1,5 @@
-//! QP solver benchmarks: the tray-shaped QPs of `benches/data/` (issue 6) and a random
-//! QP of the tray's shape (issue 3), Riccati interior point vs the Clarabel backend.
+//! QP solver benchmarks: the tray-shaped QPs of `benches/data/` and a random
+//! QP of the tray's shape, Riccati interior point vs the Clarabel backend.
 //!
 //! For each of `qp_tray_A.json` (37 states, 7 inputs, N = 10, all boxed) and
 //! `qp_tray_B.json` (21 states, 16 general rows per stage):

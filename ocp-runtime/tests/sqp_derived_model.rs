@@ -1,5 +1,5 @@
 //! SQP-RTI on a model declared with `#[ocp_derive::ocp]` (the cart-pole of the
-//! ocp-derive issue, with a soft cart-position limit through its path constraint):
+//! macro's examples, with a soft cart-position limit through its path constraint):
 //! the swing-up must succeed as with the hand-written model, and the limit must act.
 
 use std::f64::consts::PI;

@@ -1,6 +1,6 @@
 /// Tray-shaped model of a 14-joint arm, 58 states: [`arm37`] with twice the joints.
 ///
-/// "14 joints' worth of states" for the scaling benchmark (issue 6): the structure of
+/// "14 joints' worth of states" for the scaling benchmark: the structure of
 /// [`arm37`] (Selvaggio et al., eq. (7)) with n = 14, `x = (tau, q, qd, Lambda)`
 /// (14 + 14 + 14 + 16 = 58), `u = tau_dot` (14), `qdd = M^-1 (tau - C qd - n)` and
 /// `Lambda' = W_u tau_dot + W_tau tau + w_0` with all matrices held over the horizon as

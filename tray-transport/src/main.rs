@@ -1,5 +1,5 @@
-//! `tray-transport`: the non-sliding tray MPC in closed loop (`simulate`) and the
-//! time-optimal planner of a path (`plan`).
+//! `tray-transport`: the non-sliding tray MPC in closed loop (`simulate`), the time-optimal
+//! planner of a path (`plan`) and the animated replay of a run (`replay`).
 
 mod cli;
 
@@ -24,6 +24,8 @@ enum Command {
     Simulate(Box<cli::simulate::SimulateArgs>),
     /// Plan the time-optimal timing of a path (TOPP-RA) in every contact model.
     Plan(cli::plan::PlanArgs),
+    /// Replay a simulated run from its log.csv as an animated GIF.
+    Replay(cli::replay::ReplayArgs),
 }
 
 fn main() -> ExitCode {
@@ -31,6 +33,7 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Command::Simulate(args) => cli::simulate::simulate(args),
         Command::Plan(args) => cli::plan::plan_command(args),
+        Command::Replay(args) => cli::replay::replay(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

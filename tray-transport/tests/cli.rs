@@ -143,3 +143,47 @@ fn plan_writes_its_outputs() {
     assert!(t("minimum_norm") <= t("controller"), "{json}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn simulate_then_replay_writes_the_run_and_its_animation() {
+    let dir = std::env::temp_dir().join(format!("tray-replay-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (ok, out, err) = run(&[
+        "simulate",
+        "--trajectory",
+        "lemniscate",
+        "--speed",
+        "2",
+        "--max-time",
+        "0.4",
+        "--out",
+        d,
+    ]);
+    assert!(ok, "{err}");
+    // A shortened run: it says so.
+    assert!(
+        out.contains("NOT completed") && out.contains("object: held"),
+        "{out}"
+    );
+    for file in [
+        "log.csv",
+        "summary.json",
+        "tracking.png",
+        "path.svg",
+        "speed.png",
+    ] {
+        assert!(dir.join(file).exists(), "{file} missing");
+    }
+    let (ok, out, err) = run(&["replay", d, "--rows-per-frame", "10"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("5 frames of 50 log rows"), "{out}");
+    let gif = std::fs::read(dir.join("replay.gif")).unwrap();
+    assert!(
+        gif.starts_with(b"GIF89a") && gif.len() > 10_000,
+        "{} bytes",
+        gif.len()
+    );
+    let (ok, _, err) = run(&["replay", "/nonexistent/run"]);
+    assert!(!ok && err.contains("/nonexistent/run/log.csv"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

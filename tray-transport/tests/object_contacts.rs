@@ -1,4 +1,4 @@
-//! Contact-model checks of issue 4: Lambda at rest and on a tilted tray, the grasp map,
+//! Contact-model checks: Lambda at rest and on a tilted tray, the grasp map,
 //! and the inscribed polyhedral cones for k = 4 and k = 8.
 
 use approx::assert_relative_eq;

@@ -1,6 +1,6 @@
 //! SQP real-time iterations (SQP-RTI) for multiple-shooting OCPs in least-squares form.
 //!
-//! The problem (issue 3), over horizon N with stage-varying data:
+//! The problem, over horizon N with stage-varying data:
 //!
 //! ```text
 //! min  sum_{k<N} 1/2 ||y(x_k, u_k, p_k) - y_ref_k||^2_{W_k} + 1/2 ||yN(x_N, p_N) - yN_ref||^2_{W_N}

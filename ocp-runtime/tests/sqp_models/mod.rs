@@ -1,5 +1,5 @@
 //! Hand-written test models with exact Jacobians: a damped pendulum (with a power
-//! constraint) and the cart-pole of the ocp-derive issue. Shared by the integrator,
+//! constraint) and a cart-pole. Shared by the integrator,
 //! SQP and allocation tests.
 #![allow(dead_code)]
 
@@ -96,7 +96,7 @@ impl OcpModel for Pendulum {
     }
 }
 
-/// Cart-pole (ocp-derive issue 2), `theta = 0` hanging down, `theta = pi` upright:
+/// Cart-pole, `theta = 0` hanging down, `theta = pi` upright:
 /// x = [p, theta, v, omega], u = [force], p = [m_cart, m_pole, l, g];
 /// y = [p, theta, v, omega, force], yN = x. No path constraints.
 #[derive(Debug, Clone, Copy)]

@@ -660,8 +660,9 @@ impl<QS: QpSolver> TrayMpc<QS> {
         }
     }
 
-    /// The reduced formulation's offset-free feedback of the latest step,
-    /// d = Lambda_measured - Lambda(x_0) (N); zero in the paper's formulation.
+    /// The reduced formulation's offset-free feedback of the latest step, the filtered
+    /// d = Lambda_measured - Lambda(x_0) (N); zero in the paper's formulation (whose
+    /// initial Lambda carries the same d).
     pub fn lambda_offset(&self) -> &[f64; N_LAMBDA] {
         &self.lambda_offset
     }

@@ -63,13 +63,10 @@ pub struct Weights {
     pub qd: f64,
     /// On Lambda - Lambda* (1 / N^2). Default 1e-2.
     pub lambda: f64,
-    /// On tau-dot, the input effort R (1 / (N m/s)^2). Default 2e-5. With q-dot free at
+    /// On tau-dot, the input effort R (1 / (N m/s)^2). Default 2e-5: with q-dot free at
     /// node 1 (see `ControllerSettings::velocity_bound_first_stage`) a near-free jerk lets
-    /// the plan defer the braking at a velocity bound to u_1 step after step: at 1e-7 the
-    /// plant's q-dot crept 10 % past joint 4's limit on the lemniscate. Measured (lemniscate
-    /// overshoot of the planned bound / rectangle error 0.3 s after the end): 1e-5
-    /// 0.9 % / 0.24 mm, 2e-5 0.8 % / 0.65 mm, 3e-5 0.7 % / 1.1 mm (the cost tracks
-    /// tau-dot against 0, so a larger R lags the reference's own torque rate).
+    /// the plan defer the braking at a velocity bound step after step, while a large R
+    /// lags the reference's own torque rate (the cost tracks tau-dot against 0).
     pub tau_dot: f64,
     /// On the tray's tilt error J_tilt (q - q*) (1 / rad^2). Default 2e5.
     pub tilt: f64,
@@ -112,7 +109,7 @@ pub struct ControllerSettings {
     /// Cost weights.
     pub weights: Weights,
     /// Enforce the non-sliding constraint Lambda >= 0 (5). Default `true`; `false` is the
-    /// baseline MPC of the issue (`--no-nonsliding`).
+    /// baseline MPC without the constraint (`--no-nonsliding`).
     pub non_sliding: bool,
     /// L1 penalty on the slack of the soft Lambda >= 0 (per N). Default 1e3.
     pub lambda_slack_l1: f64,
@@ -120,13 +117,9 @@ pub struct ControllerSettings {
     pub lambda_slack_l2: f64,
     /// Margin of the non-sliding constraint: the MPC plans with Lambda >= lambda_margin (N)
     /// instead of (5)'s Lambda >= 0 (soft, with the slack penalties above). Default 0.005 N
-    /// (3 % of the resting object's 0.147 N per edge). Why: the Lambda row of (7) with the
-    /// matrices frozen over the interval omits the rates of J_o, J_o-dot, C_o and n-tilde
-    /// along the motion; replaying the rectangle, its one-step prediction of Lambda misses
-    /// the plant's by up to 0.004-0.008 N at the corners (the Lambda of the predicted
-    /// (q, q-dot, tau) misses by 0.0005 N), so a plan that keeps Lambda >= 0 exactly lets
-    /// the plant's Lambda dip to -0.004 N. With 0.005 N the plant's smallest Lambda is
-    /// >= 0 on both paper trajectories.
+    /// (3 % of the resting object's 0.147 N per edge): it covers the one-step error of the
+    /// Lambda row of (7), whose frozen matrices omit the rates of J_o, J_o-dot, C_o and
+    /// n-tilde along the motion (docs/design/tray-transport.md).
     pub lambda_margin: f64,
     /// Friction safety factor: the controller plans with mu_ctrl = factor * mu. Default 1.
     pub friction_factor: f64,
@@ -141,20 +134,18 @@ pub struct ControllerSettings {
     /// |tau-dot_i| <= effort_i / time. Default 0.05 s.
     pub torque_rate_time: f64,
     /// Fraction of the URDF velocity limits used as the MPC's q-dot bound. Default 0.995:
-    /// node 1 is not bounded (see `velocity_bound_first_stage`) and the plant overshoots
-    /// the planned bound by up to 1 % while it arrives at it; the back-off keeps the
-    /// plant's q-dot within 0.5 % of the URDF limit.
+    /// node 1 is not bounded (see `velocity_bound_first_stage`), so the plant can pass the
+    /// planned bound a little while it arrives at it; the back-off keeps it within the URDF
+    /// limit.
     pub velocity_limit_fraction: f64,
     /// First shooting node whose q-dot is bounded (1..=N; the nodes before it leave q-dot
     /// free). Default 2, the relative degree of q-dot with respect to the jerk input
-    /// (u -> tau -> q-ddot -> q-dot). Why: q-dot_1 is the measured q-dot_0 + dt q-ddot_0 plus
-    /// only dt^2/2 M-tilde^-1 u_0, so a bound active at node 1 fixes u_0 by that one row,
-    /// an output-deadbeat law that cancels the sampled double integrator's zero at z = -1:
-    /// with q-dot held at its bound at nodes 1, 2, ... q-ddot must flip sign every step
-    /// (q-ddot_{k+1} = -q-ddot_k), and tau-dot and Lambda chatter with period 2 dt (seen on
-    /// the lemniscate: tau-dot_4 alternating +25 / -55 N m/s). From node 2 on, u_0 and u_1
-    /// both act and the plan can reach the bound with zero q-ddot. The price: node 1 can
-    /// pass the bound, hence the effort weight and the `velocity_limit_fraction` back-off.
+    /// (u -> tau -> q-ddot -> q-dot): q-dot_1 depends on u_0 only through dt^2/2
+    /// M-tilde^-1 u_0, so a bound active at node 1 fixes u_0 by that one row, an
+    /// output-deadbeat law that cancels the sampled double integrator's zero at z = -1 and
+    /// makes q-ddot, tau-dot and Lambda chatter with period 2 dt while the bound is active.
+    /// From node 2 on, u_0 and u_1 both act. The price: node 1 can pass the bound, hence
+    /// the effort weight and the `velocity_limit_fraction` back-off.
     pub velocity_bound_first_stage: usize,
     /// Which OCP: the paper's 37-state one or the reduced 21-state one. Default paper.
     /// ([`ContactRates`] only matters for the paper's; the reduced one has no rates.)
@@ -339,46 +330,21 @@ impl ControllerSettings {
 
 /// Riccati interior-point settings for the tray MPC's real-time iterations.
 ///
-/// The defaults, except for the warm start and the refinement:
+/// The defaults, except:
 /// - the warm start is kept when its dynamics defect is no worse than a cold start's
 ///   (`warm_start_defect_ratio = 1`): each RTI step hands the QP a zero primal step with
 ///   the shifted multipliers and slacks, whose defect equals the cold start's after the
-///   jump of x0; the default ratio 0.5 would start every step cold;
-/// - it is pushed into the interior only to `mu_warm = 1e-12` (default 1e-4): the shifted
-///   multipliers and slacks of the previous solution are already on the central path of
-///   the new QP wherever the active set stays, and a start that close converges in one
-///   iteration (two thirds of the steps over the rectangle reference of the bench);
-/// - where the active set changes, such a start stalls (steps of 1e-3 and shorter, up to
-///   the iteration cap under wrench noise), so a warm solve whose step falls below 1 %
-///   is restarted once from the same primal start pushed to `mu_warm_max = 1e-4`
-///   (`warm_restart_step = 0.01`).
+///   jump of x0;
+/// - it is pushed into the interior only to `mu_warm = 1e-12`: where the active set stays,
+///   the shifted solution is already on the new QP's central path and converges in one
+///   iteration; where it changes, a solve whose step falls below 1 % is restarted once
+///   from the same primal start at `mu_warm_max = 1e-4` (`warm_restart_step = 0.01`);
+/// - the active-set phase (`active_set_iterations = 6`) tries the working set of the
+///   shifted solution first, one factorisation per guess;
+/// - no iterative refinement (`refinement_steps = 0`, HPIPM's speed mode): on the tray's
+///   runs it never triggered.
 ///
-/// QP iterations a step, mean / max, against the previous settings (mu_warm 1e-8 pushed
-/// up with the start's defect, `mu_warm_defect_scale = 1e-6`, no restart), both with
-/// HPIPM's adaptive fraction to the boundary: the bench's rectangle reference 2.6 vs 4.0
-/// (paper's formulation), 4.2 vs 4.7 (reduced); closed loop on the rectangle 4.1 / 18 vs
-/// 4.9 / 21, lemniscate 3.1 / 16 vs 3.9 / 14, with 0.1 N wrench noise 12.8 / 26 vs
-/// 13.9 / 40, with 0.05 N 8.7 / 31 vs 8.7 / 26; the same trajectories in every clean run.
-/// Without the restart the tiny push alone stalls under noise (32 / 70: warm solves at
-/// the cap, then a cold retry).
-///
-/// With the active-set phase (`active_set_iterations = 6`, see its docs): a warm solve
-/// first tries the working set of the shifted solution, one factorisation per guess, and
-/// only where that fails (the active set changed, mostly at the corners of the path) runs
-/// the interior-point loop, started at once at `mu_warm_max`. QP iterations a step (each
-/// counting one factorisation), mean / max, with / without the phase: the bench's
-/// rectangle reference 2.1 / 18 vs 2.6 / 18 (paper's formulation; the phase finishes 521 of
-/// the 563 warm solves), 4.2 / 22 vs 4.2 / 21 (reduced, 414 of 563); closed loop on the rectangle
-/// 2.9 / 18 vs 4.1 / 18, lemniscate 2.1 / 17 vs 3.1 / 16, with 0.1 N wrench noise
-/// 12.7 / 19 vs 12.8 / 26, with 0.05 N 7.6 / 19 vs 8.7 / 31; the same trajectories (position
-/// error RMS equal to 1e-4 mm).
-///
-/// And without iterative refinement (`refinement_steps = 0`, HPIPM's speed mode rather
-/// than its robust mode): on every tray run measured (the bench's rectangle reference in
-/// both formulations, the closed loop on both trajectories, with 0.05 and 0.1 N wrench
-/// noise) the refined and unrefined solves take the same iterations to the same
-/// trajectories, the refinement never triggering, so its check (one pass over every
-/// stage per iteration, ~4 % of a step) is skipped.
+/// Their effect on the iteration counts is in docs/design/ocp-runtime.md.
 pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
     ocp_runtime::qp::IpmSettings {
         warm_start_defect_ratio: 1.0,
@@ -392,12 +358,9 @@ pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
 }
 
 /// The dual active-set solver's settings for the tray MPC in real time: at most 400
-/// working-set changes a solve. A change costs about 8 us at N = 10 (0.1 N wrench noise:
-/// 27 changes, 0.35 ms a step), so the cap keeps a solve near 3 ms, inside the 8 ms
-/// period, where the default 5000 (sized for cold solves of long horizons) would not;
-/// the most any tray run needed is 122 (reduced formulation, 0.1 N wrench noise). A solve
-/// that reaches the cap is a QP failure: the SQP-RTI retries it cold, then keeps the
-/// previous plan.
+/// working-set changes a solve (a few milliseconds at N = 10, inside the 8 ms period),
+/// where the default 5000 is sized for cold solves of long horizons. A solve that reaches
+/// the cap is handed to the backup solver by [`TrayQpSolver`].
 pub fn rti_das_settings() -> ocp_runtime::qp::DasSettings {
     ocp_runtime::qp::DasSettings {
         max_iterations: 400,

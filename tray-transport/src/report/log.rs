@@ -5,7 +5,7 @@
 //! `rpy_o_{roll,pitch,yaw}`, `e_p`, `e_o`, `q_{0..6}`, `q_dot_{0..6}`, `tau_{0..6}`,
 //! `tau_dot_{0..6}`, `solve_time_us`, `qp_iterations`, `slip_margin`, `slack`,
 //! `object_displacement`, `s`, `s_dot`, `s_dot_ref`, `s_dot_max`, `path_deviation`, `tilt`,
-//! `safety`, `ft_dropout`, `reference_linearisation_error`, then `lambda_0 .. lambda_{k n_c - 1}` (variable length, last so
+//! `safety`, `ft_dropout`, `reference_linearisation_error`, `plan_q_{0..6}`, then `lambda_0 .. lambda_{k n_c - 1}` (variable length, last so
 //! serde's flat CSV encoding stays unambiguous).
 
 use std::fs::File;
@@ -78,6 +78,8 @@ pub struct LogRow {
     pub ft_dropout: bool,
     /// Largest error of the plan's linearised joint reference against the exact q*(s) \[rad\].
     pub reference_linearisation_error: f64,
+    /// The plan's joint positions at the end of the horizon \[rad\].
+    pub plan_q: [f64; N_JOINTS],
     /// Contact force coefficients Lambda (3), k n_c components (plant side, from the
     /// measured wrench).
     pub lambda: Vec<f64>,
@@ -112,6 +114,7 @@ impl LogRow {
             safety: 0,
             ft_dropout: false,
             reference_linearisation_error: 0.0,
+            plan_q: [0.0; N_JOINTS],
             lambda: vec![0.0; n_lambda],
         }
     }
@@ -158,6 +161,7 @@ impl LogRow {
             ]
             .map(String::from),
         );
+        h.extend((0..N_JOINTS).map(|i| format!("plan_q_{i}")));
         h.extend((0..n_lambda).map(|i| format!("lambda_{i}")));
         h
     }
@@ -327,6 +331,7 @@ mod tests {
         r.safety = 1;
         r.ft_dropout = true;
         r.reference_linearisation_error = 1e-6;
+        r.plan_q[5] = 0.5;
         r.lambda = (0..n).map(|i| 0.25 * i as f64).collect();
         r
     }
@@ -343,9 +348,9 @@ mod tests {
         let text = String::from_utf8(bytes.clone()).unwrap();
         let header = text.lines().next().unwrap();
         assert!(header.starts_with("time,p_o_des_x,p_o_des_y,p_o_des_z,p_o_x"));
-        assert!(header.ends_with("object_displacement,s,s_dot,s_dot_ref,s_dot_max,path_deviation,tilt,safety,ft_dropout,reference_linearisation_error,lambda_0,lambda_1,lambda_2,lambda_3,lambda_4,lambda_5,lambda_6,lambda_7,lambda_8,lambda_9,lambda_10,lambda_11,lambda_12,lambda_13,lambda_14,lambda_15"));
+        assert!(header.ends_with("object_displacement,s,s_dot,s_dot_ref,s_dot_max,path_deviation,tilt,safety,ft_dropout,reference_linearisation_error,plan_q_0,plan_q_1,plan_q_2,plan_q_3,plan_q_4,plan_q_5,plan_q_6,lambda_0,lambda_1,lambda_2,lambda_3,lambda_4,lambda_5,lambda_6,lambda_7,lambda_8,lambda_9,lambda_10,lambda_11,lambda_12,lambda_13,lambda_14,lambda_15"));
         assert_eq!(header.split(',').count(), LogRow::header(n).len());
-        assert_eq!(text.lines().nth(1).unwrap().split(',').count(), 57 + n);
+        assert_eq!(text.lines().nth(1).unwrap().split(',').count(), 64 + n);
         let back = read_log_from_reader(bytes.as_slice(), "mem.csv").unwrap();
         assert_eq!(back, rows);
     }

@@ -2,8 +2,10 @@
 //!
 //! - [`log`]: the per-control-step CSV log ([`LogRow`], [`LogWriter`], [`read_log`]),
 //! - [`summary`]: the run's metrics computed from the log rows ([`Summary`], JSON),
-//! - [`plots`]: figures like the paper's Figs. 4 and 5 and the desired vs actual path
-//!   (PNG and SVG, drawn with plotters and an embedded DejaVu Sans font).
+//! - [`plots`]: figures like the paper's Figs. 4 and 5, the desired vs actual path and the
+//!   path speed (PNG and SVG, drawn with plotters and an embedded DejaVu Sans font);
+//! - [`replay`]: an animated GIF of a run, the arm, tray, object and contact forces seen
+//!   from the side and from above.
 //!
 //! Tracking error as in the paper's section III: e_p = ||p_o* - p_o|| and e_o = ||phi_e|| with
 //! phi_e the Euler angles (roll-pitch-yaw) of R_o*^T R_o; see [`tracking_error`]. Library code
@@ -11,10 +13,12 @@
 
 pub mod log;
 pub mod plots;
+pub mod replay;
 pub mod summary;
 
 pub use log::{read_log, read_log_from_reader, LogRow, LogWriter, N_JOINTS};
 pub use plots::{plot_path, plot_profile, plot_tracking, PlotConfig, ProfileSeries};
+pub use replay::{replay_gif, ReplayConfig};
 pub use summary::{BindingShares, RunOutcome, SolveTimeStats, Summary, SummaryConfig};
 
 use std::path::PathBuf;

@@ -506,6 +506,8 @@ pub fn run<QS: QpSolver, E: std::fmt::Display>(
         row.safety = out.safety as u8;
         row.ft_dropout = dropout;
         row.reference_linearisation_error = out.reference_linearisation_error;
+        row.plan_q
+            .copy_from_slice(&mpc.predicted_state(n)[Q..Q + NQ]);
         row.lambda.copy_from_slice(lambda_plant.as_slice());
         rows.push(row);
         progress(i + 1, steps);

@@ -34,13 +34,9 @@
 //!   and ever more rows move; the interior point handles such degenerate sets, an
 //!   active-set method without a proper independence test does not.
 //!
-//! What is measured on the tray MPC (README): the phase finishes 521 of the 563 warm
-//! solves of the bench's rectangle reference in the paper's formulation (414 in the
-//! reduced one, whose general rows are the same 16 cone coefficients), 473 of them in one
-//! factorisation, and cuts the mean QP iterations of the clean closed loops by about a
-//! third; where it gives up, at the corners of the path, those steps cost the
-//! factorisations it spent on top of the interior-point loop's (which the solver then
-//! starts at `mu_warm_max`, the failure being the evidence of an active-set change).
+//! Where the phase gives up, its factorisations come on top of the interior-point loop's,
+//! which then starts at `mu_warm_max` (the failure being the evidence of an active-set
+//! change). Its effect on the tray MPC: docs/design/ocp-runtime.md.
 
 // Index loops over the rows of both sides mirror the notation above.
 #![allow(clippy::needless_range_loop)]

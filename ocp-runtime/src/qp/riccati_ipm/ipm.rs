@@ -40,12 +40,10 @@ pub(crate) struct LoopResult {
     pub(crate) blocked: bool,
 }
 
-/// Smallest soft-slack floor of a warm start relative to `sqrt(mu_warm)`. Measured on the
-/// tray MPC (bench rectangle reference, interior-point loops after the active-set phase
-/// gives up): the floor `sqrt(mu_warm)` took 14.0 iterations a loop, `mu_warm / nu`
-/// unclamped 11.8 but stalled at the iteration cap on two steps of the closed loop with
-/// 0.1 N wrench noise (every pair at the barrier level, slacks of 5e-8, steps of 1e-2),
-/// a tenth of `sqrt(mu_warm)` 12.0 with no such stall (at most 24 iterations there).
+/// Smallest soft-slack floor of a warm start relative to `sqrt(mu_warm)`: pushing an
+/// unneeded soft slack all the way to `mu_warm / nu` puts every such pair at the barrier
+/// level with tiny slacks, from which the loop can stall; a tenth of `sqrt(mu_warm)` keeps
+/// the products near the barrier level without that (docs/design/ocp-runtime.md).
 const SOFT_FLOOR_MIN: f64 = 0.1;
 
 /// Starting point. Cold: `v = 0` (`x_0` fixed), `pi = 0`, `t = max(c(v) + sig, t_min)`,
