@@ -16,13 +16,11 @@
 //! use tray_transport::object::{Cuboid, PaperContactModel};
 //! use tray_transport::path::TrayPath;
 //! use tray_transport::planner::{plan, ArmLimits, ContactCondition, PlannerSettings};
-//! use tray_transport::sim::{desired_trajectory, start_configuration, TrajectoryKind};
+//! use tray_transport::sim::{Scenario, TrajectoryKind};
 //!
 //! let system = TraySystem::iiwa14(Cuboid::paper())?;
-//! let kind = TrajectoryKind::Rectangle;
-//! let q0 = start_configuration(&system, &kind)?;
-//! let start = system.object_pose(&mut system.workspace(), &q0);
-//! let nominal = desired_trajectory(&kind, &start, 1.0)?;   // 4.5 s
+//! // The start configuration and the rectangle (4.5 s at speed 1) from the object's pose there.
+//! let Scenario { q_start: q0, nominal } = Scenario::new(&system, &TrajectoryKind::Rectangle)?;
 //! let chain = system.chain();
 //! let path = TrayPath::new(&system, &nominal, &q0, 0.008, &chain.damping())?;
 //! let limits = ArmLimits {

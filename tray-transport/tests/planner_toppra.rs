@@ -10,7 +10,7 @@ use tray_transport::path::{JointPath, PathGeometry, TrayPath};
 use tray_transport::planner::{
     plan, ArmLimits, ContactCondition, PlannerSettings, TimeOptimalProfile, WrenchCone,
 };
-use tray_transport::sim::{desired_trajectory, start_configuration, TrajectoryKind};
+use tray_transport::sim::{start_configuration, Scenario, TrajectoryKind};
 use tray_transport::trajectory::{Trajectory, WaypointTrajectory};
 
 fn fixture() -> serde_json::Value {
@@ -81,10 +81,9 @@ fn durations_and_profiles_match_toppra() {
         vectors(&fx["ddq"]),
     )
     .unwrap();
-    let kind = TrajectoryKind::Rectangle;
-    let q0 = start_configuration(&system, &kind).unwrap();
-    let start = system.object_pose(&mut system.workspace(), &q0);
-    let nominal = desired_trajectory(&kind, &start, 1.0).unwrap();
+    let nominal = Scenario::new(&system, &TrajectoryKind::Rectangle)
+        .unwrap()
+        .nominal;
     let geometry = PathGeometry::new(&nominal, joints.length(), 0.002);
     let path = TrayPath::from_parts(&system, joints, geometry, &JointVector::zeros()).unwrap();
     // The cone's faces: the same count as the brute-force enumeration of the script.

@@ -12,7 +12,7 @@ use tray_transport::planner::{
     plan, ArmLimits, ConstraintFamily, ContactCondition, PlannerSettings, TimeOptimalProfile,
 };
 use tray_transport::report::{plot_profile, ProfileSeries};
-use tray_transport::sim::{desired_trajectory, start_configuration};
+use tray_transport::sim::Scenario;
 use tray_transport::trajectory::Trajectory;
 
 use super::args::PathArgs;
@@ -36,10 +36,10 @@ struct Case {
 pub fn plan_command(args: &PlanArgs) -> Result<(), Box<dyn std::error::Error>> {
     let kind = &args.path.trajectory;
     let system = TraySystem::iiwa14(Cuboid::paper())?;
-    let q0 = start_configuration(&system, kind)?;
-    let mut ws = system.workspace();
-    let start = system.object_pose(&mut ws, &q0);
-    let nominal = desired_trajectory(kind, &start, 1.0)?;
+    let Scenario {
+        q_start: q0,
+        nominal,
+    } = Scenario::new(&system, kind)?;
     let settings = ControllerSettings {
         friction_factor: args.path.friction_factor,
         commanded_speed: args.path.speed,

@@ -15,8 +15,7 @@ use tray_transport::report::{
     plot_path, plot_profile, plot_tracking, LogWriter, PlotConfig, ProfileSeries, Summary,
 };
 use tray_transport::sim::{
-    desired_trajectory, run, start_configuration, ActuationMode, FtDropout, RunResult,
-    SimulationSettings, WrenchNoise,
+    run, ActuationMode, FtDropout, RunResult, Scenario, SimulationSettings, WrenchNoise,
 };
 use tray_transport::trajectory::Trajectory;
 
@@ -216,10 +215,10 @@ impl SimulateArgs {
 pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     let kind = &args.path.trajectory;
     let system = TraySystem::iiwa14(Cuboid::paper())?;
-    let q0 = start_configuration(&system, kind)?;
-    let mut ws = system.workspace();
-    let start = system.object_pose(&mut ws, &q0);
-    let nominal = desired_trajectory(kind, &start, 1.0)?;
+    let Scenario {
+        q_start: q0,
+        nominal,
+    } = Scenario::new(&system, kind)?;
     let controller = args.controller();
     controller.validate()?;
     let sim = args.simulation();

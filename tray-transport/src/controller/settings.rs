@@ -271,19 +271,28 @@ impl ControllerSettings {
         positive("torque_rate_time", self.torque_rate_time)?;
         positive("commanded_speed", self.commanded_speed)?;
         positive("max_path_speed", self.max_path_speed)?;
-        if !(self.lambda_filter_gain > 0.0 && self.lambda_filter_gain <= 1.0) {
-            return Err(SettingsError {
-                name: "lambda_filter_gain",
-                value: self.lambda_filter_gain,
-                reason: "must be in (0, 1]",
-            });
-        }
-        if !(self.planner_speed_fraction > 0.0 && self.planner_speed_fraction <= 1.0) {
-            return Err(SettingsError {
-                name: "planner_speed_fraction",
-                value: self.planner_speed_fraction,
-                reason: "must be in (0, 1]",
-            });
+        let fraction = |name, value: f64, reason| {
+            if value > 0.0 && value <= 1.0 {
+                Ok(())
+            } else {
+                Err(SettingsError {
+                    name,
+                    value,
+                    reason,
+                })
+            }
+        };
+        fraction(
+            "friction_factor",
+            self.friction_factor,
+            "must be in (0, 1]: the controller plans with at most the believed mu",
+        )?;
+        for (name, v) in [
+            ("velocity_limit_fraction", self.velocity_limit_fraction),
+            ("lambda_filter_gain", self.lambda_filter_gain),
+            ("planner_speed_fraction", self.planner_speed_fraction),
+        ] {
+            fraction(name, v, "must be in (0, 1]")?;
         }
         let sf = &self.safety;
         for (name, v) in [
@@ -302,20 +311,6 @@ impl ControllerSettings {
             ("safety.dropout_limit", sf.dropout_limit),
         ] {
             positive(name, v as f64)?;
-        }
-        if !(self.friction_factor > 0.0 && self.friction_factor <= 1.0) {
-            return Err(SettingsError {
-                name: "friction_factor",
-                value: self.friction_factor,
-                reason: "must be in (0, 1]: the controller plans with at most the believed mu",
-            });
-        }
-        if !(self.velocity_limit_fraction > 0.0 && self.velocity_limit_fraction <= 1.0) {
-            return Err(SettingsError {
-                name: "velocity_limit_fraction",
-                value: self.velocity_limit_fraction,
-                reason: "must be in (0, 1]",
-            });
         }
         if !(1..=self.horizon).contains(&self.velocity_bound_first_stage) {
             return Err(SettingsError {

@@ -114,16 +114,11 @@ impl PathDynamics {
     /// The coefficients at `s`, linear between grid points, clamped to the ends.
     pub fn sample(&self, s: f64) -> PathDynamicsSample {
         let n = self.samples.len() - 1;
-        let x = if s.is_nan() {
-            0.0
-        } else {
-            (s / self.h).clamp(0.0, n as f64)
-        };
-        let i = (x.floor() as usize).min(n.saturating_sub(1));
         if n == 0 {
             return self.samples[0];
         }
-        self.samples[i].lerp(&self.samples[i + 1], x - i as f64)
+        let (i, t) = super::grid_interval(s, self.h, n);
+        self.samples[i].lerp(&self.samples[i + 1], t)
     }
 }
 

@@ -47,19 +47,13 @@ impl PathGeometry {
     /// The desired pose at `s` (clamped to [0, S]).
     pub fn pose(&self, s: f64) -> Isometry3<f64> {
         let n = self.positions.len() - 1;
-        let x = if s.is_nan() {
-            0.0
-        } else {
-            (s / self.h).clamp(0.0, n as f64)
-        };
-        let i = (x.floor() as usize).min(n.saturating_sub(1));
         if n == 0 {
             return Isometry3::from_parts(
                 Translation3::from(self.positions[0]),
                 self.orientations[0],
             );
         }
-        let t = x - i as f64;
+        let (i, t) = super::grid_interval(s, self.h, n);
         let p = self.positions[i] * (1.0 - t) + self.positions[i + 1] * t;
         let r = self.orientations[i]
             .try_slerp(&self.orientations[i + 1], t, 1e-12)

@@ -23,6 +23,22 @@ use crate::controller::system::{JointVector, SystemError, TraySystem};
 use crate::ik::{IkError, IkSettings};
 use crate::trajectory::Trajectory;
 
+/// The interval of a uniform grid s_i = i h (i = 0..=n) holding `s`, and the position in
+/// it: `(i, t)` with s = (i + t) h, `i < n`, `t` in [0, 1]; `s` clamped to [0, n h] (NaN
+/// counts as 0). For n = 0, `(0, 0)`.
+pub(crate) fn grid_interval(s: f64, h: f64, n: usize) -> (usize, f64) {
+    if n == 0 {
+        return (0, 0.0);
+    }
+    let x = if s.is_nan() {
+        0.0
+    } else {
+        (s / h).clamp(0.0, n as f64)
+    };
+    let i = (x.floor() as usize).min(n - 1);
+    (i, x - i as f64)
+}
+
 /// Why a path could not be built.
 #[derive(Debug, thiserror::Error)]
 pub enum PathError {
@@ -118,5 +134,24 @@ impl TrayPath {
     /// The geometry p(s), R(s).
     pub fn geometry(&self) -> &PathGeometry {
         &self.geometry
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::grid_interval;
+
+    #[test]
+    fn grid_interval_locates_and_clamps() {
+        let (i, t) = grid_interval(0.25, 0.1, 5);
+        assert_eq!(i, 2);
+        assert!((t - 0.5).abs() < 1e-12);
+        // The last grid point belongs to the last interval, at its end.
+        assert_eq!(grid_interval(0.5, 0.1, 5), (4, 1.0));
+        // Outside [0, n h] and NaN clamp to the ends.
+        assert_eq!(grid_interval(-1.0, 0.1, 5), (0, 0.0));
+        assert_eq!(grid_interval(9.0, 0.1, 5), (4, 1.0));
+        assert_eq!(grid_interval(f64::NAN, 0.1, 5), (0, 0.0));
+        assert_eq!(grid_interval(0.3, 0.1, 0), (0, 0.0));
     }
 }

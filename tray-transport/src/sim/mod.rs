@@ -16,5 +16,7 @@ pub mod sliding;
 pub use closed_loop::{run, ActuationMode, FtDropout, RunResult, SimError, SimulationSettings};
 pub use ft::{FtSensor, WrenchNoise};
 pub use plant::{PdGains, Plant};
-pub use scenario::{desired_trajectory, start_configuration, TrajectoryKind};
+pub use scenario::{
+    desired_trajectory, start_configuration, Scenario, ScenarioError, TrajectoryKind,
+};
 pub use sliding::SlidingObject;

@@ -148,3 +148,34 @@ pub fn desired_trajectory(
     };
     TimeScaled::new(inner, speed)
 }
+
+/// Why a scenario could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The start configuration's IK failed.
+    #[error(transparent)]
+    Ik(#[from] IkError),
+    /// The trajectory could not be built.
+    #[error(transparent)]
+    Trajectory(#[from] TrajectoryError),
+}
+
+/// A trajectory of some kind placed in the workspace: the arm's start configuration and
+/// the trajectory at speed 1 from the object's pose there (the path the controller follows).
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The tray-level start configuration ([`start_configuration`]).
+    pub q_start: JointVector,
+    /// The trajectory at its nominal timing ([`desired_trajectory`] at speed 1).
+    pub nominal: TimeScaled<DesiredTrajectory>,
+}
+
+impl Scenario {
+    /// The scenario of `kind` for `system`.
+    pub fn new(system: &TraySystem, kind: &TrajectoryKind) -> Result<Self, ScenarioError> {
+        let q_start = start_configuration(system, kind)?;
+        let start = system.object_pose(&mut system.workspace(), &q_start);
+        let nominal = desired_trajectory(kind, &start, 1.0)?;
+        Ok(Self { q_start, nominal })
+    }
+}

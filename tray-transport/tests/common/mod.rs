@@ -7,9 +7,7 @@ use ocp_runtime::qp::{OcpQp, QpSolver, RiccatiIpm};
 use tray_transport::controller::{ControllerSettings, JointVector, TraySystem};
 use tray_transport::object::Cuboid;
 use tray_transport::report::LogRow;
-use tray_transport::sim::{
-    desired_trajectory, run, start_configuration, RunResult, SimulationSettings, TrajectoryKind,
-};
+use tray_transport::sim::{run, RunResult, Scenario, SimulationSettings, TrajectoryKind};
 
 /// The speed factor at which the baseline (no Lambda >= 0) makes the object slide on the
 /// rectangle while the non-sliding MPC keeps it in place (found with the CLI: at 1.0 the
@@ -38,10 +36,10 @@ pub fn simulate_with<QS: QpSolver, E: std::fmt::Display>(
     make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
 ) -> (TraySystem, RunResult) {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
-    let q0 = start_configuration(&system, &kind).unwrap();
-    let mut ws = system.workspace();
-    let start = system.object_pose(&mut ws, &q0);
-    let trajectory = desired_trajectory(&kind, &start, 1.0).unwrap();
+    let Scenario {
+        q_start: q0,
+        nominal: trajectory,
+    } = Scenario::new(&system, &kind).unwrap();
     let controller = ControllerSettings {
         commanded_speed: speed,
         ..controller
