@@ -6,9 +6,12 @@
 
 use crate::qp::QpStatus;
 
-/// How the latest `feedback` ended.
+/// How the latest `feedback` ended. More outcomes may be added: match with a `_` arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum SqpStatus {
+    /// No `feedback` has run yet.
+    NotSolved,
     /// RTI: the QP was solved and the plan updated. Full SQP: the step tolerance was met.
     Solved,
     /// Full SQP only: the iteration cap was reached; the plan holds the last iterate.
@@ -36,6 +39,9 @@ pub struct SqpStats {
     pub time_feedback: f64,
     /// Time spent in the model and integrator (linearisation) within both calls, seconds.
     pub time_linearization: f64,
+    /// Time spent in the QP solver's preparation ([`crate::qp::QpSolver::prepare`]:
+    /// condensing, factorisations) after each linearisation, seconds.
+    pub time_qp_prepare: f64,
     /// Time spent in the QP solver within `feedback`, seconds (sum over SQP iterations).
     pub time_qp: f64,
     /// QP solver iterations within `feedback` (sum over SQP iterations).
@@ -68,11 +74,12 @@ impl Default for SqpStats {
             time_prepare: 0.0,
             time_feedback: 0.0,
             time_linearization: 0.0,
+            time_qp_prepare: 0.0,
             time_qp: 0.0,
             qp_iterations: 0,
-            qp_status: QpStatus::Solved,
+            qp_status: QpStatus::NotSolved,
             sqp_iterations: 0,
-            status: SqpStatus::Solved,
+            status: SqpStatus::NotSolved,
             cost: 0.0,
             dynamics_defect: 0.0,
             step_norm: 0.0,

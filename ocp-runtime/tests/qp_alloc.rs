@@ -1,7 +1,8 @@
 //! The Riccati interior-point and the dual active-set solvers allocate nothing per solve: a counting global
 //! allocator (thread-local counter, so the multi-threaded test harness does not
 //! interfere) sees zero allocations over many cold and warm solves of the tray QP and of
-//! a random QP with general and soft constraints, including an infeasible and a NaN one.
+//! a random QP with general and soft constraints, including an infeasible and a NaN one,
+//! with and without a preparation phase.
 
 mod qp_common;
 #[path = "qp_common/tray.rs"]
@@ -34,6 +35,10 @@ fn solves_allocate_nothing<S: QpSolver>(make: impl Fn(&QpDims) -> S) {
     let before = allocations();
     let mut solved = 0;
     for (i, x0) in t.x0seq.iter().take(50).enumerate() {
+        // Every other solve after a preparation phase (before the state is known).
+        if i % 2 == 0 {
+            solver.prepare(&qp);
+        }
         qp.x0.copy_from(x0);
         solved += usize::from(solver.solve(&qp, &mut sol, i % 5 != 0).status == QpStatus::Solved);
     }

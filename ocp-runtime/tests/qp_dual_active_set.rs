@@ -224,6 +224,40 @@ fn warm_starts_along_an_x0_sequence() {
     );
 }
 
+/// A preparation phase (condensing and factorisation before `x0` is known) changes
+/// nothing: along an x0 sequence, prepared and unprepared solves agree bit for bit, in
+/// the same number of working-set changes; a NaN x0 after a preparation is still caught.
+#[test]
+fn a_preparation_phase_changes_no_solution() {
+    let mut qp = soft_pendulum(20, 50.0, 1.0);
+    let mut prepared = DualActiveSet::new(&qp.dims, settings()).unwrap();
+    let mut plain = DualActiveSet::new(&qp.dims, settings()).unwrap();
+    let (mut sp, mut sq) = (QpSolution::new(&qp.dims), QpSolution::new(&qp.dims));
+    let x00 = qp.x0.clone();
+    for step in 0..30 {
+        prepared.prepare(&qp);
+        let t = step as f64 * 0.2;
+        qp.x0 = &x00 * t.cos() + x00.map(|v| 0.3 * v) * t.sin();
+        let ip = prepared.solve(&qp, &mut sp, step > 0);
+        let iq = plain.solve(&qp, &mut sq, step > 0);
+        assert_eq!(ip.status, QpStatus::Solved, "step {step}");
+        assert_eq!(
+            (ip.status, ip.iterations),
+            (iq.status, iq.iterations),
+            "step {step}"
+        );
+        assert_eq!(sp.x, sq.x, "step {step}");
+        assert_eq!(sp.u, sq.u, "step {step}");
+        assert_eq!(sp.lam_lower, sq.lam_lower, "step {step}");
+    }
+    prepared.prepare(&qp);
+    qp.x0[0] = f64::NAN;
+    assert_eq!(
+        prepared.solve(&qp, &mut sp, true).status,
+        QpStatus::NanInData
+    );
+}
+
 /// Over 200 seeded infeasible QPs (hard, and with soft rows of every penalty kind),
 /// infeasibility is reported on almost all and none is reported solved.
 #[test]
@@ -386,6 +420,7 @@ fn impossible_bounds_and_semidefinite_hessians_are_not_solved() {
     assert_eq!(solve_das(&qp).1.status, QpStatus::NumericalFailure);
     let (sc, ic) = reference(&qp, Kind::Regular);
     let mut both = ocp_runtime::qp::Fallback::new(
+        &qp.dims,
         DualActiveSet::new(&qp.dims, DasSettings::default()).unwrap(),
         ocp_runtime::qp::RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::default())
             .unwrap(),
@@ -450,7 +485,7 @@ fn solutions_of_other_dimensions_are_refused() {
     for warm in [true, false] {
         assert_eq!(
             das.solve(&qp, &mut other, warm).status,
-            QpStatus::NumericalFailure
+            QpStatus::DimensionMismatch
         );
     }
 }

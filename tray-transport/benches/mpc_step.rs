@@ -16,6 +16,8 @@
 //!   closed loop's measurements into a fresh controller (the same controller takes the same
 //!   decisions, so the replay is the closed loop).
 //!
+//! `MPC_STEP_TABLES=split` (or `steps`, `scaling`, comma-separated) prints only those.
+//!
 //! Criterion benches: one step at a corner of the loop (warm), each formulation; one plant
 //! step (RK4 of the full dynamics, 1 ms).
 //!
@@ -30,8 +32,7 @@ use ocp_runtime::qp::{
 };
 use tray_transport::controller::ocp::{LAMBDA, NX_ARM, Q, QD, TAU};
 use tray_transport::controller::{
-    rti_qp_settings, rti_qp_solver, ControllerSettings, Formulation, JointVector, PathMode,
-    TrayMpc, TraySystem,
+    rti_qp_solver, ControllerSettings, Formulation, JointVector, PathMode, TrayMpc, TraySystem,
 };
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -193,9 +194,18 @@ fn bench(c: &mut Criterion) {
                 .unwrap()
         })
     });
-    step_table(&fx, &default);
-    scaling_table(&fx);
-    breakdown(&fx, &default);
+    // `MPC_STEP_TABLES=split,scaling` prints only those tables (default: all).
+    let tables = std::env::var("MPC_STEP_TABLES").unwrap_or_default();
+    let wanted = |name: &str| tables.is_empty() || tables.split(',').any(|t| t.trim() == name);
+    if wanted("steps") {
+        step_table(&fx, &default);
+    }
+    if wanted("scaling") {
+        scaling_table(&fx);
+    }
+    if wanted("split") {
+        breakdown(&fx, &default);
+    }
 }
 
 /// The step at N = 10 with each backend, both formulations, in closed loop.
@@ -220,7 +230,7 @@ fn step_table(fx: &Fixture, default: &RunResult) {
     );
     for formulation in [Formulation::Paper, Formulation::Reduced] {
         let r = fx.run(&fx.settings(formulation, 10), |qp| {
-            RiccatiIpm::new(&qp.dims, rti_qp_settings())
+            RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
         });
         row("Riccati IPM", &format!("{formulation:?}"), &r);
     }
@@ -251,7 +261,9 @@ fn scaling_table(fx: &Fixture) {
             let runs = [
                 (
                     "Riccati IPM",
-                    fx.run(&settings, |qp| RiccatiIpm::new(&qp.dims, rti_qp_settings())),
+                    fx.run(&settings, |qp| {
+                        RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
+                    }),
                 ),
                 (
                     "dual active set",
@@ -275,7 +287,7 @@ fn breakdown(fx: &Fixture, default: &RunResult) {
     let mut mpc = fx.mpc(fx.settings(Formulation::Paper, 10));
     let rows = &default.rows;
     mpc.initialize(&measured(&rows[0]), 0.0).unwrap();
-    let mut cols: [Vec<f64>; 4] = Default::default();
+    let mut cols: [Vec<f64>; 7] = Default::default();
     for r in rows {
         let t0 = std::time::Instant::now();
         let out = mpc.step(&measured(r)).unwrap();
@@ -283,8 +295,11 @@ fn breakdown(fx: &Fixture, default: &RunResult) {
         let st = mpc.stats();
         cols[0].push(total * 1e6);
         cols[1].push(out.solve_time * 1e6);
-        cols[2].push(st.time_linearization * 1e6);
-        cols[3].push(st.time_qp * 1e6);
+        cols[2].push(st.time_prepare * 1e6);
+        cols[3].push(st.time_linearization * 1e6);
+        cols[4].push(st.time_qp_prepare * 1e6);
+        cols[5].push(st.time_feedback * 1e6);
+        cols[6].push(st.time_qp * 1e6);
     }
     println!(
         "\nsplit of the default step (paper's formulation, N = 10, the loop replayed, {} steps):",
@@ -293,8 +308,11 @@ fn breakdown(fx: &Fixture, default: &RunResult) {
     for (name, v) in [
         "step total (parameters, reference, SQP) [us]",
         "SQP prepare + feedback [us]",
-        "  linearisation [us]",
-        "  QP solve [us]",
+        "  prepare [us]",
+        "    linearisation [us]",
+        "    QP preparation (condensing, Cholesky) [us]",
+        "  feedback (measurement to control) [us]",
+        "    QP solve [us]",
     ]
     .iter()
     .zip(cols.iter_mut())

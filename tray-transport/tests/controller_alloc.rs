@@ -20,7 +20,7 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation, path: PathMode) {
     steps_allocate_nothing_with(mode, formulation, path, |qp| {
-        RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
+        RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
     });
     steps_allocate_nothing_with(
         mode,

@@ -8,8 +8,8 @@ use ocp_runtime::{DiscreteDynamics, Erk};
 use tray_transport::controller::ocp::{self, tray, LAMBDA, N_LAMBDA, Q, QD, TAU};
 use tray_transport::controller::ocp_reduced::{self, param_offsets, tray_reduced};
 use tray_transport::controller::{
-    rti_qp_settings, ControllerSettings, Formulation, JointVector, ParameterBuilder, PathMode,
-    SystemState, TrayMpc, TraySystem, NQ,
+    ControllerSettings, Formulation, JointVector, ParameterBuilder, PathMode, SystemState, TrayMpc,
+    TraySystem, NQ,
 };
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -280,7 +280,7 @@ fn the_measured_lambda_enters_the_reduced_plan_as_an_offset() {
     };
     let make = || {
         TrayMpc::along(&system, &traj, &q0, settings, |qp| {
-            RiccatiIpm::new(&qp.dims, rti_qp_settings())
+            RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
         })
         .unwrap()
     };

@@ -479,8 +479,8 @@ impl ClarabelQp {
 impl QpSolver for ClarabelQp {
     fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, _warm_start: bool) -> QpInfo {
         let start = std::time::Instant::now();
-        if qp.dims != self.dims {
-            return QpInfo::failed(QpStatus::NumericalFailure);
+        if qp.dims != self.dims || !sol.fits(&self.dims) {
+            return QpInfo::failed(QpStatus::DimensionMismatch);
         }
         if !data_is_usable(qp) {
             return QpInfo::failed(QpStatus::NanInData);

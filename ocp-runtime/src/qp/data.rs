@@ -386,6 +386,32 @@ impl QpSolution {
             })
     }
 
+    /// Copies `other` into `self` without allocating; `false` (nothing copied) when their
+    /// shapes differ.
+    pub fn copy_from(&mut self, other: &QpSolution) -> bool {
+        fn same(a: &[DVector<f64>], b: &[DVector<f64>]) -> bool {
+            a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.len() == y.len())
+        }
+        let pairs = [
+            (&mut self.x, &other.x),
+            (&mut self.u, &other.u),
+            (&mut self.pi, &other.pi),
+            (&mut self.lam_lower, &other.lam_lower),
+            (&mut self.lam_upper, &other.lam_upper),
+            (&mut self.sl, &other.sl),
+            (&mut self.su, &other.su),
+        ];
+        if !pairs.iter().all(|(a, b)| same(a, b)) {
+            return false;
+        }
+        for (a, b) in pairs {
+            for (x, y) in a.iter_mut().zip(b) {
+                x.copy_from(y);
+            }
+        }
+        true
+    }
+
     /// Largest slack of any soft row (0 when there are none): how far the soft
     /// constraints had to be relaxed.
     pub fn max_slack(&self) -> f64 {
@@ -397,8 +423,9 @@ impl QpSolution {
     }
 }
 
-/// How a QP solve ended.
+/// How a QP solve ended. More outcomes may be added: match with a `_` arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum QpStatus {
     /// Converged to the requested tolerances.
     Solved,
@@ -412,6 +439,11 @@ pub enum QpStatus {
     NumericalFailure,
     /// The data contain NaN (or infinite values where only finite ones are allowed).
     NanInData,
+    /// A caller mistake: the QP or the solution has other dimensions than the solver
+    /// was built for. Nothing was solved.
+    DimensionMismatch,
+    /// No solve has run yet (the status of statistics before the first solve).
+    NotSolved,
 }
 
 impl QpStatus {

@@ -6,10 +6,12 @@
 //! RiccatiIpm>` keeps the first's speed and the second's robustness. Only
 //! [`QpStatus::MaxIterations`] and [`QpStatus::NumericalFailure`] of the first solver pass
 //! the QP on; its other outcomes (solved, infeasible, NaN in the data) stand. The second
-//! solver starts cold: the first may have left an unconverged iterate in the solution.
-//! Allocation-free when both solvers are.
+//! solver starts from what the first was given: a warm solve keeps a copy of the
+//! incoming solution (the first may leave an unconverged iterate in its place), so the
+//! second's warm-start settings apply; a cold solve stays cold. Allocation-free when both
+//! solvers are.
 
-use super::{OcpQp, QpInfo, QpSolution, QpSolver, QpStatus};
+use super::{OcpQp, QpDims, QpInfo, QpSolution, QpSolver, QpStatus};
 
 /// `primary`, and `secondary` where the primary gives up (see the module docs).
 #[derive(Debug, Clone)]
@@ -18,15 +20,18 @@ pub struct Fallback<P, S> {
     pub primary: P,
     /// The solver of the QPs the primary does not finish.
     pub secondary: S,
+    /// The warm start the primary was given, for the secondary.
+    start: QpSolution,
     fallbacks: usize,
 }
 
 impl<P: QpSolver, S: QpSolver> Fallback<P, S> {
-    /// Combines two solvers built for the same dimensions.
-    pub fn new(primary: P, secondary: S) -> Self {
+    /// Combines two solvers built for QPs of dimensions `dims`.
+    pub fn new(dims: &QpDims, primary: P, secondary: S) -> Self {
         Self {
             primary,
             secondary,
+            start: QpSolution::new(dims),
             fallbacks: 0,
         }
     }
@@ -38,7 +43,15 @@ impl<P: QpSolver, S: QpSolver> Fallback<P, S> {
 }
 
 impl<P: QpSolver, S: QpSolver> QpSolver for Fallback<P, S> {
+    /// Prepares the primary only: the secondary runs on the rare QPs the primary gives
+    /// up on, and does its whole work then (a preparation it did not use would be
+    /// stale at its next call).
+    fn prepare(&mut self, qp: &OcpQp) {
+        self.primary.prepare(qp);
+    }
+
     fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo {
+        let warm = warm_start && self.start.copy_from(sol);
         let first = self.primary.solve(qp, sol, warm_start);
         if !matches!(
             first.status,
@@ -47,7 +60,10 @@ impl<P: QpSolver, S: QpSolver> QpSolver for Fallback<P, S> {
             return first;
         }
         self.fallbacks += 1;
-        let second = self.secondary.solve(qp, sol, false);
+        if warm {
+            sol.copy_from(&self.start);
+        }
+        let second = self.secondary.solve(qp, sol, warm);
         QpInfo {
             iterations: first.iterations + second.iterations,
             solve_time: first.solve_time + second.solve_time,
@@ -91,6 +107,7 @@ mod tests {
             ..DasSettings::default()
         };
         let mut solver = Fallback::new(
+            &qp.dims,
             DualActiveSet::new(&qp.dims, capped).unwrap(),
             RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap(),
         );
@@ -101,10 +118,45 @@ mod tests {
         let r = kkt_residuals(&qp, &sol);
         assert!(r.primal < 1e-8 && r.dual < 1e-6, "{r:?}");
         let mut solver = Fallback::new(
+            &qp.dims,
             DualActiveSet::new(&qp.dims, DasSettings::default()).unwrap(),
             RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap(),
         );
         assert_eq!(solver.solve(&qp, &mut sol, false).status, QpStatus::Solved);
         assert_eq!(solver.fallbacks(), 0);
+    }
+
+    /// A warm solve hands the secondary the warm start the primary was given: from the
+    /// solution of the same QP the interior point (real-time settings) needs far fewer
+    /// iterations than from cold, and ends at a solution of the same objective.
+    #[test]
+    fn the_secondary_starts_from_the_primarys_warm_start() {
+        let qp = bounded_lq();
+        let mut ipm = RiccatiIpm::new(&qp.dims, IpmSettings::real_time()).unwrap();
+        let mut exact = QpSolution::new(&qp.dims);
+        let cold = ipm.solve(&qp, &mut exact, false);
+        assert_eq!(cold.status, QpStatus::Solved);
+        let capped = DasSettings {
+            max_iterations: 1,
+            ..DasSettings::default()
+        };
+        let mut solver = Fallback::new(
+            &qp.dims,
+            DualActiveSet::new(&qp.dims, capped).unwrap(),
+            RiccatiIpm::new(&qp.dims, IpmSettings::real_time()).unwrap(),
+        );
+        let mut sol = exact.clone();
+        let info = solver.solve(&qp, &mut sol, true);
+        assert_eq!((info.status, solver.fallbacks()), (QpStatus::Solved, 1));
+        // The primary's one working-set change, then the secondary's iterations.
+        let secondary = info.iterations - 1;
+        assert!(
+            2 * secondary < cold.iterations,
+            "warm secondary {secondary} vs cold {}",
+            cold.iterations
+        );
+        let r = kkt_residuals(&qp, &sol);
+        assert!(r.primal < 1e-8 && r.dual < 1e-6, "{r:?}");
+        assert!((info.objective - cold.objective).abs() < 1e-6 * (1.0 + cold.objective.abs()));
     }
 }

@@ -57,6 +57,15 @@ pub trait QpSolver {
     /// [`QpStatus::NanInData`]; the outcome is always reported in the returned info.
     fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo;
 
+    /// Preparation: the work on `qp` that does not depend on its initial state `qp.x0`
+    /// (condensing, factorisations), done before the state is measured. The next
+    /// [`Self::solve`] reuses it and must then get the same data with at most `qp.x0`
+    /// changed; a solve consumes the preparation, and a solve without one does all the
+    /// work itself. The default does nothing.
+    fn prepare(&mut self, qp: &OcpQp) {
+        let _ = qp;
+    }
+
     /// Number of solves so far that a backup backend took over (see [`Fallback`]); 0 for
     /// a single backend.
     fn fallback_solves(&self) -> usize {

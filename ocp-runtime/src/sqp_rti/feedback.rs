@@ -44,6 +44,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         if !self.mem.prepared {
             self.check_data()?;
             self.stats.time_linearization = 0.0;
+            self.stats.time_qp_prepare = 0.0;
             self.stats.time_prepare = 0.0;
             self.shift_and_linearize();
         }

@@ -18,6 +18,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     pub fn prepare(&mut self) -> Result<(), Error> {
         let t0 = Instant::now();
         self.stats.time_linearization = 0.0;
+        self.stats.time_qp_prepare = 0.0;
         self.check_data()?;
         self.shift_and_linearize();
         self.stats.time_prepare = t0.elapsed().as_secs_f64();
@@ -239,7 +240,11 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         self.stats.cost = cost;
         self.stats.dynamics_defect = defect;
         self.mem.prepared = true;
-        self.stats.time_linearization += t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        self.stats.time_linearization += (t1 - t0).as_secs_f64();
+        // The QP solver's own x0-independent work (condensing, factorisations).
+        self.qp_solver.prepare(&self.qp);
+        self.stats.time_qp_prepare += t1.elapsed().as_secs_f64();
     }
 }
 

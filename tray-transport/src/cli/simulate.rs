@@ -238,7 +238,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     };
     let result = match args.qp {
         Backend::Riccati => run_with(&system, &nominal, &q0, &controller, &sim, progress, |qp| {
-            RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
+            RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
         })?,
         Backend::DualActiveSet => run_with(
             &system,

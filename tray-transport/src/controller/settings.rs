@@ -323,59 +323,21 @@ impl ControllerSettings {
     }
 }
 
-/// Riccati interior-point settings for the tray MPC's real-time iterations.
-///
-/// The defaults, except:
-/// - the warm start is kept when its dynamics defect is no worse than a cold start's
-///   (`warm_start_defect_ratio = 1`): each RTI step hands the QP a zero primal step with
-///   the shifted multipliers and slacks, whose defect equals the cold start's after the
-///   jump of x0;
-/// - it is pushed into the interior only to `mu_warm = 1e-12`: where the active set stays,
-///   the shifted solution is already on the new QP's central path and converges in one
-///   iteration; where it changes, a solve whose step falls below 1 % is restarted once
-///   from the same primal start at `mu_warm_max = 1e-4` (`warm_restart_step = 0.01`);
-/// - the active-set phase (`active_set_iterations = 6`) tries the working set of the
-///   shifted solution first, one factorisation per guess;
-/// - no iterative refinement (`refinement_steps = 0`, HPIPM's speed mode): on the tray's
-///   runs it never triggered.
-///
-/// Their effect on the iteration counts is in docs/design/ocp-runtime.md.
-pub fn rti_qp_settings() -> ocp_runtime::qp::IpmSettings {
-    ocp_runtime::qp::IpmSettings {
-        warm_start_defect_ratio: 1.0,
-        mu_warm: 1e-12,
-        mu_warm_max: 1e-4,
-        warm_restart_step: 0.01,
-        refinement_steps: 0,
-        active_set_iterations: 6,
-        ..Default::default()
-    }
-}
-
-/// The dual active-set solver's settings for the tray MPC in real time: at most 400
-/// working-set changes a solve (a few milliseconds at N = 10, inside the 8 ms period),
-/// where the default 5000 is sized for cold solves of long horizons. A solve that reaches
-/// the cap is handed to the backup solver by [`TrayQpSolver`].
-pub fn rti_das_settings() -> ocp_runtime::qp::DasSettings {
-    ocp_runtime::qp::DasSettings {
-        max_iterations: 400,
-        ..Default::default()
-    }
-}
-
-/// The tray MPC's QP solver: the dual active set in its real-time settings, backed by the
-/// Riccati IPM ([`rti_qp_settings`]) for the solves it stops on (its cap, a numerical
-/// failure). The CLI's default backend.
+/// The tray MPC's QP solver: the dual active set in its real-time settings
+/// ([`DasSettings::real_time`](ocp_runtime::qp::DasSettings::real_time)), backed by the
+/// Riccati IPM ([`IpmSettings::real_time`](ocp_runtime::qp::IpmSettings::real_time)) for
+/// the solves it stops on (its cap, a numerical failure). The CLI's default backend.
 pub type TrayQpSolver =
     ocp_runtime::qp::Fallback<ocp_runtime::qp::DualActiveSet, ocp_runtime::qp::RiccatiIpm>;
 
 /// Builds [`TrayQpSolver`] for `qp`'s dimensions (the error names the solver that refused).
 pub fn rti_qp_solver(qp: &ocp_runtime::qp::OcpQp) -> Result<TrayQpSolver, String> {
-    let das = ocp_runtime::qp::DualActiveSet::new(&qp.dims, rti_das_settings())
-        .map_err(|e| format!("dual active set: {e}"))?;
-    let ipm = ocp_runtime::qp::RiccatiIpm::new(&qp.dims, rti_qp_settings())
+    let das =
+        ocp_runtime::qp::DualActiveSet::new(&qp.dims, ocp_runtime::qp::DasSettings::real_time())
+            .map_err(|e| format!("dual active set: {e}"))?;
+    let ipm = ocp_runtime::qp::RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
         .map_err(|e| format!("Riccati IPM: {e}"))?;
-    Ok(ocp_runtime::qp::Fallback::new(das, ipm))
+    Ok(ocp_runtime::qp::Fallback::new(&qp.dims, das, ipm))
 }
 
 #[cfg(test)]

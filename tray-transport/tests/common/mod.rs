@@ -22,7 +22,7 @@ pub fn simulate(
     sim: SimulationSettings,
 ) -> (TraySystem, RunResult) {
     simulate_with(kind, speed, controller, sim, |qp| {
-        RiccatiIpm::new(&qp.dims, tray_transport::controller::rti_qp_settings())
+        RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
     })
 }
 

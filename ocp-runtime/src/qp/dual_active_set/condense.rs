@@ -60,6 +60,8 @@ pub(crate) struct Condensed {
     pub(crate) f: Vec<f64>,
     /// Scratch of the factorisation: the original diagonal and a packed panel.
     diag: Vec<f64>,
+    /// `Q_k xbar_k + q_k` (nx), scratch of the gradient.
+    w: Vec<f64>,
     panel: Vec<f64>,
     panel_t: Vec<f64>,
 }
@@ -96,6 +98,7 @@ impl Condensed {
             l: vec![0.0; n * n],
             f: vec![0.0; n],
             diag: vec![0.0; n],
+            w: vec![0.0; nx],
             panel: vec![0.0; 8 * n],
             panel_t: vec![0.0; 8 * n],
         }
@@ -107,11 +110,18 @@ impl Condensed {
     }
 
     /// Builds `G`, `xbar`, `H` and `f` from `qp`.
+    #[cfg(test)]
     pub(crate) fn build(&mut self, qp: &OcpQp) {
+        self.build_matrices(qp);
+        self.build_vectors(qp);
+    }
+
+    /// Builds the sensitivities `G` and the Hessian `H`: everything that does not depend
+    /// on `x0` or on the QP's vectors (`b`, `q`, `r`).
+    pub(crate) fn build_matrices(&mut self, qp: &OcpQp) {
         let (nn, nx, nu, n) = (self.horizon, self.nx, self.nu, self.n);
         let isa = self.isa;
-        // Sensitivities and free response.
-        self.xbar[..nx].copy_from_slice(qp.x0.as_slice());
+        // Sensitivities.
         // While the dynamics are the same at every stage so far (the tray's matrices held
         // over the horizon), G_{k+1} = [A G_k[:, ..nu]  G_k]: only the oldest input's block
         // is new.
@@ -171,15 +181,9 @@ impl Condensed {
             if kc == k_full {
                 gk1[nx * kc..].copy_from_slice(b);
             }
-            let (xk, xk1) = self.xbar.split_at_mut((k + 1) * nx);
-            let xk = &xk[k * nx..];
-            let xk1 = &mut xk1[..nx];
-            xk1.copy_from_slice(qp.b_offset[k].as_slice());
-            dense::gemv_add(isa, nx, nx, a, nx, xk, xk1);
         }
-        // Input Hessians and the gradient's input terms.
+        // Input Hessians.
         self.h.fill(0.0);
-        self.f.fill(0.0);
         for k in 0..nn {
             let o = k * nu;
             let r = qp.r_hess[k].as_slice();
@@ -188,20 +192,6 @@ impl Condensed {
                     self.h[(o + j) * n + o + i] += r[j * nu + i];
                 }
             }
-            // f_k += r_k + S_k xbar_k.
-            let fk = &mut self.f[o..o + nu];
-            for i in 0..nu {
-                fk[i] += qp.r_grad[k][i];
-            }
-            dense::gemv_add(
-                isa,
-                nu,
-                nx,
-                qp.s_cross[k].as_slice(),
-                nu,
-                &self.xbar[k * nx..(k + 1) * nx],
-                fk,
-            );
             // Cross terms E_k' S_k G_k (rows o.., columns 0..k nu) and their transpose.
             if k > 0 && qp.s_cross[k].iter().any(|&v| v != 0.0) {
                 let kc = k * nu;
@@ -231,8 +221,7 @@ impl Condensed {
                 }
             }
         }
-        // State terms: H += G_k' Q_k G_k (lower triangle), f += G_k' (Q_k xbar_k + q_k),
-        // with T = G_k' Q_k formed from the non-zeros of Q_k (diagonal plus small blocks
+        // State terms: H += G_k' Q_k G_k (lower triangle), with T = G_k' Q_k formed from the non-zeros of Q_k (diagonal plus small blocks
         // in least-squares tracking costs).
         for k in 1..=nn {
             let kc = k * nu;
@@ -287,17 +276,6 @@ impl Condensed {
                 &mut self.h,
                 n,
             );
-            let xk = &self.xbar[k * nx..(k + 1) * nx];
-            dense::gemv_add(isa, kc, nx, &self.qg, n, xk, &mut self.f[..kc]);
-            dense::gemv_add(
-                isa,
-                kc,
-                nx,
-                &self.gt,
-                n,
-                qp.q_grad[k].as_slice(),
-                &mut self.f[..kc],
-            );
         }
         // The state terms filled the lower triangle only (the input and cross terms both):
         // mirror it.
@@ -305,6 +283,38 @@ impl Condensed {
             for i in j + 1..n {
                 self.h[i * n + j] = self.h[j * n + i];
             }
+        }
+    }
+
+    /// Builds the free response `xbar` (from `x0`) and the gradient `f` for the `G` of
+    /// [`Self::build_matrices`] (same data but the vectors): the work of a solve that
+    /// depends on the measured state, `O(N nx (nx + N nu))`.
+    pub(crate) fn build_vectors(&mut self, qp: &OcpQp) {
+        let (nn, nx, nu) = (self.horizon, self.nx, self.nu);
+        let isa = self.isa;
+        self.xbar[..nx].copy_from_slice(qp.x0.as_slice());
+        for k in 0..nn {
+            let (xk, xk1) = self.xbar.split_at_mut((k + 1) * nx);
+            let xk = &xk[k * nx..];
+            let xk1 = &mut xk1[..nx];
+            xk1.copy_from_slice(qp.b_offset[k].as_slice());
+            dense::gemv_add(isa, nx, nx, qp.a[k].as_slice(), nx, xk, xk1);
+        }
+        // f_k = r_k + S_k xbar_k on the inputs of stage k, then
+        // f[..k nu] += G_k' (Q_k xbar_k + q_k) for the states.
+        for k in 0..nn {
+            let fk = &mut self.f[k * nu..(k + 1) * nu];
+            fk.copy_from_slice(qp.r_grad[k].as_slice());
+            let xk = &self.xbar[k * nx..(k + 1) * nx];
+            dense::gemv_add(isa, nu, nx, qp.s_cross[k].as_slice(), nu, xk, fk);
+        }
+        for k in 1..=nn {
+            let w = &mut self.w;
+            w.copy_from_slice(qp.q_grad[k].as_slice());
+            let xk = &self.xbar[k * nx..(k + 1) * nx];
+            dense::gemv_add(isa, nx, nx, qp.q_hess[k].as_slice(), nx, xk, w);
+            let gk = &self.g[self.g_off[k]..self.g_off[k + 1]];
+            dense::gemv_t_add(isa, nx, k * nu, gk, nx, &self.w, &mut self.f[..k * nu]);
         }
     }
 

@@ -46,8 +46,9 @@ mod working_set;
 
 use std::time::Instant;
 
-use super::residuals::data_is_usable;
+use super::residuals::data_but_x0_usable;
 use super::{OcpQp, QpDims, QpInfo, QpSolution, QpSolver, QpStatus};
+use crate::slices::all_finite;
 use condense::Condensed;
 pub use settings::{DasError, DasSettings};
 use working_set::{dot, Mode, WorkingSet};
@@ -125,6 +126,9 @@ pub struct DualActiveSet {
     /// General-row values per stage (`ng_max` each).
     gval: Vec<f64>,
     ng_max: usize,
+    /// The outcome of [`QpSolver::prepare`] for the next solve (rows, condensed Hessian
+    /// and its factor), if it ran.
+    prepared: Option<Result<(), QpStatus>>,
 }
 
 impl DualActiveSet {
@@ -155,6 +159,7 @@ impl DualActiveSet {
             x: vec![0.0; (dims.n + 1) * dims.nx],
             gval: vec![0.0; (dims.n + 1) * ng_max],
             ng_max,
+            prepared: None,
         })
     }
 
@@ -648,29 +653,49 @@ impl DualActiveSet {
         }
         Ok((QpStatus::MaxIterations, self.settings.max_iterations))
     }
+
+    /// The part of a solve that does not depend on `x0`: the data check, the table of
+    /// rows, the condensed Hessian and its Cholesky factor.
+    fn prepare_matrices(&mut self, qp: &OcpQp) -> Result<(), QpStatus> {
+        if qp.dims != self.dims {
+            return Err(QpStatus::DimensionMismatch);
+        }
+        if !data_but_x0_usable(qp) {
+            return Err(QpStatus::NanInData);
+        }
+        if !self.build_rows(qp) {
+            // A hard side no point can meet (lb > ub, lb = +inf or ub = -inf).
+            return Err(QpStatus::PrimalInfeasible);
+        }
+        self.cond.build_matrices(qp);
+        self.cond
+            .factor(self.settings.pivot_tol)
+            .map_err(|_| QpStatus::NumericalFailure)
+    }
 }
 
 impl QpSolver for DualActiveSet {
+    fn prepare(&mut self, qp: &OcpQp) {
+        self.prepared = Some(self.prepare_matrices(qp));
+    }
+
     fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo {
         let start = Instant::now();
         let fail = |status, start: Instant| QpInfo {
             solve_time: start.elapsed().as_secs_f64(),
             ..QpInfo::failed(status)
         };
-        if qp.dims != self.dims || !sol.fits(&self.dims) {
-            return fail(QpStatus::NumericalFailure, start);
+        let prepared = self.prepared.take();
+        if !sol.fits(&self.dims) {
+            return fail(QpStatus::DimensionMismatch, start);
         }
-        if !data_is_usable(qp) {
+        if let Err(status) = prepared.unwrap_or_else(|| self.prepare_matrices(qp)) {
+            return fail(status, start);
+        }
+        if !all_finite(qp.x0.as_slice()) {
             return fail(QpStatus::NanInData, start);
         }
-        if !self.build_rows(qp) {
-            // A hard side no point can meet (lb > ub, lb = +inf or ub = -inf).
-            return fail(QpStatus::PrimalInfeasible, start);
-        }
-        self.cond.build(qp);
-        if self.cond.factor(self.settings.pivot_tol).is_err() {
-            return fail(QpStatus::NumericalFailure, start);
-        }
+        self.cond.build_vectors(qp);
         let n = self.cond.n;
         self.vu.copy_from_slice(&self.cond.f);
         trsv_lower(&self.cond.l, n, n, &mut self.vu);

@@ -51,6 +51,18 @@ pub enum DasError {
 }
 
 impl DasSettings {
+    /// Settings for real-time iterations: at most 400 working-set changes a solve (a few
+    /// milliseconds for a 40-state, 7-input OCP at N = 10, inside an 8 ms period), where
+    /// the default 5000 is sized for cold solves of long horizons; warm solves along an
+    /// MPC trajectory need a few. A solve that reaches the cap is for a backup solver
+    /// ([`crate::qp::Fallback`]).
+    pub fn real_time() -> Self {
+        Self {
+            max_iterations: 400,
+            ..Default::default()
+        }
+    }
+
     /// Checks the ranges.
     pub fn validate(&self) -> Result<(), DasError> {
         let pos = |name, value: f64| {

@@ -162,8 +162,8 @@ fn finite_solution(sol: &QpSolution) -> bool {
 impl QpSolver for RiccatiIpm {
     fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo {
         let start = std::time::Instant::now();
-        if qp.dims != self.dims || sol.x.len() != self.dims.n + 1 {
-            return QpInfo::failed(QpStatus::NumericalFailure);
+        if qp.dims != self.dims || !sol.fits(&self.dims) {
+            return QpInfo::failed(QpStatus::DimensionMismatch);
         }
         if !data_is_usable(qp) {
             return QpInfo::failed(QpStatus::NanInData);

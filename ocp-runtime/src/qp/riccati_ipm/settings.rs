@@ -168,6 +168,34 @@ impl Default for IpmSettings {
 }
 
 impl IpmSettings {
+    /// Settings for real-time iterations, where each QP is the previous one moved by one
+    /// interval and a new `x0`. The defaults, except:
+    /// - the warm start is kept when its dynamics defect is no worse than a cold start's
+    ///   (`warm_start_defect_ratio = 1`): each RTI step hands the QP a zero primal step
+    ///   with the shifted multipliers and slacks, whose defect equals the cold start's
+    ///   after the jump of x0;
+    /// - it is pushed into the interior only to `mu_warm = 1e-12`: where the active set
+    ///   stays, the shifted solution is already on the new QP's central path and
+    ///   converges in one iteration; where it changes, a solve whose step falls below 1 %
+    ///   is restarted once from the same primal start at `mu_warm_max = 1e-4`
+    ///   (`warm_restart_step = 0.01`);
+    /// - the active-set phase (`active_set_iterations = 6`) tries the working set of the
+    ///   shifted solution first, one factorisation per guess;
+    /// - no iterative refinement (`refinement_steps = 0`, HPIPM's speed mode).
+    ///
+    /// Their effect on the tray MPC's iteration counts is in docs/design/ocp-runtime.md.
+    pub fn real_time() -> Self {
+        Self {
+            warm_start_defect_ratio: 1.0,
+            mu_warm: 1e-12,
+            mu_warm_max: 1e-4,
+            warm_restart_step: 0.01,
+            refinement_steps: 0,
+            active_set_iterations: 6,
+            ..Default::default()
+        }
+    }
+
     /// Checks that every setting is in its allowed range.
     pub fn validate(&self) -> Result<(), IpmSettingsError> {
         if self.max_iter == 0 {
