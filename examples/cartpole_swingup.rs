@@ -2,16 +2,17 @@
 //!
 //! The model is the macro-declared `ocp_toolkit::models::cartpole` (theta = 0 hanging
 //! down, theta = pi upright). The controller runs RTI (one QP per 50 ms sample, N = 20,
-//! RK4 with 2 substeps) with the Riccati interior-point backend; the plant is the same
-//! ODE integrated finely. Prints the trajectory, the per-step timing, and fails (exit
-//! code 1) unless the pole ends upright and stays there.
+//! RK4 with 2 substeps) with the Riccati interior-point backend, or the dual active set
+//! on the condensed QP (its condensing and Cholesky factorisation in the preparation
+//! phase); the plant is the same ODE integrated finely. Prints the trajectory, the
+//! per-step timing, and fails (exit code 1) unless the pole ends upright and stays there.
 //!
-//! `cargo run --release --example cartpole_swingup`
+//! `cargo run --release --example cartpole_swingup [-- riccati | dual-active-set]`
 
 use std::f64::consts::PI;
 use std::process::ExitCode;
 
-use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use ocp_runtime::qp::{DasSettings, DualActiveSet, IpmSettings, QpSolver, RiccatiIpm};
 use ocp_runtime::{Erk, SqpRti, SqpSettings};
 use ocp_toolkit::models::cartpole::{self, Input, Params, State};
 
@@ -21,6 +22,18 @@ const F_MAX: f64 = 80.0;
 const STEPS: usize = 120;
 
 fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
+    let qp = std::env::args().nth(1).unwrap_or_else(|| "riccati".into());
+    match qp.as_str() {
+        "riccati" => swing_up(|qp| RiccatiIpm::new(&qp.dims, IpmSettings::default())),
+        "dual-active-set" => swing_up(|qp| DualActiveSet::new(&qp.dims, DasSettings::default())),
+        other => Err(format!("unknown QP solver `{other}` (riccati, dual-active-set)").into()),
+    }
+}
+
+/// The swing-up with the QP solver `make` builds.
+fn swing_up<Q: QpSolver, E: std::fmt::Display>(
+    make: impl FnOnce(&ocp_runtime::qp::OcpQp) -> Result<Q, E>,
+) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let params = Params {
         m_cart: 1.0,
         m_pole: 0.1,
@@ -35,7 +48,7 @@ fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
         N,
         &[],
         SqpSettings::default(),
-        |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()),
+        make,
     )?;
     mpc.set_params_all(&params.to_array())?;
     mpc.set_reference_all(&[0.0, PI, 0.0, 0.0, 0.0])?;

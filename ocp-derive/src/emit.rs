@@ -185,7 +185,7 @@ fn sparsity_const(
     let doc = format!("Structural non-zeros of {what} ({rows} x {cols}), row-major; every other entry is identically zero.");
     quote! {
         #[doc = #doc]
-        pub const #name: ::ocp_runtime::Sparsity = ::ocp_runtime::Sparsity {
+        pub const #name: __ocp_runtime::Sparsity = __ocp_runtime::Sparsity {
             rows: #rows,
             cols: #cols,
             nonzeros: &[#(#pairs),*],
@@ -479,26 +479,26 @@ fn dynamics_params(l: Option<&Lowered>, dims: Dims) -> TokenStream {
 fn model_impl() -> TokenStream {
     let allow = allow();
     quote! {
-        /// The model as an [`::ocp_runtime::OcpModel`]: slice-based evaluation of the
+        /// The model as an `ocp_runtime::OcpModel`: slice-based evaluation of the
         /// generated functions, for the solver runtime.
         #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
         pub struct Model;
 
         #allow
-        impl ::ocp_runtime::OcpModel for Model {
+        impl __ocp_runtime::OcpModel for Model {
             const NX: usize = NX;
             const NU: usize = NU;
             const NP: usize = NP;
             const NY: usize = NY;
             const NYN: usize = NYN;
             const NH: usize = NH;
-            const DYNAMICS_JAC_X: ::ocp_runtime::Sparsity = DYNAMICS_JAC_X;
-            const DYNAMICS_JAC_U: ::ocp_runtime::Sparsity = DYNAMICS_JAC_U;
-            const STAGE_RESIDUAL_JAC_X: ::ocp_runtime::Sparsity = STAGE_RESIDUAL_JAC_X;
-            const STAGE_RESIDUAL_JAC_U: ::ocp_runtime::Sparsity = STAGE_RESIDUAL_JAC_U;
-            const TERMINAL_RESIDUAL_JAC_X: ::ocp_runtime::Sparsity = TERMINAL_RESIDUAL_JAC_X;
-            const CONSTRAINTS_JAC_X: ::ocp_runtime::Sparsity = CONSTRAINTS_JAC_X;
-            const CONSTRAINTS_JAC_U: ::ocp_runtime::Sparsity = CONSTRAINTS_JAC_U;
+            const DYNAMICS_JAC_X: __ocp_runtime::Sparsity = DYNAMICS_JAC_X;
+            const DYNAMICS_JAC_U: __ocp_runtime::Sparsity = DYNAMICS_JAC_U;
+            const STAGE_RESIDUAL_JAC_X: __ocp_runtime::Sparsity = STAGE_RESIDUAL_JAC_X;
+            const STAGE_RESIDUAL_JAC_U: __ocp_runtime::Sparsity = STAGE_RESIDUAL_JAC_U;
+            const TERMINAL_RESIDUAL_JAC_X: __ocp_runtime::Sparsity = TERMINAL_RESIDUAL_JAC_X;
+            const CONSTRAINTS_JAC_X: __ocp_runtime::Sparsity = CONSTRAINTS_JAC_X;
+            const CONSTRAINTS_JAC_U: __ocp_runtime::Sparsity = CONSTRAINTS_JAC_U;
             const DYNAMICS_PARAMS: ::core::option::Option<&'static [usize]> =
                 ::core::option::Option::Some(DYNAMICS_PARAMS);
 

@@ -14,9 +14,13 @@ use crate::{check, emit};
 /// reported as a `compile_error!` at its tokens.
 pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
     let mut errors = Vec::new();
-    if !attr.is_empty() {
-        errors.push(syn::Error::new_spanned(&attr, "#[ocp] takes no arguments"));
-    }
+    let runtime = match runtime_path(attr) {
+        Ok(p) => p,
+        Err(e) => {
+            errors.push(e);
+            syn::parse_quote!(::ocp_runtime)
+        }
+    };
     let module: ItemMod = match syn::parse2(item.clone()) {
         Ok(m) => m,
         Err(e) => {
@@ -24,13 +28,41 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
             return with_errors(item, vec![e]);
         }
     };
-    match generate(module, &mut errors) {
+    match generate(module, &runtime, &mut errors) {
         Some(expanded) if errors.is_empty() => expanded,
         _ => with_errors(item, errors),
     }
 }
 
-fn generate(item: ItemMod, errors: &mut Vec<syn::Error>) -> Option<TokenStream> {
+/// The runtime crate's path from the attribute's arguments: none (`::ocp_runtime`), or
+/// `crate = path` for a renamed or re-exported runtime (as serde's `crate = "..."`).
+fn runtime_path(attr: TokenStream) -> syn::Result<syn::Path> {
+    if attr.is_empty() {
+        return Ok(syn::parse_quote!(::ocp_runtime));
+    }
+    let parser = |input: syn::parse::ParseStream| {
+        input.parse::<syn::Token![crate]>()?;
+        input.parse::<syn::Token![=]>()?;
+        let path = input.parse::<syn::Path>()?;
+        if !input.is_empty() {
+            return Err(input.error("unexpected tokens after the runtime's path"));
+        }
+        Ok(path)
+    };
+    syn::parse::Parser::parse2(parser, attr.clone()).map_err(|_| {
+        syn::Error::new_spanned(
+            &attr,
+            "#[ocp] takes no arguments, or `crate = path` naming the ocp_runtime crate \
+             (for example `#[ocp(crate = my_runtime)]` where Cargo.toml renames it)",
+        )
+    })
+}
+
+fn generate(
+    item: ItemMod,
+    runtime: &syn::Path,
+    errors: &mut Vec<syn::Error>,
+) -> Option<TokenStream> {
     let module = Module::parse(item, errors)?;
     let structs = check::structs(&module, errors);
     if !errors.is_empty() {
@@ -57,6 +89,12 @@ fn generate(item: ItemMod, errors: &mut Vec<syn::Error>) -> Option<TokenStream> 
     let generated = emit::items(&structs, &lowered, &outputs);
     let mut item = module.item;
     if let Some((_, items)) = &mut item.content {
+        // The generated items name the runtime through this alias only.
+        items.push(Item::Verbatim(quote! {
+            #[doc(hidden)]
+            #[allow(unused_imports)]
+            use #runtime as __ocp_runtime;
+        }));
         items.push(Item::Verbatim(generated));
     }
     Some(item.into_token_stream())

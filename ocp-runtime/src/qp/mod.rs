@@ -29,11 +29,13 @@
 //!   along an MPC trajectory, where the interior point needs 10 or more iterations.
 //! - [`Fallback`]: one solver, and a second for the QPs the first stops on (the dual
 //!   active set backed by the interior point).
-//! - [`ClarabelQp`] ([`clarabel`]): the same QP as one sparse conic problem for Clarabel,
-//!   set up once and updated in place; the reference and a fallback.
+//! - `ClarabelQp` (module `clarabel`, cargo feature `clarabel`, on by default): the same
+//!   QP as one sparse conic problem for Clarabel, set up once and updated in place; the
+//!   reference and a fallback.
 //!
 //! [`kkt_residuals`] checks any candidate solution independently of the solver.
 
+#[cfg(feature = "clarabel")]
 pub mod clarabel;
 mod data;
 pub mod dual_active_set;
@@ -41,6 +43,7 @@ mod fallback;
 pub mod residuals;
 pub mod riccati_ipm;
 
+#[cfg(feature = "clarabel")]
 pub use clarabel::{ClarabelQp, ClarabelSettings};
 pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus};
 pub use dual_active_set::{DasError, DasSettings, DualActiveSet};
