@@ -33,7 +33,9 @@ fn params() -> Params {
     }
 }
 
-fn mpc<Q: QpSolver, E: std::fmt::Display>(make_qp: impl FnOnce(&OcpQp) -> Result<Q, E>) -> Mpc<Q> {
+fn mpc<Q: QpSolver, E: ocp_runtime::IntoBackendError>(
+    make_qp: impl FnOnce(&OcpQp) -> Result<Q, E>,
+) -> Mpc<Q> {
     let mut mpc = SqpRti::new(
         cartpole::Model,
         Erk::rk4(DT, 2).unwrap(),

@@ -105,7 +105,7 @@ impl ArmData {
     }
 }
 
-fn mpc<M: OcpModel, Q: QpSolver, E: std::fmt::Display>(
+fn mpc<M: OcpModel, Q: QpSolver, E: ocp_runtime::IntoBackendError>(
     model: M,
     data: &ArmData,
     n: usize,

@@ -31,7 +31,7 @@ fn main() -> Result<ExitCode, Box<dyn std::error::Error>> {
 }
 
 /// The swing-up with the QP solver `make` builds.
-fn swing_up<Q: QpSolver, E: std::fmt::Display>(
+fn swing_up<Q: QpSolver, E: ocp_runtime::IntoBackendError>(
     make: impl FnOnce(&ocp_runtime::qp::OcpQp) -> Result<Q, E>,
 ) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let params = Params {

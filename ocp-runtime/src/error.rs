@@ -118,7 +118,50 @@ pub enum Error {
     /// The QP could not be set up for these dimensions.
     #[error("QP setup: {0}")]
     Qp(#[from] QpError),
-    /// The QP backend could not be constructed (its own message).
+    /// The QP backend could not be constructed: its own error, kept.
     #[error("QP backend: {0}")]
-    QpBackend(String),
+    QpBackend(BackendError),
+}
+
+/// What a QP backend's constructor may fail with: any error type, or a message (`String`,
+/// `&str`); the bound of `SqpRti::new`'s `make_qp` and of the functions that pass one on.
+pub trait IntoBackendError: Into<Box<dyn std::error::Error + Send + Sync>> {}
+
+impl<E: Into<Box<dyn std::error::Error + Send + Sync>>> IntoBackendError for E {}
+
+/// The error a QP backend's constructor returned, kept as it was (see
+/// [`BackendError::inner`] to downcast it, for example to
+/// [`IpmError`](crate::qp::IpmError)). Two are equal when their messages are.
+#[derive(Debug, Clone)]
+pub struct BackendError(std::sync::Arc<dyn std::error::Error + Send + Sync>);
+
+impl BackendError {
+    /// Wraps a backend's error (any error type, or a message).
+    pub fn new(e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        Self(std::sync::Arc::from(e.into()))
+    }
+
+    /// The backend's error itself.
+    pub fn inner(&self) -> &(dyn std::error::Error + Send + Sync + 'static) {
+        &*self.0
+    }
+}
+
+impl std::fmt::Display for BackendError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+/// Transparent: the backend's own message, and its own source.
+impl std::error::Error for BackendError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.0.source()
+    }
+}
+
+impl PartialEq for BackendError {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.to_string() == other.0.to_string()
+    }
 }

@@ -55,7 +55,7 @@ pub mod stats;
 pub use ocp_derive::ocp;
 
 pub use check::{check_model, JacobianReport, ModelReport};
-pub use error::Error;
+pub use error::{BackendError, Error, IntoBackendError};
 pub use integrator::{DiscreteDynamics, Erk, ErkMethod};
 pub use model::{OcpModel, Sparsity};
 pub use sqp_rti::{Feedback, SqpRti, SqpSettings};

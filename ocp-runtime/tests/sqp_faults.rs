@@ -144,7 +144,7 @@ fn nan_or_inf_reference_is_named() {
 
 /// Pendulum with |omega| <= 1 at stages 1..N, torque |tau| <= 1, started at omega = 4:
 /// the bound at stage 1 cannot hold.
-fn pendulum_omega_bound<Q: QpSolver, E: std::fmt::Display>(
+fn pendulum_omega_bound<Q: QpSolver, E: ocp_runtime::IntoBackendError>(
     soft: &[SoftConstraint],
     make_qp: impl FnOnce(&OcpQp) -> Result<Q, E>,
 ) -> SqpRti<Pendulum, Erk<Pendulum>, Q> {
@@ -392,7 +392,7 @@ fn construction_mistakes_are_clear_errors() {
             ..
         })
     ));
-    // A backend that refuses to be built: its message is passed through.
+    // A backend that refuses to be built: its error is passed through.
     let r = SqpRti::new(
         Pendulum,
         Erk::rk4(0.05, 1).unwrap(),
@@ -409,7 +409,13 @@ fn construction_mistakes_are_clear_errors() {
             )
         },
     );
-    assert!(matches!(r, Err(Error::QpBackend(_))));
+    let Err(Error::QpBackend(e)) = r else {
+        panic!("expected a backend error");
+    };
+    // The backend's own error, kept: its type and its message.
+    let ipm = e.inner().downcast_ref::<ocp_runtime::qp::IpmError>();
+    assert!(ipm.is_some(), "{e:?}");
+    assert!(e.to_string().contains("max_iter"), "{e}");
 }
 
 #[test]
@@ -465,7 +471,9 @@ fn stage_soft_penalties_are_set_and_checked() {
 #[test]
 fn a_model_evaluating_to_nan_is_a_qp_failure_not_a_panic() {
     // Zero parameters make the cart-pole dynamics 0/0: finite inputs, NaN outputs.
-    fn run<Q: QpSolver, E: std::fmt::Display>(make_qp: impl FnOnce(&OcpQp) -> Result<Q, E>) {
+    fn run<Q: QpSolver, E: ocp_runtime::IntoBackendError>(
+        make_qp: impl FnOnce(&OcpQp) -> Result<Q, E>,
+    ) {
         let mut mpc = SqpRti::new(
             CartPole,
             Erk::rk4(0.05, 1).unwrap(),

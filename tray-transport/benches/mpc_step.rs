@@ -82,7 +82,7 @@ impl Fixture {
 
     /// The closed loop with `settings` and the QP backend `make_qp`, run [`RUNS`] times:
     /// the first run's log with every step's solve time the fastest of the runs.
-    fn run<QS: QpSolver, E: std::fmt::Display>(
+    fn run<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
         &self,
         settings: &ControllerSettings,
         make_qp: impl Fn(&OcpQp) -> Result<QS, E> + Copy,
@@ -91,7 +91,7 @@ impl Fixture {
     }
 
     /// [`Self::run`] with `runs` runs.
-    fn run_best_of<QS: QpSolver, E: std::fmt::Display>(
+    fn run_best_of<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
         &self,
         settings: &ControllerSettings,
         make_qp: impl Fn(&OcpQp) -> Result<QS, E> + Copy,

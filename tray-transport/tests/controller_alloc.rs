@@ -30,7 +30,7 @@ fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation, path: P
     );
 }
 
-fn steps_allocate_nothing_with<QS: QpSolver, E: std::fmt::Display>(
+fn steps_allocate_nothing_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
     mode: ParameterMode,
     formulation: Formulation,
     path_mode: PathMode,

@@ -458,7 +458,10 @@ impl QpStatus {
 pub struct QpInfo {
     /// How the solve ended.
     pub status: QpStatus,
-    /// Iterations taken.
+    /// Iterations taken, in the backend's own unit: interior-point iterations (Riccati
+    /// IPM, its active-set phase's guesses included; Clarabel), working-set changes (dual
+    /// active set: rows added or dropped); for [`Fallback`](crate::qp::Fallback) the
+    /// first's plus the second's.
     pub iterations: usize,
     /// Objective at the returned point (without constant terms).
     pub objective: f64,

@@ -72,12 +72,13 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     /// `make_qp` builds the QP backend for the QP this solver fills (its dimensions are
     /// `qp.dims`: `ng_k = NH` for `k < N`, `ng_N = 0`, soft rows from `soft`), for
     /// example `|qp| RiccatiIpm::new(&qp.dims, IpmSettings::default())`; its error is
-    /// reported as [`Error::QpBackend`]. Allocates
+    /// reported as [`Error::QpBackend`], kept as it is (any error type, or a message).
+    /// Allocates
     /// all memory: the plan, the data of every stage, the QP and its solution and the
     /// workspaces. Defaults: zero plan, parameters and references, identity weights,
     /// no bounds. Fails on a zero horizon, bad settings, or a soft constraint that names
     /// a non-existing component, has a negative penalty or is listed twice.
-    pub fn new<E: std::fmt::Display>(
+    pub fn new<E: crate::IntoBackendError>(
         model: M,
         dynamics: D,
         horizon: usize,
@@ -127,7 +128,8 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             }
         }
         let qp_sol = QpSolution::new(&qp.dims);
-        let qp_solver = make_qp(&qp).map_err(|e| Error::QpBackend(e.to_string()))?;
+        let qp_solver =
+            make_qp(&qp).map_err(|e| Error::QpBackend(crate::error::BackendError::new(e)))?;
         Ok(Self {
             model,
             dynamics,

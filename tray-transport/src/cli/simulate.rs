@@ -418,7 +418,7 @@ fn print_summary(name: String, what: &str, args: &SimulateArgs, s: &Summary, r: 
     );
 }
 
-fn run_with<QS: QpSolver, E: std::fmt::Display>(
+fn run_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
     system: &TraySystem,
     trajectory: &impl Trajectory,
     q0: &JointVector,

@@ -427,7 +427,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// stages 0..N-1 in the reduced one, i.e. the same stages; in path following
     /// 0 <= s-dot <= `max_path_speed` and s <= S, soft with the path penalties; in
     /// fixed-time tracking the path jerk is pinned to 0).
-    pub fn new<E: std::fmt::Display>(
+    pub fn new<E: ocp_runtime::IntoBackendError>(
         system: TraySystem,
         params: ParameterBuilder,
         reference: PathReference,
@@ -565,7 +565,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// grid (IK, path dynamics, geometry) and the reference with the planner's speed cap.
     /// Allocates all of it (the IK and one rigid-body evaluation per grid point, the
     /// planner's LPs); call once before the loop.
-    pub fn along<E: std::fmt::Display>(
+    pub fn along<E: ocp_runtime::IntoBackendError>(
         system: &TraySystem,
         nominal: &impl crate::trajectory::Trajectory,
         q_start: &JointVector,

@@ -28,7 +28,7 @@ pub fn simulate(
 
 /// Runs the closed loop on `kind` at the commanded `speed` with the QP solver `make_qp`
 /// builds (the path is the trajectory at its nominal timing).
-pub fn simulate_with<QS: QpSolver, E: std::fmt::Display>(
+pub fn simulate_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
     kind: TrajectoryKind,
     speed: f64,
     controller: ControllerSettings,

@@ -56,6 +56,15 @@ use working_set::{dot, Mode, WorkingSet};
 use super::riccati_ipm::dense;
 use super::riccati_ipm::kernels::{axpy, trsv_lower, trsv_lower_t};
 
+/// Components of a dual direction below this fraction of its largest are rounding, and
+/// do not limit a step along it.
+const DIRECTION_FLOOR: f64 = 1e-12;
+/// A previous multiplier at most this enters no warm-start working set.
+const WARM_MULTIPLIER_MIN: f64 = 1e-9;
+/// A soft row's previous multiplier within this relative distance of its penalty counts
+/// as at the penalty in a warm start.
+const WARM_PENALTY_REL: f64 = 1e-9;
+
 /// One constraint side that can be held: row `i` (HPIPM numbering) of stage `k`.
 #[derive(Debug, Clone, Copy)]
 struct Row {
@@ -312,7 +321,8 @@ impl DualActiveSet {
             self.ws.singular_direction(&mut self.dir[..len]);
             // Components at rounding level (relative to the direction, whose own entry is
             // 1) do not limit the step.
-            let p_floor = 1e-12 * self.dir[..len].iter().fold(1.0_f64, |m, p| m.max(p.abs()));
+            let p_floor =
+                DIRECTION_FLOOR * self.dir[..len].iter().fold(1.0_f64, |m, p| m.max(p.abs()));
             let mut t_max = f64::INFINITY;
             let mut limit = None;
             for j in 0..len {
@@ -553,7 +563,7 @@ impl DualActiveSet {
             let row = self.rows[r];
             let (ll, lu) = (prev.lam_lower[row.k][row.i], prev.lam_upper[row.k][row.i]);
             let (sigma, lam) = if lu > ll { (1.0, lu) } else { (-1.0, ll) };
-            if lam.is_nan() || lam <= 1e-9 || !row.bound(sigma).is_finite() {
+            if lam.is_nan() || lam <= WARM_MULTIPLIER_MIN || !row.bound(sigma).is_finite() {
                 continue;
             }
             let mut mode = Self::entry_mode(qp, &row, sigma);
@@ -565,7 +575,7 @@ impl DualActiveSet {
                         prev.sl[row.k][j]
                     }
                 });
-                if lam >= rho * (1.0 - 1e-9) && slack > self.settings.primal_tol {
+                if lam >= rho * (1.0 - WARM_PENALTY_REL) && slack > self.settings.primal_tol {
                     if w > 0.0 {
                         mode = Mode::Violated { rho, w };
                     } else {

@@ -11,6 +11,10 @@
 // Index loops mirror the factorisation's notation.
 #![allow(clippy::needless_range_loop)]
 
+/// A pivot of the refactorisation at most this fraction of its diagonal entry counts as
+/// zero (the row depends on the rows before it).
+const REFACTOR_PIVOT_REL: f64 = 1e-14;
+
 /// How the multiplier of a working-set entry is bounded.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Mode {
@@ -251,7 +255,7 @@ impl WorkingSet {
                 let l = self.lf[i * cap + t];
                 s -= l * l * self.d[t];
             }
-            if s.is_nan() || s <= 1e-14 * self.m[i * cap + i].abs().max(1e-300) {
+            if s.is_nan() || s <= REFACTOR_PIVOT_REL * self.m[i * cap + i].abs().max(1e-300) {
                 return Err(i);
             }
             self.d[i] = s;

@@ -29,6 +29,13 @@ use super::settings::IpmSettings;
 use super::workspace::{SideWs, StageWs, Workspace, HARD};
 use crate::qp::{QpSolution, QpStatus};
 
+/// Iterative refinement stops at this fraction of the stationarity tolerance, or at
+/// [`REFINE_RESIDUAL_FRACTION`] of the current residuals, whichever is larger (an inexact
+/// Newton direction needs no more).
+const REFINE_TOL_FRACTION: f64 = 0.1;
+/// See [`REFINE_TOL_FRACTION`].
+const REFINE_RESIDUAL_FRACTION: f64 = 1e-3;
+
 /// Outcome of the loop.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct LoopResult {
@@ -612,8 +619,8 @@ pub(crate) fn run(
         directions(ws);
         // Inexact Newton: the direction only needs to be accurate relative to the current
         // residuals, and to a tenth of the tolerance at the end.
-        let refine_tol = (0.1 * s.tol_stationarity)
-            .max(1e-3 * res.stationarity.max(res.equality).max(res.inequality));
+        let refine_tol = (REFINE_TOL_FRACTION * s.tol_stationarity)
+            .max(REFINE_RESIDUAL_FRACTION * res.stationarity.max(res.equality).max(res.inequality));
         for _ in 0..s.refinement_steps {
             if refinement::direction_error(ws) <= refine_tol {
                 break;
