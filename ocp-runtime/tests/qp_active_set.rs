@@ -205,15 +205,7 @@ fn the_phase_finishes_most_small_moves() {
 /// `qp_soft_penalty`; the slack to 1e-5), whichever path finished it.
 #[test]
 fn soft_pendulum_sequence_matches_clarabel() {
-    let rt = IpmSettings {
-        warm_start_defect_ratio: 1.0,
-        mu_warm: 1e-12,
-        mu_warm_max: 1e-4,
-        warm_restart_step: 0.01,
-        refinement_steps: 0,
-        active_set_iterations: 6,
-        ..IpmSettings::default()
-    };
+    let rt = IpmSettings::real_time();
     for z1 in [1e3, 1e5] {
         let mut qp = pendulum(15, z1, 10.0);
         let mut sol = QpSolution::new(&qp.dims);

@@ -97,20 +97,25 @@ mod tests {
         qp
     }
 
+    /// The dual active set held to one working-set change, backed by the interior point.
+    fn capped_fallback(qp: &OcpQp, ipm: IpmSettings) -> Fallback<DualActiveSet, RiccatiIpm> {
+        let capped = DasSettings {
+            max_iterations: 1,
+            ..DasSettings::default()
+        };
+        Fallback::new(
+            &qp.dims,
+            DualActiveSet::new(&qp.dims, capped).unwrap(),
+            RiccatiIpm::new(&qp.dims, ipm).unwrap(),
+        )
+    }
+
     /// A primary held to one working-set change gives the QP to the interior point, whose
     /// solution is the QP's; a primary that finishes keeps it.
     #[test]
     fn the_secondary_takes_over_where_the_primary_stops() {
         let qp = bounded_lq();
-        let capped = DasSettings {
-            max_iterations: 1,
-            ..DasSettings::default()
-        };
-        let mut solver = Fallback::new(
-            &qp.dims,
-            DualActiveSet::new(&qp.dims, capped).unwrap(),
-            RiccatiIpm::new(&qp.dims, IpmSettings::default()).unwrap(),
-        );
+        let mut solver = capped_fallback(&qp, IpmSettings::default());
         let mut sol = QpSolution::new(&qp.dims);
         let info = solver.solve(&qp, &mut sol, false);
         assert_eq!(info.status, QpStatus::Solved);
@@ -136,15 +141,7 @@ mod tests {
         let mut exact = QpSolution::new(&qp.dims);
         let cold = ipm.solve(&qp, &mut exact, false);
         assert_eq!(cold.status, QpStatus::Solved);
-        let capped = DasSettings {
-            max_iterations: 1,
-            ..DasSettings::default()
-        };
-        let mut solver = Fallback::new(
-            &qp.dims,
-            DualActiveSet::new(&qp.dims, capped).unwrap(),
-            RiccatiIpm::new(&qp.dims, IpmSettings::real_time()).unwrap(),
-        );
+        let mut solver = capped_fallback(&qp, IpmSettings::real_time());
         let mut sol = exact.clone();
         let info = solver.solve(&qp, &mut sol, true);
         assert_eq!((info.status, solver.fallbacks()), (QpStatus::Solved, 1));
