@@ -7,17 +7,24 @@
 //! - [`replay`]: an animated GIF of a run, the arm, tray, object and contact forces seen
 //!   from the side and from above.
 //!
+//! `plots` and `replay` need the cargo feature `plots` (on by default, with `cli`); without
+//! it the library does not depend on plotters.
+//!
 //! Tracking error as in the paper's section III: e_p = ||p_o* - p_o|| and e_o = ||phi_e|| with
 //! phi_e the Euler angles (roll-pitch-yaw) of R_o*^T R_o; see [`tracking_error`]. Library code
 //! never prints; all failures are [`ReportError`]s naming the file.
 
 pub mod log;
+#[cfg(feature = "plots")]
 pub mod plots;
+#[cfg(feature = "plots")]
 pub mod replay;
 pub mod summary;
 
 pub use log::{read_log, read_log_from_reader, LogRow, LogWriter, N_JOINTS};
+#[cfg(feature = "plots")]
 pub use plots::{plot_path, plot_profile, plot_tracking, PlotConfig, ProfileSeries};
+#[cfg(feature = "plots")]
 pub use replay::{replay_gif, ReplayConfig};
 pub use summary::{BindingShares, RunOutcome, SolveTimeStats, Summary, SummaryConfig};
 

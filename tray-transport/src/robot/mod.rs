@@ -1,59 +1,23 @@
-//! The manipulator: URDF loading, the serial kinematic chain and its rigid-body algorithms.
+//! The manipulator: the serial kinematic chain and its rigid-body algorithms (the
+//! [`robot_dynamics`] crate, re-exported here), and the shipped model of the paper's robot.
 //!
 //! This is the robot part of the paper's model (section II.A, equation (1)):
 //! `M(q) q-ddot + C(q, q-dot) q-dot + n(q) = tau`, plus the kinematics of the tray frame that
-//! carries the object (`J_o`, `J_o-dot`).
-//!
-//! - [`urdf`] reads a URDF with `urdf-rs`, extracts the serial path between a named base and tip
-//!   link, merges fixed joints and validates everything ([`ChainError`] says which element is wrong).
-//! - [`Chain`] holds the result with the number of degrees of freedom `N` as a const generic, so
-//!   every vector and matrix of the algorithms is a fixed-size nalgebra type on the stack.
-//! - [`kinematics`] and [`dynamics`] implement forward kinematics, the frame Jacobian and its time
-//!   derivative, CRBA, RNEA, the gravity vector and the Christoffel-consistent Coriolis matrix.
-//!   They allocate nothing: scratch space lives in a [`Workspace`] created once.
-//!
-//! Conventions (the same as Pinocchio's, against which the shipped model is tested):
-//! spatial motion vectors are `[linear; angular]`, force vectors `[force; moment]`, world-frame
-//! quantities are expressed in the base link's frame, SI units throughout (m, rad, kg, N, N m, s).
-//!
-//! The shipped model is the KUKA LBR iiwa 14 R820 with a force/torque sensor and a tray,
-//! [`IIWA14_TRAY_URDF`], loaded by [`iiwa14_tray`].
+//! carries the object (`J_o`, `J_o-dot`). The shipped model is the KUKA LBR iiwa 14 R820 with a
+//! force/torque sensor and a tray, [`IIWA14_TRAY_URDF`], loaded by [`iiwa14_tray`].
 //!
 //! ```
-//! use nalgebra::{Isometry3, SVector};
 //! use tray_transport::robot::{iiwa14_tray, IIWA14_TIP_LINK};
 //!
 //! let chain = iiwa14_tray()?;
-//! let mut ws = chain.workspace(); // scratch space, created once
-//! let tray = chain.frame_id(IIWA14_TIP_LINK)?;
-//! // The paper's object: its centre of mass 35 mm above the tray surface.
-//! let object_com = Isometry3::translation(0.0, 0.0, 0.035);
-//! let q = SVector::<f64, 7>::from_column_slice(&[0.0, 0.5, 0.0, -1.2, 0.0, 1.4, 0.0]);
-//! let qd = SVector::<f64, 7>::repeat(0.1);
-//!
-//! let m = chain.mass_matrix(&mut ws, &q); // M(q)
-//! let c = chain.coriolis_matrix(&mut ws, &q, &qd); // C(q, q-dot)
-//! let n = chain.gravity(&mut ws, &q); // n(q)
-//! let object = chain.frame_kinematics(&mut ws, &q, &qd, tray, &object_com); // J_o, J_o-dot
-//! let tau = m * SVector::repeat(0.2) + c * qd + n;
-//! assert!((chain.rnea(&mut ws, &q, &qd, &SVector::repeat(0.2)) - tau).amax() < 1e-9);
-//! assert!(object.placement.translation.z > 0.0);
+//! let mut ws = chain.workspace();
+//! let q = nalgebra::SVector::<f64, 7>::zeros();
+//! let n = chain.gravity(&mut ws, &q);
+//! assert!(chain.frame_id(IIWA14_TIP_LINK).is_ok() && n.iter().all(|v| v.is_finite()));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod chain;
-pub mod dynamics;
-pub mod kinematics;
-mod spatial;
-pub mod urdf;
-
-pub use chain::{
-    Chain, FrameId, FrameParent, Joint, JointKind, JointLimits, NamedFrame, RigidBodyInertia,
-    Workspace,
-};
-pub use dynamics::DynamicsError;
-pub use kinematics::FrameKinematics;
-pub use urdf::ChainError;
+pub use robot_dynamics::*;
 
 /// The shipped URDF of the KUKA LBR iiwa 14 R820 with flange, F/T sensor and tray.
 ///
