@@ -475,7 +475,7 @@ impl<M: OcpModel> AffineErk<M> {
             && self
                 .key
                 .iter()
-                .all(|r| crate::slices::bitwise_equal(&self.p_cached[r.clone()], &p[r.clone()]))
+                .all(|r| crate::linalg::bitwise_equal(&self.p_cached[r.clone()], &p[r.clone()]))
     }
 }
 

@@ -43,9 +43,9 @@ pub mod alloc_count;
 pub mod check;
 pub mod error;
 pub mod integrator;
+mod linalg;
 pub mod model;
 pub mod qp;
-mod slices;
 pub mod sqp_rti;
 pub mod stats;
 

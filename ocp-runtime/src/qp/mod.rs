@@ -37,6 +37,7 @@
 
 #[cfg(feature = "clarabel")]
 pub mod clarabel;
+pub(crate) mod condensing;
 mod data;
 pub mod dual_active_set;
 mod fallback;

@@ -176,13 +176,13 @@ pub fn kkt_residuals(qp: &OcpQp, sol: &QpSolution) -> KktResiduals {
 /// other entry is finite): the allocation-free form of [`OcpQp::first_bad_entry`], for
 /// the solve path.
 pub fn data_is_usable(qp: &OcpQp) -> bool {
-    crate::slices::all_finite(qp.x0.as_slice()) && data_but_x0_usable(qp)
+    crate::linalg::all_finite(qp.x0.as_slice()) && data_but_x0_usable(qp)
 }
 
 /// [`data_is_usable`] for everything but `x0`: the check of a solver's preparation
 /// phase, before the measured state is known.
 pub(crate) fn data_but_x0_usable(qp: &OcpQp) -> bool {
-    use crate::slices::all_finite;
+    use crate::linalg::all_finite;
     fn no_nan(s: &[f64]) -> bool {
         s.iter().fold(0u64, |a, &e| a | u64::from(e.is_nan())) == 0
     }

@@ -512,7 +512,7 @@ pub(crate) fn first_non_finite(
     stage: usize,
     allow_inf: bool,
 ) -> Result<(), Error> {
-    if !allow_inf && crate::slices::all_finite(v) {
+    if !allow_inf && crate::linalg::all_finite(v) {
         return Ok(()); // the common case, in one vectorised pass
     }
     match v

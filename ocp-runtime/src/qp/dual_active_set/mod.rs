@@ -39,22 +39,21 @@
 // Index loops mirror the stage/row notation.
 #![allow(clippy::needless_range_loop)]
 
-mod condense;
 mod settings;
 mod solution;
 mod working_set;
 
 use std::time::Instant;
 
+use super::condensing::Condensed;
 use super::residuals::data_but_x0_usable;
 use super::{OcpQp, QpDims, QpInfo, QpSolution, QpSolver, QpStatus};
-use crate::slices::all_finite;
-use condense::Condensed;
+use crate::linalg::all_finite;
 pub use settings::{DasError, DasSettings};
-use working_set::{dot, Mode, WorkingSet};
+use working_set::{Mode, WorkingSet};
 
-use super::riccati_ipm::dense;
-use super::riccati_ipm::kernels::{axpy, trsv_lower, trsv_lower_t};
+use crate::linalg::dense;
+use crate::linalg::kernels::{axpy, dot, trsv_lower, trsv_lower_t};
 
 /// Components of a dual direction below this fraction of its largest are rounding, and
 /// do not limit a step along it.

@@ -1,6 +1,6 @@
 //! Settings of the dual active-set solver and the errors of its construction.
 
-use super::super::QpError;
+use crate::qp::QpError;
 
 /// Settings of [`DualActiveSet`](super::DualActiveSet).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -5,10 +5,10 @@
 // Index loops mirror the stage/row notation.
 #![allow(clippy::needless_range_loop)]
 
-use super::super::riccati_ipm::dense;
-use super::super::{OcpQp, QpSolution};
+use crate::qp::{OcpQp, QpSolution};
 use super::working_set::Mode;
 use super::{DualActiveSet, Row, RowState};
+use crate::linalg::dense;
 
 impl DualActiveSet {
     /// Writes the primal point, multipliers, slacks and costates into `sol`.

@@ -13,6 +13,8 @@
 
 /// A pivot of the refactorisation at most this fraction of its diagonal entry counts as
 /// zero (the row depends on the rows before it).
+use crate::linalg::kernels::dot;
+
 const REFACTOR_PIVOT_REL: f64 = 1e-14;
 
 /// How the multiplier of a working-set entry is bounded.
@@ -284,10 +286,6 @@ impl WorkingSet {
             out[i] = s;
         }
     }
-}
-
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]

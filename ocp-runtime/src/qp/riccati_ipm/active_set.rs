@@ -42,11 +42,11 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::ipm::{converged, hessians_from_weights, rhs_from_terms};
-use super::kernels::row_values;
 use super::residuals::{self, ResNorms};
 use super::riccati;
 use super::settings::IpmSettings;
 use super::workspace::{RowSet, SideWs, Workspace, HARD};
+use crate::linalg::kernels::row_values;
 use crate::qp::QpSolution;
 
 /// Multiplier updates of the pinned rows per factorisation (each one a Riccati solve).

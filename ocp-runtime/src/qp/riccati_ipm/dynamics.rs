@@ -25,8 +25,8 @@
 
 use nalgebra::DMatrix;
 
-use super::dense::{self, Isa};
-use super::kernels::axpy;
+use crate::linalg::dense::{self, Isa};
+use crate::linalg::kernels::axpy;
 
 /// How column `j` of `[B A]` is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -386,8 +386,8 @@ impl StageDynamics {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_util::lcg;
     use super::*;
+    use crate::linalg::test_util::lcg;
 
     /// A tray-like `[B A]`: dense, unit (in and out of order), zero and one-entry
     /// non-unit columns; every product against the dense matrix.

@@ -20,13 +20,13 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
-use super::dense::{self, Isa};
-use super::kernels::{axpy, row_values};
 use super::refinement;
 use super::residuals::{self, ResNorms};
 use super::riccati;
 use super::settings::IpmSettings;
 use super::workspace::{SideWs, StageWs, Workspace, HARD};
+use crate::linalg::dense::{self, Isa};
+use crate::linalg::kernels::{axpy, row_values};
 use crate::qp::{QpSolution, QpStatus};
 
 /// Iterative refinement stops at this fraction of the stationarity tolerance, or at

@@ -40,16 +40,12 @@
 //! tighter than ~1e-8) on such problems; the defaults (1e-6) are fine up to `z = 1e5`.
 
 mod active_set;
-pub(crate) mod dense;
 mod dynamics;
 mod ipm;
-pub(crate) mod kernels;
 mod refinement;
 mod residuals;
 mod riccati;
 pub mod settings;
-#[cfg(test)]
-mod test_util;
 mod workspace;
 
 pub use settings::{IpmSettings, IpmSettingsError};

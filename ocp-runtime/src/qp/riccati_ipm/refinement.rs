@@ -22,8 +22,8 @@
 // Index loops mirror the equations above.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::{axpy, hess_mul_add, row_values};
 use super::workspace::{SideWs, StageWs, Workspace, HARD};
+use crate::linalg::kernels::{axpy, hess_mul_add, row_values};
 
 /// `|e|_inf` of `e = J d + r` on the stationarity rows and the slack stationarity (the
 /// ones the Riccati solve can violate; the dynamics rows hold by construction), without

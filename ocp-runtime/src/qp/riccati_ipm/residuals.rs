@@ -28,8 +28,8 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
-use super::kernels::{axpy, hess_mul_add, row_values};
 use super::workspace::{StageWs, Workspace, HARD};
+use crate::linalg::kernels::{axpy, hess_mul_add, row_values};
 
 /// Norms of the residuals of one iterate.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -24,14 +24,14 @@
 // Index loops mirror the notation above.
 #![allow(clippy::needless_range_loop)]
 
-use super::dense;
 #[cfg(doc)]
 use super::dynamics::StageDynamics;
-use super::kernels::{
+use super::workspace::Workspace;
+use crate::linalg::dense;
+use crate::linalg::kernels::{
     axpy, cholesky_lower, copy_lower_block, mirror_lower, solve_lxu, symmetrize_block, trsv_lower,
     trsv_lower_t,
 };
-use super::workspace::Workspace;
 
 /// Factorises the Newton matrix; `stages[k].h` must hold the lower triangle of `H~_k`.
 /// Fails with the stage whose `H_bar_uu` is not positive definite.
@@ -146,9 +146,9 @@ pub(crate) fn solve(ws: &mut Workspace, same_r_pi: bool) {
 
 #[cfg(test)]
 mod tests {
-    use super::super::dense::{isa, Isa};
-    use super::super::test_util::lcg;
     use super::*;
+    use crate::linalg::dense::{isa, Isa};
+    use crate::linalg::test_util::lcg;
     use crate::qp::QpDims;
     use nalgebra::{DMatrix, DVector};
 

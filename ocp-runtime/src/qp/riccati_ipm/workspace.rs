@@ -9,10 +9,10 @@
 // Index loops mirror the stage/row notation.
 #![allow(clippy::needless_range_loop)]
 
-use super::dense::{self, Isa};
 use super::dynamics::StageDynamics;
+use crate::linalg::bitwise_equal;
+use crate::linalg::dense::{self, Isa};
 use crate::qp::{OcpQp, QpDims};
-use crate::slices::bitwise_equal;
 
 /// Sentinel of `soft_of_row` for a hard row.
 pub(crate) const HARD: usize = usize::MAX;
@@ -459,8 +459,8 @@ impl Workspace {
 #[cfg(test)]
 mod tests {
     use super::super::dynamics::Column;
-    use super::super::test_util::lcg;
     use super::*;
+    use crate::linalg::test_util::lcg;
 
     /// A QP with non-symmetric Hessians, unit and dense dynamics columns (stage 1 a copy
     /// of stage 0), general rows and mixed finite / infinite bounds.

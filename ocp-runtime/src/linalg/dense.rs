@@ -394,8 +394,8 @@ dispatch! {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_util::lcg;
     use super::*;
+    use crate::linalg::test_util::lcg;
     use nalgebra::DMatrix;
 
     fn random(r: usize, c: usize, seed: &mut u64) -> DMatrix<f64> {

@@ -19,11 +19,11 @@
 // Index loops mirror the stage/row notation.
 #![allow(clippy::needless_range_loop)]
 
-use super::super::riccati_ipm::dense::{self, Isa};
-use super::super::riccati_ipm::kernels::axpy;
+use super::{OcpQp, QpDims};
+use crate::linalg::dense::{self, Isa};
+use crate::linalg::kernels::axpy;
 #[cfg(doc)]
-use super::super::riccati_ipm::kernels::cholesky_lower;
-use super::super::{OcpQp, QpDims};
+use crate::linalg::kernels::cholesky_lower;
 
 /// The condensed Hessian, gradient and sensitivities of one QP.
 #[derive(Debug, Clone)]
@@ -473,15 +473,9 @@ impl Condensed {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::linalg::test_util::lcg;
     use crate::qp::residuals::row_value;
     use nalgebra::{DMatrix, DVector};
-
-    fn lcg(s: &mut u64) -> f64 {
-        *s = s
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
 
     /// The condensed objective and rows equal the stage-wise ones at random inputs.
     #[test]
@@ -580,8 +574,7 @@ mod tests {
             c.h.copy_from_slice(h.as_slice());
             c.factor(1e-14).unwrap();
             let mut want = c.h.clone();
-            super::super::super::riccati_ipm::kernels::cholesky_lower(&mut want, n, n, 1e-14)
-                .unwrap();
+            crate::linalg::kernels::cholesky_lower(&mut want, n, n, 1e-14).unwrap();
             for j in 0..n {
                 for i in j..n {
                     let (a, b) = (c.l[j * n + i], want[j * n + i]);
