@@ -241,27 +241,86 @@ unsafe fn gemm_avx2(
     gemm_body::<true>(lower, m, n, k, alpha, a, lda, b, ldb, accumulate, c, ldc);
 }
 
-/// `C = alpha A B` (or `C += alpha A B` with `accumulate`), `A` m x k, `B` k x n, `C` m x n,
-/// column-major with leading dimensions `lda`, `ldb`, `ldc`. With `lower`, only the entries
-/// on and below the diagonal are guaranteed (some above it are written too, in the tiles
-/// that straddle it, exact as well; the rest of the strict upper triangle is not touched):
-/// meant for a scratch `C`, or for a symmetric one whose upper triangle is rebuilt from
-/// the lower one afterwards.
-pub(crate) fn gemm(
-    isa: Isa,
-    lower: bool,
-    m: usize,
-    n: usize,
-    k: usize,
-    alpha: f64,
-    a: &[f64],
-    lda: usize,
-    b: &[f64],
-    ldb: usize,
-    accumulate: bool,
-    c: &mut [f64],
-    ldc: usize,
-) {
+/// A column-major matrix view: `rows x cols`, column `j` at `data[j * ld..j * ld + rows]`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Mat<'a> {
+    pub(crate) data: &'a [f64],
+    pub(crate) rows: usize,
+    pub(crate) cols: usize,
+    pub(crate) ld: usize,
+}
+
+impl<'a> Mat<'a> {
+    /// The `rows x cols` matrix in `data` with leading dimension `ld` (`ld >= rows`).
+    #[inline]
+    pub(crate) fn new(data: &'a [f64], rows: usize, cols: usize, ld: usize) -> Self {
+        debug_assert!(ld >= rows && (cols == 0 || data.len() >= (cols - 1) * ld + rows));
+        Self {
+            data,
+            rows,
+            cols,
+            ld,
+        }
+    }
+}
+
+/// A mutable column-major matrix view (see [`Mat`]).
+#[derive(Debug)]
+pub(crate) struct MatMut<'a> {
+    pub(crate) data: &'a mut [f64],
+    pub(crate) rows: usize,
+    pub(crate) cols: usize,
+    pub(crate) ld: usize,
+}
+
+impl<'a> MatMut<'a> {
+    /// The `rows x cols` matrix in `data` with leading dimension `ld` (`ld >= rows`).
+    #[inline]
+    pub(crate) fn new(data: &'a mut [f64], rows: usize, cols: usize, ld: usize) -> Self {
+        debug_assert!(ld >= rows && (cols == 0 || data.len() >= (cols - 1) * ld + rows));
+        Self {
+            data,
+            rows,
+            cols,
+            ld,
+        }
+    }
+}
+
+/// How [`gemm`] writes its product into `C`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Out {
+    /// `C = alpha A B`.
+    Set,
+    /// `C += alpha A B`.
+    #[cfg_attr(not(test), allow(dead_code))]
+    Add,
+    /// `C = alpha A B` on and below the diagonal (see [`gemm`]).
+    SetLower,
+    /// `C += alpha A B` on and below the diagonal.
+    AddLower,
+}
+
+impl Out {
+    fn lower(self) -> bool {
+        matches!(self, Out::SetLower | Out::AddLower)
+    }
+
+    fn accumulate(self) -> bool {
+        matches!(self, Out::Add | Out::AddLower)
+    }
+}
+
+/// `C = alpha A B` or `C += alpha A B` (per `out`), `A` m x k, `B` k x n, `C` m x n. With a
+/// lower `out`, only the entries on and below the diagonal are guaranteed (some above it
+/// are written too, in the tiles that straddle it, exact as well; the rest of the strict
+/// upper triangle is not touched): meant for a scratch `C`, or for a symmetric one whose
+/// upper triangle is rebuilt from the lower one afterwards.
+pub(crate) fn gemm(isa: Isa, alpha: f64, a: Mat<'_>, b: Mat<'_>, c: MatMut<'_>, out: Out) {
+    debug_assert!(a.cols == b.rows && c.rows == a.rows && c.cols == b.cols);
+    let (m, n, k) = (a.rows, b.cols, a.cols);
+    let (lower, accumulate) = (out.lower(), out.accumulate());
+    let (a, lda, b, ldb, ldc, c) = (a.data, a.ld, b.data, b.ld, c.ld, c.data);
     match isa {
         Isa(Kind::Base) => {
             gemm_body::<false>(lower, m, n, k, alpha, a, lda, b, ldb, accumulate, c, ldc)
@@ -424,18 +483,11 @@ mod tests {
                 let mut c = c0.as_slice().to_vec();
                 gemm(
                     isa,
-                    false,
-                    m,
-                    n,
-                    k,
                     -2.0,
-                    a.as_slice(),
-                    m + 2,
-                    b.as_slice(),
-                    k,
-                    true,
-                    &mut c,
-                    m,
+                    Mat::new(a.as_slice(), m, k, m + 2),
+                    Mat::new(b.as_slice(), k, n, k),
+                    MatMut::new(&mut c, m, n, m),
+                    Out::Add,
                 );
                 let err = (DMatrix::from_vec(m, n, c) - &want).amax();
                 assert!(err < 1e-12, "{isa:?} {m}x{n}x{k}: {err}");
@@ -443,18 +495,11 @@ mod tests {
                 let mut c = vec![f64::NAN; m * n];
                 gemm(
                     isa,
-                    false,
-                    m,
-                    n,
-                    k,
                     1.0,
-                    a.as_slice(),
-                    m + 2,
-                    b.as_slice(),
-                    k,
-                    false,
-                    &mut c,
-                    m,
+                    Mat::new(a.as_slice(), m, k, m + 2),
+                    Mat::new(b.as_slice(), k, n, k),
+                    MatMut::new(&mut c, m, n, m),
+                    Out::Set,
                 );
                 let err = (DMatrix::from_vec(m, n, c) - a.rows(0, m) * &b).amax();
                 assert!(err < 1e-12, "{isa:?} overwrite {m}x{n}x{k}: {err}");
@@ -462,18 +507,11 @@ mod tests {
                 let mut c = vec![7.0; m * n];
                 gemm(
                     isa,
-                    true,
-                    m,
-                    n,
-                    k,
                     1.0,
-                    a.as_slice(),
-                    m + 2,
-                    b.as_slice(),
-                    k,
-                    false,
-                    &mut c,
-                    m,
+                    Mat::new(a.as_slice(), m, k, m + 2),
+                    Mat::new(b.as_slice(), k, n, k),
+                    MatMut::new(&mut c, m, n, m),
+                    Out::SetLower,
                 );
                 let full = a.rows(0, m) * &b;
                 for j in 0..n {

@@ -156,18 +156,11 @@ impl Condensed {
             if nd > 0 {
                 dense::gemm(
                     isa,
-                    false,
-                    nx,
-                    kc,
-                    nd,
                     1.0,
-                    &self.a_dense,
-                    nx,
-                    &self.g_rows,
-                    nd,
-                    false,
-                    gk1,
-                    nx,
+                    dense::Mat::new(&self.a_dense, nx, nd, nx),
+                    dense::Mat::new(&self.g_rows, nd, kc, nd),
+                    dense::MatMut::new(gk1, nx, kc, nx),
+                    dense::Out::Set,
                 );
             } else {
                 gk1[..nx * kc].fill(0.0);
@@ -199,18 +192,11 @@ impl Condensed {
                 // S_k G_k (nu x kc) into qg, then scattered both ways.
                 dense::gemm(
                     isa,
-                    false,
-                    nu,
-                    kc,
-                    nx,
                     1.0,
-                    s,
-                    nu,
-                    &self.g[self.g_off[k]..self.g_off[k + 1]],
-                    nx,
-                    false,
-                    &mut self.qg,
-                    nu,
+                    dense::Mat::new(s, nu, nx, nu),
+                    dense::Mat::new(&self.g[self.g_off[k]..self.g_off[k + 1]], nx, kc, nx),
+                    dense::MatMut::new(&mut self.qg, nu, kc, nu),
+                    dense::Out::Set,
                 );
                 for c in 0..kc {
                     for i in 0..nu {
@@ -239,18 +225,11 @@ impl Condensed {
             if 4 * self.qnz.len() > nx * nx {
                 dense::gemm(
                     isa,
-                    false,
-                    kc,
-                    nx,
-                    nx,
                     1.0,
-                    &self.gt,
-                    n,
-                    q,
-                    nx,
-                    false,
-                    &mut self.qg,
-                    n,
+                    dense::Mat::new(&self.gt, kc, nx, n),
+                    dense::Mat::new(q, nx, nx, nx),
+                    dense::MatMut::new(&mut self.qg, kc, nx, n),
+                    dense::Out::Set,
                 );
             } else {
                 for j in 0..nx {
@@ -263,18 +242,11 @@ impl Condensed {
             }
             dense::gemm(
                 isa,
-                true,
-                kc,
-                kc,
-                nx,
                 1.0,
-                &self.qg,
-                n,
-                gk,
-                nx,
-                true,
-                &mut self.h,
-                n,
+                dense::Mat::new(&self.qg, kc, nx, n),
+                dense::Mat::new(gk, nx, kc, nx),
+                dense::MatMut::new(&mut self.h, kc, kc, n),
+                dense::Out::AddLower,
             );
         }
         // The state terms filled the lower triangle only (the input and cross terms both):
@@ -412,18 +384,11 @@ impl Condensed {
                 }
                 dense::gemm(
                     self.isa,
-                    true,
-                    m2,
-                    m2,
-                    jb,
                     -1.0,
-                    &self.panel,
-                    m2,
-                    &self.panel_t,
-                    jb,
-                    true,
-                    &mut self.l[t0 * n + t0..],
-                    n,
+                    dense::Mat::new(&self.panel, m2, jb, m2),
+                    dense::Mat::new(&self.panel_t, jb, m2, jb),
+                    dense::MatMut::new(&mut self.l[t0 * n + t0..], m2, m2, n),
+                    dense::Out::AddLower,
                 );
             }
             j0 = t0;

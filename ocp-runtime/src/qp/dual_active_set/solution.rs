@@ -5,10 +5,10 @@
 // Index loops mirror the stage/row notation.
 #![allow(clippy::needless_range_loop)]
 
-use crate::qp::{OcpQp, QpSolution};
 use super::working_set::Mode;
 use super::{DualActiveSet, Row, RowState};
 use crate::linalg::dense;
+use crate::qp::{OcpQp, QpSolution};
 
 impl DualActiveSet {
     /// Writes the primal point, multipliers, slacks and costates into `sol`.

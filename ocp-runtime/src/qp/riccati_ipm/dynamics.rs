@@ -301,18 +301,11 @@ impl StageDynamics {
         let (b0, b1) = self.band;
         dense::gemm(
             isa,
-            false,
-            n,
-            nd,
-            b1 - b0,
             1.0,
-            &p[b0 * n..],
-            n,
-            &self.dense[b0..],
-            n,
-            false,
-            w,
-            n,
+            dense::Mat::new(&p[b0 * n..], n, b1 - b0, n),
+            dense::Mat::new(&self.dense[b0..], b1 - b0, nd, n),
+            dense::MatMut::new(w, n, nd, n),
+            dense::Out::Set,
         );
         for &(r, d, v) in &self.outside {
             if d < nd {
@@ -324,18 +317,11 @@ impl StageDynamics {
         let ldt = self.ncols;
         dense::gemm(
             isa,
-            true,
-            nd,
-            nd,
-            n,
             1.0,
-            &self.dense_t,
-            ldt,
-            w,
-            n,
-            false,
-            hdd,
-            nd,
+            dense::Mat::new(&self.dense_t, nd, n, ldt),
+            dense::Mat::new(w, n, nd, n),
+            dense::MatMut::new(hdd, nd, nd, nd),
+            dense::Out::SetLower,
         );
         for d2 in 0..nd {
             let hc = &mut h[self.dense_idx[d2] * ldh..];

@@ -295,7 +295,14 @@ fn add_general_rows(isa: Isa, st: &mut StageWs, a: &mut [f64], b: &mut [f64], hd
     if m == 0 {
         return;
     }
-    dense::gemm(isa, true, nv, nv, m, 1.0, a, nv, b, ng, false, hdd, nv);
+    dense::gemm(
+        isa,
+        1.0,
+        dense::Mat::new(a, nv, m, nv),
+        dense::Mat::new(b, m, nv, ng),
+        dense::MatMut::new(hdd, nv, nv, nv),
+        dense::Out::SetLower,
+    );
     for j in 0..nv {
         let c = j * nv;
         for (hv, &e) in st.h[c + j..c + nv].iter_mut().zip(&hdd[c + j..c + nv]) {

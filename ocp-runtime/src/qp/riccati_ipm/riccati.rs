@@ -67,18 +67,11 @@ pub(crate) fn factorize(ws: &mut Workspace, pivot_tol: f64) -> Result<(), usize>
             }
             dense::gemm(
                 isa,
-                true,
-                nx,
-                nx,
-                nu,
                 -1.0,
-                &st.h[nu..],
-                nv,
-                &ws.lxu_t,
-                nu,
-                true,
-                &mut st.p_full,
-                nx,
+                dense::Mat::new(&st.h[nu..], nx, nu, nv),
+                dense::Mat::new(&ws.lxu_t, nu, nx, nu),
+                dense::MatMut::new(&mut st.p_full, nx, nx, nx),
+                dense::Out::AddLower,
             );
             mirror_lower(&mut st.p_full, nx);
         }
