@@ -56,7 +56,7 @@ fn mpc<Q: QpSolver, E: ocp_runtime::IntoBackendError>(
     mpc
 }
 
-fn riccati(qp: &OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::IpmError> {
+fn riccati(qp: &OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::SolverError> {
     RiccatiIpm::new(&qp.dims, IpmSettings::default())
 }
 

@@ -152,7 +152,7 @@ fn mpc<M: OcpModel, Q: QpSolver, E: ocp_runtime::IntoBackendError>(
     m
 }
 
-fn riccati(qp: &ocp_runtime::qp::OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::IpmError> {
+fn riccati(qp: &ocp_runtime::qp::OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::SolverError> {
     RiccatiIpm::new(
         &qp.dims,
         IpmSettings {
@@ -164,7 +164,7 @@ fn riccati(qp: &ocp_runtime::qp::OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::I
 
 fn dual_active_set(
     qp: &ocp_runtime::qp::OcpQp,
-) -> Result<DualActiveSet, ocp_runtime::qp::DasError> {
+) -> Result<DualActiveSet, ocp_runtime::qp::SolverError> {
     DualActiveSet::new(&qp.dims, DasSettings::default())
 }
 

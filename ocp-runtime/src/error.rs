@@ -131,7 +131,7 @@ impl<E: Into<Box<dyn std::error::Error + Send + Sync>>> IntoBackendError for E {
 
 /// The error a QP backend's constructor returned, kept as it was (see
 /// [`BackendError::inner`] to downcast it, for example to
-/// [`IpmError`](crate::qp::IpmError)). Two are equal when their messages are.
+/// [`SolverError`](crate::qp::SolverError)). Two are equal when their messages are.
 #[derive(Debug, Clone)]
 pub struct BackendError(std::sync::Arc<dyn std::error::Error + Send + Sync>);
 

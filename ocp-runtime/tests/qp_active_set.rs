@@ -6,7 +6,7 @@
 
 mod qp_common;
 
-use ocp_runtime::qp::riccati_ipm::IpmSettingsError;
+use ocp_runtime::qp::SettingError;
 use ocp_runtime::qp::{
     kkt_residuals, ClarabelQp, ClarabelSettings, IpmSettings, OcpQp, QpSolution, QpSolver,
     QpStatus, RiccatiIpm,
@@ -279,7 +279,7 @@ fn cold_solves_skip_the_phase_and_bad_penalties_are_named() {
             ..IpmSettings::default()
         };
         match s.validate() {
-            Err(IpmSettingsError::NotPositive { name, .. }) => {
+            Err(SettingError { name, .. }) => {
                 assert_eq!(name, "active_set_penalty")
             }
             other => panic!("penalty {bad}: {other:?}"),

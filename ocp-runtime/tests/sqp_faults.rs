@@ -14,7 +14,7 @@ use sqp_models::{CartPole, Pendulum, CARTPOLE_PARAMS};
 
 const N: usize = 15;
 
-fn riccati(qp: &OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::IpmError> {
+fn riccati(qp: &OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::SolverError> {
     RiccatiIpm::new(&qp.dims, IpmSettings::default())
 }
 
@@ -413,7 +413,7 @@ fn construction_mistakes_are_clear_errors() {
         panic!("expected a backend error");
     };
     // The backend's own error, kept: its type and its message.
-    let ipm = e.inner().downcast_ref::<ocp_runtime::qp::IpmError>();
+    let ipm = e.inner().downcast_ref::<ocp_runtime::qp::SolverError>();
     assert!(ipm.is_some(), "{e:?}");
     assert!(e.to_string().contains("max_iter"), "{e}");
 }

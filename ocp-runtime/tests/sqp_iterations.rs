@@ -12,7 +12,7 @@ use ocp_runtime::sqp_rti::ShiftMode;
 use ocp_runtime::{DiscreteDynamics, Erk, OcpModel, Sparsity, SqpRti, SqpSettings, SqpStatus};
 use sqp_models::{simulate_plant, CartPole, Pendulum, CARTPOLE_PARAMS};
 
-fn riccati(qp: &OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::IpmError> {
+fn riccati(qp: &OcpQp) -> Result<RiccatiIpm, ocp_runtime::qp::SolverError> {
     RiccatiIpm::new(&qp.dims, IpmSettings::default())
 }
 

@@ -2,6 +2,31 @@
 
 use nalgebra::{DMatrix, DVector};
 
+/// A solver setting out of its allowed range (every solver's settings report this).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{solver} setting `{name}` = {value} is invalid: {allowed}")]
+pub struct SettingError {
+    /// The solver whose settings these are (`"Riccati IPM"`, `"dual active set"`).
+    pub solver: &'static str,
+    /// Name of the setting (a field of the settings struct, or a relation of two).
+    pub name: &'static str,
+    /// The value given (for a count, as a float).
+    pub value: f64,
+    /// What is allowed.
+    pub allowed: &'static str,
+}
+
+/// Why a QP solver could not be constructed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolverError {
+    /// The QP dimensions are invalid.
+    #[error(transparent)]
+    Dims(#[from] QpError),
+    /// A setting is out of range.
+    #[error(transparent)]
+    Setting(#[from] SettingError),
+}
+
 /// Misuse of the QP types: wrong dimensions or indices, caught at construction.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum QpError {

@@ -46,11 +46,11 @@ pub mod riccati_ipm;
 
 #[cfg(feature = "clarabel")]
 pub use clarabel::{ClarabelQp, ClarabelSettings};
-pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus};
-pub use dual_active_set::{DasError, DasSettings, DualActiveSet};
+pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus, SettingError, SolverError};
+pub use dual_active_set::{DasSettings, DualActiveSet};
 pub use fallback::Fallback;
 pub use residuals::{data_is_usable, kkt_residuals, KktResiduals};
-pub use riccati_ipm::{IpmError, IpmSettings, RiccatiIpm};
+pub use riccati_ipm::{IpmSettings, RiccatiIpm};
 
 /// A solver for [`OcpQp`]: constructed once for given dimensions, then called repeatedly.
 pub trait QpSolver {

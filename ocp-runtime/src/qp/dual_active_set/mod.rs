@@ -47,9 +47,9 @@ use std::time::Instant;
 
 use super::condensing::Condensed;
 use super::residuals::data_but_x0_usable;
-use super::{OcpQp, QpDims, QpInfo, QpSolution, QpSolver, QpStatus};
+use super::{OcpQp, QpDims, QpInfo, QpSolution, QpSolver, QpStatus, SolverError};
 use crate::linalg::all_finite;
-pub use settings::{DasError, DasSettings};
+pub use settings::DasSettings;
 use working_set::{Mode, WorkingSet};
 
 use crate::linalg::dense;
@@ -141,7 +141,7 @@ pub struct DualActiveSet {
 
 impl DualActiveSet {
     /// Allocates the solver for QPs of dimensions `dims`.
-    pub fn new(dims: &QpDims, settings: DasSettings) -> Result<Self, DasError> {
+    pub fn new(dims: &QpDims, settings: DasSettings) -> Result<Self, SolverError> {
         settings.validate()?;
         dims.validate()?;
         let n = dims.n * dims.nu;

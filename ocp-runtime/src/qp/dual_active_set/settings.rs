@@ -1,6 +1,6 @@
-//! Settings of the dual active-set solver and the errors of its construction.
+//! Settings of the dual active-set solver.
 
-use crate::qp::QpError;
+use crate::qp::SettingError;
 
 /// Settings of [`DualActiveSet`](super::DualActiveSet).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,24 +32,6 @@ impl Default for DasSettings {
     }
 }
 
-/// Invalid [`DasSettings`] or dimensions.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum DasError {
-    /// A setting is out of range.
-    #[error("dual active-set setting `{name}` = {value} is invalid: {why}")]
-    Settings {
-        /// Name of the setting.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-        /// What is allowed.
-        why: &'static str,
-    },
-    /// The QP dimensions are invalid.
-    #[error(transparent)]
-    Dims(#[from] QpError),
-}
-
 impl DasSettings {
     /// Settings for real-time iterations: at most 400 working-set changes a solve (a few
     /// milliseconds for a 40-state, 7-input OCP at N = 10, inside an 8 ms period), where
@@ -64,23 +46,25 @@ impl DasSettings {
     }
 
     /// Checks the ranges.
-    pub fn validate(&self) -> Result<(), DasError> {
+    pub fn validate(&self) -> Result<(), SettingError> {
         let pos = |name, value: f64| {
             if value.is_finite() && value > 0.0 {
                 Ok(())
             } else {
-                Err(DasError::Settings {
+                Err(SettingError {
+                    solver: "dual active set",
                     name,
                     value,
-                    why: "must be positive and finite",
+                    allowed: "must be positive and finite",
                 })
             }
         };
         if self.max_iterations == 0 {
-            return Err(DasError::Settings {
+            return Err(SettingError {
+                solver: "dual active set",
                 name: "max_iterations",
                 value: 0.0,
-                why: "must be at least 1",
+                allowed: "must be at least 1",
             });
         }
         pos("primal_tol", self.primal_tol)?;

@@ -48,23 +48,12 @@ mod riccati;
 pub mod settings;
 mod workspace;
 
-pub use settings::{IpmSettings, IpmSettingsError};
+pub use settings::IpmSettings;
 
 use super::residuals::data_is_usable;
-use super::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpSolver, QpStatus};
+use super::{OcpQp, QpDims, QpInfo, QpSolution, QpSolver, QpStatus, SettingError, SolverError};
 use ipm::LoopResult;
 use workspace::Workspace;
-
-/// Error constructing a [`RiccatiIpm`].
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum IpmError {
-    /// The QP dimensions are invalid.
-    #[error(transparent)]
-    Dims(#[from] QpError),
-    /// A setting is out of range.
-    #[error(transparent)]
-    Settings(#[from] IpmSettingsError),
-}
 
 /// The Riccati interior-point QP solver (see the module docs).
 ///
@@ -94,7 +83,7 @@ impl RiccatiIpm {
     /// Allocates all memory for QPs of dimensions `dims`. This is the only allocation:
     /// per stage the factor `(nu + nx)^2`, the full `P_k` (`nx^2`), the sparse `[B A]`
     /// (dense capacity), the general rows, and `O(nu + nx + rows)` vectors.
-    pub fn new(dims: &QpDims, settings: IpmSettings) -> Result<Self, IpmError> {
+    pub fn new(dims: &QpDims, settings: IpmSettings) -> Result<Self, SolverError> {
         dims.validate()?;
         settings.validate()?;
         Ok(Self {
@@ -113,7 +102,7 @@ impl RiccatiIpm {
     }
 
     /// Replaces the settings after validating them.
-    pub fn set_settings(&mut self, settings: IpmSettings) -> Result<(), IpmSettingsError> {
+    pub fn set_settings(&mut self, settings: IpmSettings) -> Result<(), SettingError> {
         settings.validate()?;
         self.settings = settings;
         Ok(())
@@ -286,16 +275,13 @@ mod tests {
         };
         assert!(matches!(
             RiccatiIpm::new(&qp.dims, s),
-            Err(IpmError::Settings(IpmSettingsError::NotPositive {
-                name: "mu0",
-                ..
-            }))
+            Err(SolverError::Setting(SettingError { name: "mu0", .. }))
         ));
         let mut dims = qp.dims.clone();
         dims.n = 0;
         assert!(matches!(
             RiccatiIpm::new(&dims, IpmSettings::default()),
-            Err(IpmError::Dims(_))
+            Err(SolverError::Dims(_))
         ));
     }
 

@@ -1,42 +1,6 @@
 //! Settings of the Riccati interior-point solver, with documented defaults and a validate step.
 
-/// A setting out of its allowed range.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum IpmSettingsError {
-    /// A tolerance or threshold is not a finite positive number.
-    #[error("setting `{name}` must be finite and > 0, got {value}")]
-    NotPositive {
-        /// Field name.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-    },
-    /// A scale is not a finite non-negative number.
-    #[error("setting `{name}` must be finite and >= 0, got {value}")]
-    Negative {
-        /// Field name.
-        name: &'static str,
-        /// Value given.
-        value: f64,
-    },
-    /// The fraction-to-boundary factor is not in (0, 1).
-    #[error("setting `fraction_to_boundary` must lie in (0, 1), got {0}")]
-    FractionToBoundary(f64),
-    /// The warm-restart step length is not in [0, 1).
-    #[error("setting `warm_restart_step` must lie in [0, 1), got {0}")]
-    WarmRestartStep(f64),
-    /// The largest fraction-to-boundary factor is below the smallest or not below 1.
-    #[error("setting `fraction_to_boundary_max` must lie in [fraction_to_boundary, 1) = [{min}, 1), got {max}")]
-    FractionToBoundaryMax {
-        /// `fraction_to_boundary`.
-        min: f64,
-        /// `fraction_to_boundary_max`.
-        max: f64,
-    },
-    /// The iteration cap is zero.
-    #[error("setting `max_iter` must be at least 1")]
-    ZeroIterations,
-}
+use crate::qp::SettingError;
 
 /// Settings of [`RiccatiIpm`](super::RiccatiIpm).
 ///
@@ -197,9 +161,17 @@ impl IpmSettings {
     }
 
     /// Checks that every setting is in its allowed range.
-    pub fn validate(&self) -> Result<(), IpmSettingsError> {
+    pub fn validate(&self) -> Result<(), SettingError> {
+        let bad = |name, value, allowed| {
+            Err(SettingError {
+                solver: "Riccati IPM",
+                name,
+                value,
+                allowed,
+            })
+        };
         if self.max_iter == 0 {
-            return Err(IpmSettingsError::ZeroIterations);
+            return bad("max_iter", 0.0, "must be at least 1");
         }
         let positive = [
             ("tol_stationarity", self.tol_stationarity),
@@ -219,33 +191,31 @@ impl IpmSettings {
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
-                return Err(IpmSettingsError::NotPositive { name, value });
+                return bad(name, value, "must be finite and > 0");
             }
         }
         let scale = self.mu_warm_defect_scale;
         if !(scale.is_finite() && scale >= 0.0) {
-            return Err(IpmSettingsError::Negative {
-                name: "mu_warm_defect_scale",
-                value: scale,
-            });
+            return bad("mu_warm_defect_scale", scale, "must be finite and >= 0");
         }
         if self.mu_warm_max < self.mu_warm {
-            return Err(IpmSettingsError::NotPositive {
-                name: "mu_warm_max - mu_warm",
-                value: self.mu_warm_max - self.mu_warm,
-            });
+            return bad("mu_warm_max", self.mu_warm_max, "must be at least mu_warm");
         }
         let r = self.warm_restart_step;
         if !(0.0..1.0).contains(&r) {
-            return Err(IpmSettingsError::WarmRestartStep(r));
+            return bad("warm_restart_step", r, "must lie in [0, 1)");
         }
         let f = self.fraction_to_boundary;
         if !(f > 0.0 && f < 1.0) {
-            return Err(IpmSettingsError::FractionToBoundary(f));
+            return bad("fraction_to_boundary", f, "must lie in (0, 1)");
         }
         let f_max = self.fraction_to_boundary_max;
         if !(f_max >= f && f_max < 1.0) {
-            return Err(IpmSettingsError::FractionToBoundaryMax { min: f, max: f_max });
+            return bad(
+                "fraction_to_boundary_max",
+                f_max,
+                "must lie in [fraction_to_boundary, 1)",
+            );
         }
         Ok(())
     }
@@ -268,18 +238,20 @@ mod tests {
             fraction_to_boundary: 1.0,
             ..IpmSettings::default()
         };
-        assert_eq!(s.validate(), Err(IpmSettingsError::FractionToBoundary(1.0)));
+        assert_eq!(
+            s.validate(),
+            Err(SettingError {
+                solver: "Riccati IPM",
+                name: "fraction_to_boundary",
+                value: 1.0,
+                allowed: "must lie in (0, 1)",
+            })
+        );
         let s = IpmSettings {
             fraction_to_boundary_max: 1.0,
             ..IpmSettings::default()
         };
-        assert_eq!(
-            s.validate(),
-            Err(IpmSettingsError::FractionToBoundaryMax {
-                min: 0.99,
-                max: 1.0
-            })
-        );
+        assert_eq!(s.validate().unwrap_err().name, "fraction_to_boundary_max");
         let s = IpmSettings {
             fraction_to_boundary_max: 0.9,
             ..IpmSettings::default()
@@ -290,27 +262,18 @@ mod tests {
                 warm_restart_step: bad,
                 ..IpmSettings::default()
             };
-            assert!(
-                matches!(s.validate(), Err(IpmSettingsError::WarmRestartStep(_))),
-                "{bad}"
-            );
+            assert_eq!(s.validate().unwrap_err().name, "warm_restart_step", "{bad}");
         }
         let s = IpmSettings {
             max_iter: 0,
             ..IpmSettings::default()
         };
-        assert_eq!(s.validate(), Err(IpmSettingsError::ZeroIterations));
+        assert_eq!(s.validate().unwrap_err().name, "max_iter");
         let s = IpmSettings {
             mu_warm_defect_scale: -1.0,
             ..IpmSettings::default()
         };
-        assert!(matches!(
-            s.validate(),
-            Err(IpmSettingsError::Negative {
-                name: "mu_warm_defect_scale",
-                ..
-            })
-        ));
+        assert_eq!(s.validate().unwrap_err().name, "mu_warm_defect_scale");
         let s = IpmSettings {
             mu_warm_max: 1e-6,
             ..IpmSettings::default()
