@@ -58,5 +58,5 @@ pub use check::{check_model, JacobianReport, ModelReport};
 pub use error::{BackendError, Error, IntoBackendError};
 pub use integrator::{DiscreteDynamics, Erk, ErkMethod};
 pub use model::{OcpModel, Sparsity};
-pub use sqp_rti::{Feedback, SqpRti, SqpSettings};
+pub use sqp_rti::{Feedback, ShiftMode, SqpRti, SqpSettings};
 pub use stats::{SqpStats, SqpStatus};

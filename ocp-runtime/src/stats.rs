@@ -52,7 +52,11 @@ pub struct SqpStats {
     pub sqp_iterations: usize,
     /// How the latest `feedback` ended.
     pub status: SqpStatus,
-    /// Gauss-Newton cost `sum 1/2 ||y - y_ref||^2_W` at the latest linearisation point.
+    /// The objective `sum_k 1/2 ||y_k - y_ref_k||^2_W + 1/2 ||y_N - yN_ref||^2_W_N` (the
+    /// stage sum and the terminal term, soft-constraint penalties not included) at the
+    /// latest linearisation point: the plan the last QP was built around, so in full SQP
+    /// the iterate before the last step (below the step tolerance, the difference is of
+    /// its order squared).
     pub cost: f64,
     /// Infinity norm of the dynamics defects `F(x_k, u_k, p_k) - x_{k+1}` at the latest
     /// linearisation point (continuity of the multiple-shooting plan).

@@ -128,12 +128,16 @@ fn full_sqp_converges_to_the_fixed_point_of_repeated_rti() {
     assert!(its > 2 && its < 50, "{its} SQP iterations");
     assert!(full.stats().step_norm <= 1e-10);
 
+    // Solving again from the same x0 starts at the converged plan (full SQP keeps it):
+    // one iteration, a step below the tolerance.
+    let plan = full.state_trajectory().to_vec();
+    assert_eq!(plan.len(), 31 * 2);
+    assert_eq!(full.input_trajectory().len(), 30);
+    assert_eq!(full.step(&x0).unwrap().status, SqpStatus::Solved);
+    assert_eq!(full.stats().sqp_iterations, 1);
+    assert!(full.stats().step_norm <= 1e-9, "{}", full.stats().step_norm);
+
     // The converged plan is continuous (zero defects) and x_0 = x0.
-    full.set_settings(SqpSettings {
-        shift: ShiftMode::Keep,
-        ..SqpSettings::full_sqp(50)
-    })
-    .unwrap();
     full.prepare().unwrap();
     assert!(
         full.stats().dynamics_defect < 1e-9,

@@ -206,6 +206,17 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         &self.stats
     }
 
+    /// The whole planned state trajectory, `(N + 1) NX` entries, stage-major (`x_0` first).
+    /// See [`Self::state_plan`].
+    pub fn state_trajectory(&self) -> &[f64] {
+        &self.mem.x
+    }
+
+    /// The whole planned input trajectory, `N NU` entries, stage-major (`u_0` first).
+    pub fn input_trajectory(&self) -> &[f64] {
+        &self.mem.u
+    }
+
     /// Planned state at stage `k` (`0..=N`), NX. After a successful `feedback` this is the
     /// new plan; after a failed one, the previous (shifted) plan.
     ///

@@ -57,10 +57,14 @@ impl Default for SqpSettings {
 }
 
 impl SqpSettings {
-    /// Settings for full SQP to convergence: up to `max_iterations` Gauss-Newton steps.
+    /// Settings for full SQP to convergence: up to `max_iterations` Gauss-Newton steps,
+    /// the plan kept between calls ([`ShiftMode::Keep`]), so that solving again from the
+    /// same `x0` starts at the converged plan. For full SQP once per sampling interval of
+    /// a closed loop, set `shift: ShiftMode::Shift`.
     pub fn full_sqp(max_iterations: usize) -> Self {
         Self {
             max_iterations,
+            shift: ShiftMode::Keep,
             ..Self::default()
         }
     }
