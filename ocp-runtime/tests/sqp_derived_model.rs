@@ -161,3 +161,76 @@ fn nonzero_jacobians_write_exactly_the_structural_nonzeros() {
     assert_eq!(y, y2);
     untouched(&jx, &jx2, M::TERMINAL_RESIDUAL_JAC_X, "yN_x");
 }
+
+/// A point mass in the plane kept outside a unit disc by a hard path constraint on the
+/// state alone.
+#[ocp_runtime::ocp]
+pub mod obstacle {
+    pub struct State {
+        pub px: f64,
+        pub py: f64,
+        pub vx: f64,
+        pub vy: f64,
+    }
+    pub struct Input {
+        pub ax: f64,
+        pub ay: f64,
+    }
+    pub fn dynamics(x: &State, u: &Input) -> State {
+        State {
+            px: x.vx,
+            py: x.vy,
+            vx: u.ax,
+            vy: u.ay,
+        }
+    }
+    pub fn stage_residual(x: &State, u: &Input) -> [f64; 6] {
+        [x.px - 2.0, x.py, x.vx, x.vy, u.ax, u.ay]
+    }
+    pub fn terminal_residual(x: &State) -> [f64; 4] {
+        [x.px - 2.0, x.py, x.vx, x.vy]
+    }
+    pub fn constraints(x: &State, _u: &Input) -> [f64; 1] {
+        [x.px * x.px + x.py * x.py]
+    }
+}
+
+/// A hard path row that reads no input is a constant of the measured state at stage 0:
+/// it is left out there, so a state measured just inside the obstacle (a plant a hair
+/// off the plan) does not make the QP infeasible; from stage 1 on the row holds (the
+/// linearisation of `|p|^2 >= 1` is conservative, so the plan is outside exactly).
+#[test]
+fn a_state_only_hard_row_does_not_bind_the_measured_state() {
+    use ocp_runtime::qp::{DasSettings, DualActiveSet};
+    let mut mpc = SqpRti::new(
+        obstacle::Model,
+        Erk::rk4(0.1, 1).unwrap(),
+        15,
+        &[],
+        SqpSettings::default(),
+        |qp| DualActiveSet::new(&qp.dims, DasSettings::default()),
+    )
+    .unwrap();
+    mpc.set_weight_diag_all(&[1.0, 1.0, 0.1, 0.1, 0.01, 0.01])
+        .unwrap();
+    mpc.set_terminal_weight_diag(&[10.0, 10.0, 1.0, 1.0])
+        .unwrap();
+    mpc.set_path_bounds_all(&[1.0], &[f64::INFINITY]).unwrap();
+    // On the disc's boundary at (-1, 0), moving right into it, 3.6e-7 inside.
+    let r = 1.0 - 3.6e-7;
+    let x0 = [-r, 0.0, 0.5, 0.0];
+    mpc.initialize(&x0, &[0.0, 0.0]).unwrap();
+    for _ in 0..5 {
+        let out = mpc.step(&x0).unwrap();
+        assert!(out.status.is_success(), "{:?}", out.status);
+    }
+    // Path rows exist at stages 0..N-1 (none at the terminal node).
+    for k in 1..15 {
+        let x = mpc.state_plan(k);
+        let r2 = x[0] * x[0] + x[1] * x[1];
+        assert!(
+            r2 >= 1.0 - 1e-6,
+            "stage {k} inside the obstacle: r^2 = {r2}"
+        );
+    }
+}

@@ -64,6 +64,9 @@ pub struct SqpRti<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> {
     qp: OcpQp,
     qp_sol: QpSolution,
     stats: SqpStats,
+    /// Path rows left out at stage 0: hard rows whose Jacobian in `u` is structurally
+    /// zero (at the fixed `x_0` they are constants the QP cannot change).
+    h_fixed_at_x0: Vec<bool>,
 }
 
 impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
@@ -128,6 +131,13 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             }
         }
         let qp_sol = QpSolution::new(&qp.dims);
+        let h_fixed_at_x0 = (0..nh)
+            .map(|i| {
+                let soft_at_0 = qp.dims.soft_idx[0].contains(&(nu + nx + i));
+                let reads_u = M::CONSTRAINTS_JAC_U.nonzeros.iter().any(|&(r, _)| r == i);
+                !soft_at_0 && !reads_u
+            })
+            .collect();
         let qp_solver =
             make_qp(&qp).map_err(|e| Error::QpBackend(crate::error::BackendError::new(e)))?;
         Ok(Self {
@@ -151,6 +161,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             qp,
             qp_sol,
             stats: SqpStats::default(),
+            h_fixed_at_x0,
         })
     }
 
@@ -414,6 +425,13 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     }
 
     /// Sets the bounds of the path constraints `h` at stage `k` (`0..N`).
+    ///
+    /// At stage 0, a hard row whose Jacobian in `u` is structurally zero (its row of
+    /// `CONSTRAINTS_JAC_U` empty) is left out of the QP: with `x_0` fixed to the measured
+    /// state it is a constant the QP cannot change, and a measured state just outside it
+    /// would make every QP infeasible (acados keeps an initial-stage constraint set for
+    /// the same reason). Such a row acts from stage 1 on; a soft one stays at stage 0,
+    /// where its slack takes the violation.
     pub fn set_path_bounds(&mut self, k: usize, lh: &[f64], uh: &[f64]) -> Result<(), Error> {
         check_stage("path constraint bounds", k, 0, self.mem.n - 1)?;
         check_bounds("path constraint bounds", lh, uh, M::NH, k)?;

@@ -186,8 +186,14 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                     for j in 0..nu {
                         d[(i, j)] = ws.jac_hu[i * nu + j];
                     }
-                    qp.lg[k][i] = mem.lh[k * nh + i] - ws.h[i];
-                    qp.ug[k][i] = mem.uh[k * nh + i] - ws.h[i];
+                    if k == 0 && self.h_fixed_at_x0[i] {
+                        // A constant of the measured state (see `set_path_bounds`).
+                        qp.lg[k][i] = f64::NEG_INFINITY;
+                        qp.ug[k][i] = f64::INFINITY;
+                    } else {
+                        qp.lg[k][i] = mem.lh[k * nh + i] - ws.h[i];
+                        qp.ug[k][i] = mem.uh[k * nh + i] - ws.h[i];
+                    }
                 }
             }
         }
