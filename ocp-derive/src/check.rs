@@ -104,7 +104,7 @@ pub fn role(
         ));
     }
     let allowed: &[Arg] = match role {
-        Role::TerminalResidual => &[Arg::State, Arg::Params],
+        Role::TerminalResidual | Role::TerminalConstraints => &[Arg::State, Arg::Params],
         _ => &Arg::ALL,
     };
     let mut interp = Interp::new(module, structs);

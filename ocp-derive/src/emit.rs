@@ -137,6 +137,7 @@ impl Names {
                 Role::StageResidual => "NY",
                 Role::TerminalResidual => "NYN",
                 Role::Constraints => "NH",
+                Role::TerminalConstraints => "NHN",
             },
             Span::call_site(),
         )
@@ -154,7 +155,7 @@ impl Names {
         format_ident!("{}_JAC_{}", self.role.name().to_uppercase(), wrt)
     }
     fn has_u(&self) -> bool {
-        self.role != Role::TerminalResidual
+        self.role.has_input()
     }
 }
 
@@ -307,6 +308,19 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
         let doc = format!(
             "Value of `{fname}` and its exact Jacobian `(value, d/dx)`, row-major: `jac[i][j] = d out_i / d x_j`. Straight-line generated code, no allocation."
         );
+        let public_fn = if l.is_some() || role != Role::TerminalConstraints {
+            quote! {
+                #[doc = #doc]
+                #[inline]
+                pub fn #public(x: &[f64; NX], p: &[f64; NP]) -> ([f64; #n], [[f64; NX]; #n]) {
+                    let mut r = ([0.0; #n], [[0.0; NX]; #n]);
+                    #jac_core(x, p, &mut r.0, r.1.as_flattened_mut());
+                    r
+                }
+            }
+        } else {
+            quote!()
+        };
         items.extend(quote! {
             #allow
             fn #value_core(x: &[f64], p: &[f64], out: &mut [f64]) {
@@ -320,13 +334,7 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
                 let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
                 #jac_body
             }
-            #[doc = #doc]
-            #[inline]
-            pub fn #public(x: &[f64; NX], p: &[f64; NP]) -> ([f64; #n], [[f64; NX]; #n]) {
-                let mut r = ([0.0; #n], [[0.0; NX]; #n]);
-                #jac_core(x, p, &mut r.0, r.1.as_flattened_mut());
-                r
-            }
+            #public_fn
         });
     }
     items
@@ -414,10 +422,11 @@ pub fn items(
     let size = |r| outputs.get(&r).copied().unwrap_or(0);
     let lit = Literal::usize_unsuffixed;
     let (nx, nu, np) = (lit(dims.nx), lit(dims.nu), lit(dims.np));
-    let (ny, nyn, nh) = (
+    let (ny, nyn, nh, nhn) = (
         lit(size(Role::StageResidual)),
         lit(size(Role::TerminalResidual)),
         lit(size(Role::Constraints)),
+        lit(size(Role::TerminalConstraints)),
     );
     let mut out = quote! {
         /// Number of states (length of `State::to_array`).
@@ -432,6 +441,8 @@ pub fn items(
         pub const NYN: usize = #nyn;
         /// Number of path constraints `constraints(x, u, p)` (0 when not declared).
         pub const NH: usize = #nh;
+        /// Number of terminal constraints `terminal_constraints(x, p)` (0 when not declared).
+        pub const NHN: usize = #nhn;
     };
     for arg in Arg::ALL {
         if let Some(info) = structs.get(&arg) {
@@ -492,6 +503,7 @@ fn model_impl() -> TokenStream {
             const NY: usize = NY;
             const NYN: usize = NYN;
             const NH: usize = NH;
+            const NHN: usize = NHN;
             const DYNAMICS_JAC_X: __ocp_runtime::Sparsity = DYNAMICS_JAC_X;
             const DYNAMICS_JAC_U: __ocp_runtime::Sparsity = DYNAMICS_JAC_U;
             const STAGE_RESIDUAL_JAC_X: __ocp_runtime::Sparsity = STAGE_RESIDUAL_JAC_X;
@@ -499,6 +511,7 @@ fn model_impl() -> TokenStream {
             const TERMINAL_RESIDUAL_JAC_X: __ocp_runtime::Sparsity = TERMINAL_RESIDUAL_JAC_X;
             const CONSTRAINTS_JAC_X: __ocp_runtime::Sparsity = CONSTRAINTS_JAC_X;
             const CONSTRAINTS_JAC_U: __ocp_runtime::Sparsity = CONSTRAINTS_JAC_U;
+            const TERMINAL_CONSTRAINTS_JAC_X: __ocp_runtime::Sparsity = TERMINAL_CONSTRAINTS_JAC_X;
             const DYNAMICS_PARAMS: ::core::option::Option<&'static [usize]> =
                 ::core::option::Option::Some(DYNAMICS_PARAMS);
 
@@ -542,6 +555,13 @@ fn model_impl() -> TokenStream {
                 jac_x.fill(0.0);
                 jac_u.fill(0.0);
                 __ocp_constraints_jacobian(x, u, p, h, jac_x, jac_u)
+            }
+            fn terminal_constraints(&self, x: &[f64], p: &[f64], h: &mut [f64]) {
+                __ocp_terminal_constraints_value(x, p, h)
+            }
+            fn terminal_constraints_jacobian(&self, x: &[f64], p: &[f64], h: &mut [f64], jac_x: &mut [f64]) {
+                jac_x.fill(0.0);
+                __ocp_terminal_constraints_jacobian(x, p, h, jac_x)
             }
         }
     }

@@ -40,14 +40,33 @@ use proc_macro::TokenStream;
 
 /// Reads an optimal-control problem written as a module and emits its exact Jacobians.
 ///
+/// What the module declares (every struct field is `f64` or a fixed-size array of them;
+/// `Params` may be left out, and so may an argument a function does not need):
+///
+/// | item | required | signature |
+/// |---|---|---|
+/// | `pub struct State { .. }` | yes | the state `x` |
+/// | `pub struct Input { .. }` | no | the input `u` (none: NU = 0) |
+/// | `pub struct Params { .. }` | no | the parameters `p` (none: NP = 0) |
+/// | `pub fn dynamics` | yes | `(x: &State, u: &Input, p: &Params) -> State`, the ODE `x-dot = f(x, u, p)` |
+/// | `pub fn stage_residual` | no | `(x: &State, u: &Input, p: &Params) -> [f64; NY]`, the least-squares stage cost `1/2 ||y - y_ref||^2_W` |
+/// | `pub fn terminal_residual` | no | `(x: &State, p: &Params) -> [f64; NYN]`, the terminal cost |
+/// | `pub fn constraints` | no | `(x: &State, u: &Input, p: &Params) -> [f64; NH]`, path constraints `lh <= h <= uh` at stages `0..N-1` |
+/// | `pub fn terminal_constraints` | no | `(x: &State, p: &Params) -> [f64; NHN]`, constraints `lhN <= h_N <= uhN` at stage N |
+/// | other `fn`s, `const`s | no | helpers the bodies call (inlined) and constants they read |
+///
+/// `#[ocp(crate = path)]` names the runtime crate when it is not `::ocp_runtime` (a renamed
+/// dependency, or a re-export).
+///
 /// The module stays as written (it is plain `f64` Rust) and gains, beside its items:
 ///
-/// - `pub const NX, NU, NP, NY, NYN, NH: usize`;
+/// - `pub const NX, NU, NP, NY, NYN, NH, NHN: usize`;
 /// - `to_array(&self) -> [f64; N]` / `from_array(&[f64; N]) -> Self` on `State`, `Input`,
 ///   `Params` (fields in declaration order, arrays row-major);
 /// - `dynamics_jacobian(x, u, p) -> ([f64; NX], [[f64; NX]; NX], [[f64; NU]; NX])`,
 ///   `stage_residual_jacobian(x, u, p)`, `terminal_residual_jacobian(x, p)` and, when
-///   declared, `constraints_jacobian(x, u, p)`: value and Jacobians over fixed-size arrays,
+///   declared, `constraints_jacobian(x, u, p)`, `terminal_constraints_jacobian(x, p)`:
+///   value and Jacobians over fixed-size arrays,
 ///   row-major, `jac[i][j] = d out_i / d in_j`;
 /// - `DYNAMICS_JAC_X`, `DYNAMICS_JAC_U`, `STAGE_RESIDUAL_JAC_X`, ... : the structural
 ///   non-zeros of each Jacobian as `ocp_runtime::Sparsity` consts;

@@ -66,9 +66,10 @@ pub fn lower(
     let mut outputs = Vec::with_capacity(sig.outputs);
     value.flatten(&mut outputs);
     let mut dag = interp.dag;
-    let ncols = match sig.role {
-        Role::TerminalResidual => dims.nx,
-        _ => dims.nx + dims.nu,
+    let ncols = if sig.role.has_input() {
+        dims.nx + dims.nu
+    } else {
+        dims.nx
     };
     let wrt: Vec<NodeId> = (0..ncols)
         .map(|j| dag.var(u32::try_from(j).expect("fewer than 2^32 variables")))

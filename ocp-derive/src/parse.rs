@@ -14,15 +14,22 @@ pub enum Role {
     StageResidual,
     TerminalResidual,
     Constraints,
+    TerminalConstraints,
 }
 
 impl Role {
-    pub const ALL: [Role; 4] = [
+    pub const ALL: [Role; 5] = [
         Role::Dynamics,
         Role::StageResidual,
         Role::TerminalResidual,
         Role::Constraints,
+        Role::TerminalConstraints,
     ];
+
+    /// Whether the role's function reads the input (the terminal ones do not).
+    pub fn has_input(self) -> bool {
+        !matches!(self, Role::TerminalResidual | Role::TerminalConstraints)
+    }
 
     /// The function name that declares this role.
     pub fn name(self) -> &'static str {
@@ -31,6 +38,7 @@ impl Role {
             Role::StageResidual => "stage_residual",
             Role::TerminalResidual => "terminal_residual",
             Role::Constraints => "constraints",
+            Role::TerminalConstraints => "terminal_constraints",
         }
     }
 }

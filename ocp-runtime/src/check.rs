@@ -218,11 +218,13 @@ pub struct ModelReport {
     pub constraints_x: JacobianReport,
     /// `d h / d u`.
     pub constraints_u: JacobianReport,
+    /// `d h_N / d x`.
+    pub terminal_constraints_x: JacobianReport,
 }
 
 impl ModelReport {
     /// All reports with their names, in declaration order.
-    pub fn all(&self) -> [(&'static str, &JacobianReport); 7] {
+    pub fn all(&self) -> [(&'static str, &JacobianReport); 8] {
         [
             ("dynamics d/dx", &self.dynamics_x),
             ("dynamics d/du", &self.dynamics_u),
@@ -231,6 +233,7 @@ impl ModelReport {
             ("terminal_residual d/dx", &self.terminal_residual_x),
             ("constraints d/dx", &self.constraints_x),
             ("constraints d/du", &self.constraints_u),
+            ("terminal_constraints d/dx", &self.terminal_constraints_x),
         ]
     }
 
@@ -337,6 +340,16 @@ pub fn check_model<M: OcpModel>(
         &jn,
         Some(&M::TERMINAL_RESIDUAL_JAC_X),
     )?;
+    let mut hn = vec![0.0; M::NHN];
+    let mut jhn = vec![0.0; M::NHN * nx];
+    model.terminal_constraints_jacobian(x, p, &mut hn, &mut jhn);
+    let terminal_constraints_x = check_jacobian(
+        |xs, o| model.terminal_constraints(xs, p, o),
+        x,
+        M::NHN,
+        &jhn,
+        Some(&M::TERMINAL_CONSTRAINTS_JAC_X),
+    )?;
     Ok(ModelReport {
         dynamics_x,
         dynamics_u,
@@ -345,6 +358,7 @@ pub fn check_model<M: OcpModel>(
         terminal_residual_x,
         constraints_x,
         constraints_u,
+        terminal_constraints_x,
     })
 }
 

@@ -77,6 +77,8 @@ pub trait OcpModel {
     const NYN: usize;
     /// Number of path constraints `h(x, u, p)` (0 when none are declared).
     const NH: usize;
+    /// Number of terminal constraints `h_N(x, p)` (0 when none are declared, the default).
+    const NHN: usize = 0;
 
     /// Sparsity of `d f / d x` (NX x NX).
     const DYNAMICS_JAC_X: Sparsity;
@@ -92,6 +94,8 @@ pub trait OcpModel {
     const CONSTRAINTS_JAC_X: Sparsity;
     /// Sparsity of `d h / d u` (NH x NU).
     const CONSTRAINTS_JAC_U: Sparsity;
+    /// Sparsity of `d h_N / d x` (NHN x NX); empty by default.
+    const TERMINAL_CONSTRAINTS_JAC_X: Sparsity = Sparsity::new(0, 0, &[]);
 
     /// Indices of the parameters the dynamics read, ascending, or `None` for "possibly all
     /// of them" (the default for hand-written models). The generated models list exactly
@@ -194,4 +198,21 @@ pub trait OcpModel {
         jac_x: &mut [f64],
         jac_u: &mut [f64],
     );
+
+    /// Terminal constraints: writes `h_N(x, p)` (NHN) into `h`. The default (no terminal
+    /// constraints) writes nothing.
+    fn terminal_constraints(&self, x: &[f64], p: &[f64], h: &mut [f64]) {
+        let _ = (x, p, h);
+    }
+
+    /// Terminal constraints and their Jacobian `jac_x` (NHN x NX, row-major).
+    fn terminal_constraints_jacobian(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        h: &mut [f64],
+        jac_x: &mut [f64],
+    ) {
+        let _ = (x, p, h, jac_x);
+    }
 }

@@ -163,7 +163,7 @@ fn nonzero_jacobians_write_exactly_the_structural_nonzeros() {
 }
 
 /// A point mass in the plane kept outside a unit disc by a hard path constraint on the
-/// state alone.
+/// state alone, with a terminal constraint on its distance from the disc's centre.
 #[ocp_runtime::ocp]
 pub mod obstacle {
     pub struct State {
@@ -191,6 +191,9 @@ pub mod obstacle {
         [x.px - 2.0, x.py, x.vx, x.vy]
     }
     pub fn constraints(x: &State, _u: &Input) -> [f64; 1] {
+        [x.px * x.px + x.py * x.py]
+    }
+    pub fn terminal_constraints(x: &State) -> [f64; 1] {
         [x.px * x.px + x.py * x.py]
     }
 }
@@ -233,4 +236,74 @@ fn a_state_only_hard_row_does_not_bind_the_measured_state() {
             "stage {k} inside the obstacle: r^2 = {r2}"
         );
     }
+}
+
+/// The terminal constraint `|p_N|^2 <= 1.5^2` (the target, at distance 2, is outside it):
+/// its Jacobian is exact, the plan without it ends outside, the converged plan meets it,
+/// hard or soft.
+#[test]
+fn terminal_constraints_hold_at_the_last_node() {
+    use ocp_runtime::qp::{DasSettings, DualActiveSet};
+    use ocp_runtime::ShiftMode;
+    let report =
+        ocp_runtime::check_model(&obstacle::Model, &[0.3, -1.2, 0.5, 0.7], &[0.1, 0.2], &[])
+            .unwrap();
+    assert!(report.within(1e-6), "{report}");
+    assert_eq!(<obstacle::Model as ocp_runtime::OcpModel>::NHN, 1);
+    let x0 = [-1.5, 0.2, 0.5, 0.0];
+    let final_r2 = |soft: &[SoftConstraint], bound: f64| {
+        let settings = SqpSettings {
+            shift: ShiftMode::Keep,
+            ..SqpSettings::default()
+        };
+        let mut mpc = SqpRti::new(
+            obstacle::Model,
+            Erk::rk4(0.1, 1).unwrap(),
+            15,
+            soft,
+            settings,
+            |qp| DualActiveSet::new(&qp.dims, DasSettings::default()),
+        )
+        .unwrap();
+        mpc.set_weight_diag_all(&[1.0, 1.0, 0.1, 0.1, 0.01, 0.01])
+            .unwrap();
+        mpc.set_terminal_weight_diag(&[10.0, 10.0, 1.0, 1.0])
+            .unwrap();
+        mpc.set_terminal_path_bounds(&[f64::NEG_INFINITY], &[bound])
+            .unwrap();
+        mpc.initialize(&x0, &[0.0, 0.0]).unwrap();
+        for _ in 0..30 {
+            let out = mpc.step(&x0).unwrap();
+            assert!(out.status.is_success(), "{:?}", out.status);
+        }
+        let x = mpc.state_plan(15);
+        x[0] * x[0] + x[1] * x[1]
+    };
+    let free = final_r2(&[], f64::INFINITY);
+    assert!(free > 3.0, "the unconstrained plan ends at r^2 = {free}");
+    let hard = final_r2(&[], 2.25);
+    assert!((hard - 2.25).abs() < 1e-8, "hard: r^2 = {hard}");
+    let soft = [SoftConstraint::new(
+        ConstraintRow::TerminalPath(0),
+        1e4,
+        0.0,
+    )];
+    let softened = final_r2(&soft, 2.25);
+    assert!(
+        (softened - 2.25).abs() < 1e-6,
+        "soft (exact penalty): r^2 = {softened}"
+    );
+    // Wrong lengths are errors.
+    let mut mpc = SqpRti::new(
+        obstacle::Model,
+        Erk::rk4(0.1, 1).unwrap(),
+        5,
+        &[],
+        SqpSettings::default(),
+        |qp| DualActiveSet::new(&qp.dims, DasSettings::default()),
+    )
+    .unwrap();
+    assert!(mpc
+        .set_terminal_path_bounds(&[0.0, 1.0], &[1.0, 2.0])
+        .is_err());
 }

@@ -217,7 +217,7 @@ mod tests {
         let nv = nx + nu;
         let nz_x = [(0, 0), (0, 2), (1, 1), (3, 0), (3, 1), (3, 2), (4, 0)];
         let nz_u = [(1, 0), (2, 0), (2, 1)];
-        let mut ws = SqpWorkspace::new(1, nx, nu, ny, 0, 0, &nz_x, &nz_u, &[]);
+        let mut ws = SqpWorkspace::new(1, nx, nu, ny, 0, 0, 0, &nz_x, &nz_u, &[]);
         let nz = ws.nz_y.clone();
         let pattern = HessianPattern::new(&nz, nx, nu);
         for (e, &(r, c)) in nz.iter().enumerate() {

@@ -41,6 +41,10 @@ pub(crate) struct SqpMemory {
     pub lh: Vec<f64>,
     /// Path-constraint bounds, `N x NH`.
     pub uh: Vec<f64>,
+    /// Lower bounds of the terminal constraints `h_N`, NHN.
+    pub lhn: Vec<f64>,
+    /// Upper bounds of the terminal constraints `h_N`, NHN.
+    pub uhn: Vec<f64>,
     /// Whether the next `prepare` shifts the plan (a `feedback` ran since the last one).
     pub needs_shift: bool,
     /// Whether the QP data match the current plan (a linearisation ran since the last
@@ -53,6 +57,7 @@ pub(crate) struct SqpMemory {
 impl SqpMemory {
     /// Memory for horizon `n` and the given model sizes: zero plan, zero parameters and
     /// references, identity weights, no bounds.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         n: usize,
         nx: usize,
@@ -61,6 +66,7 @@ impl SqpMemory {
         ny: usize,
         nyn: usize,
         nh: usize,
+        nhn: usize,
     ) -> Self {
         let inf = f64::INFINITY;
         let eye = |m: usize, count: usize| {
@@ -89,6 +95,8 @@ impl SqpMemory {
             ubu: vec![inf; n * nu],
             lh: vec![-inf; n * nh],
             uh: vec![inf; n * nh],
+            lhn: vec![-inf; nhn],
+            uhn: vec![inf; nhn],
             needs_shift: false,
             prepared: false,
             qp_warm: false,
@@ -128,6 +136,10 @@ pub(crate) struct SqpWorkspace {
     pub jac_hx: Vec<f64>,
     /// `dh/du`, NH x NU.
     pub jac_hu: Vec<f64>,
+    /// `h_N(x_N, p_N)`, NHN.
+    pub hn: Vec<f64>,
+    /// `d h_N / d x`, NHN x NX, row-major.
+    pub jac_hnx: Vec<f64>,
     /// Structural non-zeros of `[dy/dx dy/du]` as `(row, column in 0..NV)`.
     pub nz_y: Vec<(usize, usize)>,
     /// Structural non-zeros of `dyN/dx`.
@@ -160,6 +172,7 @@ impl SqpWorkspace {
         ny: usize,
         nyn: usize,
         nh: usize,
+        nhn: usize,
         nz_yx: &[(usize, usize)],
         nz_yu: &[(usize, usize)],
         nz_yn: &[(usize, usize)],
@@ -192,6 +205,8 @@ impl SqpWorkspace {
             h: vec![0.0; nh],
             jac_hx: vec![0.0; nh * nx],
             jac_hu: vec![0.0; nh * nu],
+            hn: vec![0.0; nhn],
+            jac_hnx: vec![0.0; nhn * nx],
             hess_y: HessianPattern::new(&nz_y, nx, nu),
             hess_yn: HessianPattern::new(&nz_yn, nx, 0),
             qp_blocks_dense: vec![false; n + 1],
@@ -255,7 +270,7 @@ mod tests {
         let (nx, nu, ny) = (2, 1, 2);
         let nz_x = [(0, 0), (0, 1), (1, 1)];
         let nz_u = [(1, 0)];
-        let mut ws = SqpWorkspace::new(1, nx, nu, ny, 1, 0, &nz_x, &nz_u, &[(0, 0)]);
+        let mut ws = SqpWorkspace::new(1, nx, nu, ny, 1, 0, 0, &nz_x, &nz_u, &[(0, 0)]);
         let jac = [1.0, 2.0, 0.0, 0.0, 3.0, 4.0];
         ws.jac_y[..6].copy_from_slice(&jac);
         ws.res[..2].copy_from_slice(&[0.5, -1.0]);
@@ -327,7 +342,7 @@ mod tests {
     /// A non-zero listed twice counts once.
     #[test]
     fn repeated_nonzeros_count_once() {
-        let mut ws = SqpWorkspace::new(1, 2, 0, 1, 0, 0, &[(0, 1), (0, 1), (0, 0)], &[], &[]);
+        let mut ws = SqpWorkspace::new(1, 2, 0, 1, 0, 0, 0, &[(0, 1), (0, 1), (0, 0)], &[], &[]);
         ws.jac_y[..2].copy_from_slice(&[1.0, 2.0]);
         ws.res[0] = 0.5;
         ws.gauss_newton(1, 2, &[3.0], false);

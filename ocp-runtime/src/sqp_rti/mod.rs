@@ -9,7 +9,11 @@
 //!      lbu_k <= u_k <= ubu_k                                    k = 0..N-1
 //!      lbx_k <= x_k <= ubx_k                                    k = 1..N
 //!      lh_k  <= h(x_k, u_k, p_k) <= uh_k                        k = 0..N-1
+//!      lhN   <= h_N(x_N, p_N) <= uhN                            (terminal constraints)
 //! ```
+//!
+//! At stage 0, `x_0` is the measured state: state bounds do not apply there, and hard rows
+//! of `h` that read no input are left out (see [`SqpRti::set_path_bounds`]).
 //!
 //! Each SQP iteration linearises around the plan `(x̄, ū)` and solves for the step
 //! `(dx, du)` the Gauss-Newton QP (Hessian `J' W J` with `J = [dy/dx dy/du]`, gradient
@@ -17,9 +21,9 @@
 //! bounds shifted by the plan), then sets `x̄ <- x̄ + alpha dx`, `ū <- ū + alpha du`.
 //!
 //! The real-time split is acados's: [`SqpRti::prepare`] shifts the previous plan and
-//! builds the QP (everything that does not need the measured state), and
-//! [`SqpRti::feedback`] only embeds `dx_0 = x0 - x̄_0`, solves and returns `u_0`, so the
-//! feedback delay is one QP solve. [`SqpRti::step`] does both. With
+//! builds the QP (everything that does not need the measured state, the QP solver's own
+//! preparation included), and [`SqpRti::feedback`] only embeds `dx_0 = x0 - x̄_0`, solves
+//! and returns `u_0`, so the feedback delay is the x0-dependent part of one QP solve. [`SqpRti::step`] does both. With
 //! [`SqpSettings::max_iterations`] `> 1`, `feedback` continues with full SQP iterations
 //! (fixed step length, no line search) until the step is below the tolerance.
 //!
@@ -73,7 +77,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     /// A solver over `horizon` intervals with the given soft constraints and settings.
     ///
     /// `make_qp` builds the QP backend for the QP this solver fills (its dimensions are
-    /// `qp.dims`: `ng_k = NH` for `k < N`, `ng_N = 0`, soft rows from `soft`), for
+    /// `qp.dims`: `ng_k = NH` for `k < N`, `ng_N = NHN`, soft rows from `soft`), for
     /// example `|qp| RiccatiIpm::new(&qp.dims, IpmSettings::default())`; its error is
     /// reported as [`Error::QpBackend`], kept as it is (any error type, or a message).
     /// Allocates
@@ -98,7 +102,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             });
         }
         for (j, s) in soft.iter().enumerate() {
-            s.validate(nx, nu, nh)?;
+            s.validate(nx, nu, nh, M::NHN)?;
             if soft[..j].iter().any(|t| t.row == s.row) {
                 return Err(Error::DuplicateSoft {
                     what: s.row.kind(),
@@ -111,6 +115,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         for k in 0..n {
             dims.ng[k] = nh;
         }
+        dims.ng[n] = M::NHN;
         for k in 0..=n {
             dims.soft_idx[k] = soft
                 .iter()
@@ -146,7 +151,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             qp_solver,
             settings,
             soft: soft.to_vec(),
-            mem: SqpMemory::new(n, nx, nu, np, ny, nyn, nh),
+            mem: SqpMemory::new(n, nx, nu, np, ny, nyn, nh, M::NHN),
             ws: SqpWorkspace::new(
                 n,
                 nx,
@@ -154,6 +159,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                 ny,
                 nyn,
                 nh,
+                M::NHN,
                 M::STAGE_RESIDUAL_JAC_X.nonzeros,
                 M::STAGE_RESIDUAL_JAC_U.nonzeros,
                 M::TERMINAL_RESIDUAL_JAC_X.nonzeros,
@@ -424,6 +430,15 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         Ok(())
     }
 
+    /// Sets the bounds of the terminal constraints `h_N` (NHN) at stage N.
+    pub fn set_terminal_path_bounds(&mut self, lh: &[f64], uh: &[f64]) -> Result<(), Error> {
+        check_bounds("terminal constraint bounds", lh, uh, M::NHN, self.mem.n)?;
+        self.mem.lhn.copy_from_slice(lh);
+        self.mem.uhn.copy_from_slice(uh);
+        self.mem.prepared = false;
+        Ok(())
+    }
+
     /// Sets the bounds of the path constraints `h` at stage `k` (`0..N`).
     ///
     /// At stage 0, a hard row whose Jacobian in `u` is structurally zero (its row of
@@ -475,6 +490,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         let (first, last) = match s.row {
             ConstraintRow::State(_) => (1, n),
             ConstraintRow::Input(_) | ConstraintRow::Path(_) => (0, n - 1),
+            ConstraintRow::TerminalPath(_) => (n, n),
         };
         if s.row.qp_row(k, n, M::NX, M::NU).is_none() {
             return Err(Error::StageOutOfRange {

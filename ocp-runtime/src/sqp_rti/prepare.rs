@@ -243,6 +243,22 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             qp.ubx[n][i] = mem.ubx[n * nx + i] - x[i];
         }
 
+        // Terminal constraints h_N(x_N, p_N), linearised.
+        let nhn = M::NHN;
+        if nhn > 0 {
+            let (x, p) = (&mem.x[n * nx..(n + 1) * nx], &mem.p[n * np..(n + 1) * np]);
+            self.model
+                .terminal_constraints_jacobian(x, p, &mut ws.hn, &mut ws.jac_hnx);
+            let c = &mut qp.c[n];
+            for i in 0..nhn {
+                for j in 0..nx {
+                    c[(i, j)] = ws.jac_hnx[i * nx + j];
+                }
+                qp.lg[n][i] = mem.lhn[i] - ws.hn[i];
+                qp.ug[n][i] = mem.uhn[i] - ws.hn[i];
+            }
+        }
+
         self.stats.cost = cost;
         self.stats.dynamics_defect = defect;
         self.mem.prepared = true;

@@ -17,6 +17,8 @@ pub enum ConstraintRow {
     State(usize),
     /// Bound on path constraint `h_i(x, u, p)` (stages `0..N-1`).
     Path(usize),
+    /// Bound on terminal constraint `h_N,i(x, p)` (stage `N`).
+    TerminalPath(usize),
 }
 
 impl ConstraintRow {
@@ -26,13 +28,17 @@ impl ConstraintRow {
             ConstraintRow::Input(_) => "soft input bound",
             ConstraintRow::State(_) => "soft state bound",
             ConstraintRow::Path(_) => "soft path constraint",
+            ConstraintRow::TerminalPath(_) => "soft terminal constraint",
         }
     }
 
     /// Component index.
     pub(crate) fn index(self) -> usize {
         match self {
-            ConstraintRow::Input(i) | ConstraintRow::State(i) | ConstraintRow::Path(i) => i,
+            ConstraintRow::Input(i)
+            | ConstraintRow::State(i)
+            | ConstraintRow::Path(i)
+            | ConstraintRow::TerminalPath(i) => i,
         }
     }
 
@@ -43,6 +49,8 @@ impl ConstraintRow {
             ConstraintRow::Input(i) => (k < n).then_some(i),
             ConstraintRow::State(i) => (k >= 1).then_some(if k < n { nu + i } else { i }),
             ConstraintRow::Path(i) => (k < n).then_some(nu + nx + i),
+            // Stage N has no inputs: its state bounds, then its general rows.
+            ConstraintRow::TerminalPath(i) => (k == n).then_some(nx + i),
         }
     }
 }
@@ -75,11 +83,18 @@ impl SoftConstraint {
     }
 
     /// Checks the component index against the model sizes and the penalties' signs.
-    pub(crate) fn validate(&self, nx: usize, nu: usize, nh: usize) -> Result<(), Error> {
+    pub(crate) fn validate(
+        &self,
+        nx: usize,
+        nu: usize,
+        nh: usize,
+        nhn: usize,
+    ) -> Result<(), Error> {
         let size = match self.row {
             ConstraintRow::Input(_) => nu,
             ConstraintRow::State(_) => nx,
             ConstraintRow::Path(_) => nh,
+            ConstraintRow::TerminalPath(_) => nhn,
         };
         let i = self.row.index();
         if i >= size {
@@ -126,13 +141,18 @@ mod tests {
         assert_eq!(ConstraintRow::State(2).qp_row(n, n, nx, nu), Some(2));
         assert_eq!(ConstraintRow::Path(0).qp_row(2, n, nx, nu), Some(6));
         assert_eq!(ConstraintRow::Path(0).qp_row(n, n, nx, nu), None);
+        assert_eq!(ConstraintRow::TerminalPath(1).qp_row(n, n, nx, nu), Some(5));
+        assert_eq!(
+            ConstraintRow::TerminalPath(1).qp_row(n - 1, n, nx, nu),
+            None
+        );
     }
 
     #[test]
     fn validation_names_the_problem() {
         let s = SoftConstraint::new(ConstraintRow::State(4), 1.0, 0.0);
         assert!(matches!(
-            s.validate(4, 1, 0),
+            s.validate(4, 1, 0, 0),
             Err(Error::IndexOutOfRange {
                 index: 4,
                 size: 4,
@@ -140,8 +160,17 @@ mod tests {
             })
         ));
         let s = SoftConstraint::new(ConstraintRow::Path(0), -1.0, 0.0);
-        assert!(matches!(s.validate(4, 1, 1), Err(Error::Negative { .. })));
+        assert!(matches!(
+            s.validate(4, 1, 1, 0),
+            Err(Error::Negative { .. })
+        ));
         let s = SoftConstraint::new(ConstraintRow::Input(0), 1.0, 2.0);
-        assert!(s.validate(4, 1, 0).is_ok());
+        assert!(s.validate(4, 1, 0, 0).is_ok());
+        let s = SoftConstraint::new(ConstraintRow::TerminalPath(1), 1.0, 0.0);
+        assert!(matches!(
+            s.validate(4, 1, 0, 1),
+            Err(Error::IndexOutOfRange { size: 1, .. })
+        ));
+        assert!(s.validate(4, 1, 0, 2).is_ok());
     }
 }
