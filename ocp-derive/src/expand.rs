@@ -10,8 +10,8 @@ use crate::lower::{lower, Dims};
 use crate::parse::{Module, Role};
 use crate::{check, emit};
 
-/// Expands `#[ocp]` on `item`. On errors, the module is kept as written and every error is
-/// reported as a `compile_error!` at its tokens.
+/// Expands `#[ocp]` on `item`. On errors, every error is reported as a `compile_error!` at
+/// its tokens, and the module is emitted as a stand-in (see [`stand_in`]).
 pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
     let mut errors = Vec::new();
     let runtime = match runtime_path(attr) {
@@ -28,10 +28,112 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
             return with_errors(item, vec![e]);
         }
     };
+    let kept = module.clone();
     match generate(module, &runtime, &mut errors) {
         Some(expanded) if errors.is_empty() => expanded,
-        _ => with_errors(item, errors),
+        _ => with_errors(stand_in(kept, &runtime), errors),
     }
+}
+
+/// The module of a failed expansion: its structs and constants as written, every function
+/// with its signature and an `unimplemented!()` body, and the generated items' names with
+/// stand-in values (`NX`, ... = 0, a `Model` implementing `OcpModel` whose methods are
+/// `unimplemented!()`). So rustc reports the macro's errors once, not again for the
+/// bodies, and uses of `Model`, `NX`, ... elsewhere in the crate add no errors of their
+/// own (as thiserror emits stand-in impls on error).
+/// The stand-in `Model`: an `OcpModel` of no states whose methods are `unimplemented!()`.
+fn model_stand_in() -> TokenStream {
+    quote! {
+        /// Stand-in of a model whose `#[ocp]` expansion failed.
+        #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+        pub struct Model;
+        #[allow(unused_variables)]
+        impl __ocp_runtime::OcpModel for Model {
+            const NX: usize = 0;
+            const NU: usize = 0;
+            const NP: usize = 0;
+            const NY: usize = 0;
+            const NYN: usize = 0;
+            const NH: usize = 0;
+            const DYNAMICS_JAC_X: __ocp_runtime::Sparsity = __ocp_runtime::Sparsity::new(0, 0, &[]);
+            const DYNAMICS_JAC_U: __ocp_runtime::Sparsity = __ocp_runtime::Sparsity::new(0, 0, &[]);
+            const STAGE_RESIDUAL_JAC_X: __ocp_runtime::Sparsity = __ocp_runtime::Sparsity::new(0, 0, &[]);
+            const STAGE_RESIDUAL_JAC_U: __ocp_runtime::Sparsity = __ocp_runtime::Sparsity::new(0, 0, &[]);
+            const TERMINAL_RESIDUAL_JAC_X: __ocp_runtime::Sparsity = __ocp_runtime::Sparsity::new(0, 0, &[]);
+            const CONSTRAINTS_JAC_X: __ocp_runtime::Sparsity = __ocp_runtime::Sparsity::new(0, 0, &[]);
+            const CONSTRAINTS_JAC_U: __ocp_runtime::Sparsity = __ocp_runtime::Sparsity::new(0, 0, &[]);
+            fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64]) {
+                ::core::unimplemented!()
+            }
+            fn dynamics_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                ::core::unimplemented!()
+            }
+            fn stage_residual(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64]) {
+                ::core::unimplemented!()
+            }
+            fn stage_residual_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                ::core::unimplemented!()
+            }
+            fn terminal_residual(&self, x: &[f64], p: &[f64], y: &mut [f64]) {
+                ::core::unimplemented!()
+            }
+            fn terminal_residual_jacobian(&self, x: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64]) {
+                ::core::unimplemented!()
+            }
+            fn constraints(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64]) {
+                ::core::unimplemented!()
+            }
+            fn constraints_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                ::core::unimplemented!()
+            }
+        }
+    }
+}
+
+fn stand_in(mut module: ItemMod, runtime: &syn::Path) -> TokenStream {
+    if let Some((_, items)) = &mut module.content {
+        for item in items.iter_mut() {
+            if let Item::Fn(f) = item {
+                *f.block = syn::parse_quote!({ ::core::unimplemented!() });
+                f.attrs
+                    .push(syn::parse_quote!(#[allow(unused_variables, dead_code)]));
+            }
+        }
+        // Stand-ins only for names the module does not define itself (a user item named
+        // like a generated one is an error the macro reports already).
+        let defined: Vec<String> = items
+            .iter()
+            .filter_map(|item| match item {
+                Item::Const(c) => Some(c.ident.to_string()),
+                Item::Struct(st) => Some(st.ident.to_string()),
+                Item::Fn(f) => Some(f.sig.ident.to_string()),
+                Item::Static(st) => Some(st.ident.to_string()),
+                Item::Type(t) => Some(t.ident.to_string()),
+                Item::Enum(e) => Some(e.ident.to_string()),
+                _ => None,
+            })
+            .collect();
+        let free = |name: &str| !defined.iter().any(|d| d == name);
+        let mut stand_ins = quote! {
+            #[doc(hidden)]
+            #[allow(unused_imports)]
+            use #runtime as __ocp_runtime;
+        };
+        for name in ["NX", "NU", "NP", "NY", "NYN", "NH", "NHN"] {
+            if free(name) {
+                let ident = syn::Ident::new(name, proc_macro2::Span::call_site());
+                stand_ins.extend(quote! {
+                    #[allow(dead_code)]
+                    pub const #ident: usize = 0;
+                });
+            }
+        }
+        if free("Model") {
+            stand_ins.extend(model_stand_in());
+        }
+        items.push(Item::Verbatim(stand_ins));
+    }
+    module.into_token_stream()
 }
 
 /// The runtime crate's path from the attribute's arguments: none (`::ocp_runtime`), or
