@@ -1,9 +1,10 @@
-//! Code generation: straight-line `f64` code, one `let` per live DAG node.
+//! Code generation: straight-line `f64` code, one temporary per live DAG node.
 //!
 //! Variables are read as `x[i]`, `u[i]`, `p[i]` from fixed-size arrays, constants are inlined,
-//! every other live node becomes one `let`; outputs and the structural non-zeros of the
-//! Jacobians are written into flat row-major arrays. Structural zeros are never computed
-//! nor written (the callers zero the Jacobian storage first).
+//! every other live node becomes one temporary (declared in groups, assigned once); outputs
+//! and the structural non-zeros of the Jacobians are written into flat row-major arrays.
+//! Structural zeros are never computed nor written (the callers zero the Jacobian storage
+//! first).
 
 use std::collections::HashMap;
 
@@ -62,12 +63,16 @@ pub fn float(v: f64) -> TokenStream {
     }
 }
 
-/// Straight-line code for `writes` (`target = node;`): one `let` for every live non-leaf
-/// node, in topological order, then the writes in order. (Placing each write right after
-/// its `let` measured about 2x slower: grouped, adjacent stores vectorise.)
+/// Temporaries declared by one `let` in a generated body.
+const LET_GROUP: usize = 256;
+
+/// Straight-line code for `writes` (`target = node;`): one temporary for every live non-leaf
+/// node, assigned in topological order, then the writes in order. (Placing each write right
+/// after its assignment measured about 2x slower: grouped, adjacent stores vectorise.)
 fn body(dag: &Dag, writes: &[(TokenStream, NodeId)], dims: Dims) -> TokenStream {
     let live = dag.live(writes.iter().map(|w| w.1));
-    let mut out = TokenStream::new();
+    let mut names = Vec::new();
+    let mut assigns = TokenStream::new();
     for (id, &is_live) in live.iter().enumerate() {
         if !is_live {
             continue;
@@ -115,8 +120,19 @@ fn body(dag: &Dag, writes: &[(TokenStream, NodeId)], dims: Dims) -> TokenStream 
             }
         };
         let v = format_ident!("v{}", id);
-        out.extend(quote!(let #v: f64 = #rhs;));
+        assigns.extend(quote!(#v = #rhs;));
+        names.push(v);
     }
+    // Temporaries are declared in groups and assigned afterwards, not one `let` per node: every
+    // `let` opens a lexical scope nested in the previous one, and with debug info on LLVM's DWARF
+    // writer recurses once per scope, which overflows rustc's stack on models of tens of
+    // thousands of nodes. Grouped, the nesting depth is the node count over the group size.
+    let mut out = TokenStream::new();
+    for group in names.chunks(LET_GROUP) {
+        let tys = group.iter().map(|_| quote!(f64));
+        out.extend(quote!(let (#(#group,)*): (#(#tys,)*);));
+    }
+    out.extend(assigns);
     for (target, node) in writes {
         let t = operand(dag, *node, dims);
         out.extend(quote!(#target = #t;));
