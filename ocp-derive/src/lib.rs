@@ -76,13 +76,22 @@ use proc_macro::TokenStream;
 /// literals and `const`s, unary `-`, `+ - * /`, the `f64` methods
 /// `sin cos tan exp ln sqrt powi powf abs tanh atan2 min max`, field access, array literals
 /// and `[v; N]`, indexing with compile-time indices, `for i in a..b` with constant bounds
-/// (unrolled) and calls to non-generic functions of the module (inlined). Anything else is a
-/// compile error at the offending tokens.
+/// (unrolled), `if` / `else` (with `else if` chains) and calls to non-generic functions of the
+/// module (inlined). Anything else is a compile error at the offending tokens.
+///
+/// An `if` whose condition is known at expansion time (compares integers: loop counters,
+/// indices, `usize` consts) expands only the branch taken, so `if i + 1 < N { x[i + 1] }`
+/// is fine. A condition on `f64` values (`<`, `<=`, `>`, `>=`, combined with `&&`, `||`, `!`)
+/// evaluates both branches and selects each result and each variable assigned in them, so
+/// the generated code stays branch-free; `==` and `!=` on `f64` are rejected (a switch on
+/// exact equality has no useful derivative), `a <= b` is read as `!(b < a)` (differs from
+/// Rust only when an operand is NaN), and both branches must leave integer variables equal.
 ///
 /// Derivatives are exact (symbolic, forward or reverse over the expression DAG, whichever
 /// emits less code). Non-smooth functions get one-sided derivatives: `abs` has derivative
 /// `signum(x)` (`+1` at `0.0`), `a.min(b)` / `a.max(b)` the derivative of the selected
-/// argument (of `a` at ties). Where a derivative is undefined (`sqrt` at 0, division by
+/// argument (of `a` at ties), an `if` on `f64` the derivative of the branch taken (of the
+/// `else` branch at the switching point of `<`). Where a derivative is undefined (`sqrt` at 0, division by
 /// zero, `ln` at 0) the generated code evaluates to what the `f64` formula gives there,
 /// infinities or NaN. Algebraic simplification treats `x * 0` as `0` and `x - x` as `0`
 /// even where `x` is infinite or NaN.

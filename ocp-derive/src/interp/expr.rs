@@ -1,5 +1,5 @@
 //! Evaluation of expressions: literals, paths, operators, methods, calls, struct literals,
-//! loops.
+//! loops (`if` in `branch`).
 
 use syn::{BinOp, Expr, ExprLit, Lit, Member, Pat, UnOp};
 
@@ -47,7 +47,10 @@ impl Interp<'_> {
                 element(base, i, &ix.index)
             }
             Expr::Array(a) => Ok(Value::Array(
-                a.elems.iter().map(|x| self.eval(x)).collect::<Result<_>>()?,
+                a.elems
+                    .iter()
+                    .map(|x| self.eval(x))
+                    .collect::<Result<_>>()?,
             )),
             Expr::Repeat(r) => {
                 let v = self.eval(&r.expr)?;
@@ -66,15 +69,18 @@ impl Interp<'_> {
                 }
             }
             Expr::ForLoop(f) => self.for_loop(f),
-            Expr::If(i) => err(i.if_token, "`if` is not supported: the macro emits branch-free code; use `min`, `max` or `abs`"),
+            Expr::If(i) => self.if_expr(i),
             Expr::Closure(c) => err(c, "closures are not supported"),
             Expr::Macro(m) => err(&m.mac.path, "macros are not supported in #[ocp] functions"),
             Expr::Range(r) => err(r, "a range is only supported as the bound of a `for` loop"),
             Expr::Return(r) => err(r, "`return` is only supported as the last statement"),
-            Expr::While(w) => err(w.while_token, "`while` loops are not supported; use `for i in 0..N`"),
+            Expr::While(w) => err(
+                w.while_token,
+                "`while` loops are not supported; use `for i in 0..N`",
+            ),
             Expr::Loop(l) => err(l.loop_token, "`loop` is not supported; use `for i in 0..N`"),
             Expr::Tuple(t) => err(t, "tuples are not supported"),
-            Expr::Match(m) => err(m.match_token, "`match` is not supported"),
+            Expr::Match(m) => err(m.match_token, "`match` is not supported; use `if` / `else`"),
             other => err(other, "unsupported expression in an #[ocp] function"),
         }
     }

@@ -2,14 +2,16 @@
 //!
 //! The body is executed at expansion time on symbolic values: `let` bindings, assignments,
 //! `for` loops over constant ranges (unrolled), calls to module functions (inlined), array
-//! indexing with constant indices. Integers (indices, loop counters, `usize` consts) are
+//! indexing with constant indices, `if` / `else` (on f64 conditions both branches, selected
+//! node by node). Integers (indices, loop counters, `usize` consts) are
 //! evaluated eagerly; every `f64` operation becomes a DAG node. Anything the macro cannot
 //! read is a `syn::Error` that points at the offending tokens.
 //!
 //! This file holds the values, the evaluator's state, statements and calls; `expr` the
-//! expressions, `assign` assignment targets.
+//! expressions, `branch` `if` / `else`, `assign` assignment targets.
 
 mod assign;
+mod branch;
 mod expr;
 
 use std::collections::HashMap;

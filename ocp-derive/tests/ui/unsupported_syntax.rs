@@ -8,7 +8,7 @@ pub mod m {
         pub f: f64,
     }
     pub fn dynamics(x: &State, u: &Input) -> State {
-        let a = if x.a > 0.0 { x.a } else { 0.0 };
+        let a = match 1 { 0 => x.a, _ => 0.0 };
         State { a, b: [u.f, x.a] }
     }
 }
