@@ -104,7 +104,9 @@ pub fn role(
         ));
     }
     let allowed: &[Arg] = match role {
-        Role::TerminalResidual | Role::TerminalConstraints => &[Arg::State, Arg::Params],
+        Role::TerminalResidual | Role::TerminalConstraints | Role::TerminalCost => {
+            &[Arg::State, Arg::Params]
+        }
         _ => &Arg::ALL,
     };
     let mut interp = Interp::new(module, structs);
@@ -148,6 +150,16 @@ pub fn role(
                 0
             }
         },
+        (ReturnType::Type(_, ty), r) if r.is_cost() => match interp.kind_of(ty) {
+            Ok(Kind::Shape(Shape::Scalar)) => 1,
+            _ => {
+                errors.push(syn::Error::new_spanned(
+                    ty,
+                    format!("`{}` must return `f64`", role.name()),
+                ));
+                0
+            }
+        },
         (ReturnType::Type(_, ty), _) => match interp.kind_of(ty) {
             Ok(Kind::Shape(Shape::Array(n, inner))) if *inner == Shape::Scalar => n,
             _ => {
@@ -161,6 +173,7 @@ pub fn role(
         (ReturnType::Default, _) => {
             let want = match role {
                 Role::Dynamics => "State".to_string(),
+                r if r.is_cost() => "f64".to_string(),
                 _ => "[f64; N]".to_string(),
             };
             errors.push(syn::Error::new_spanned(

@@ -32,9 +32,12 @@ fn operand(dag: &Dag, id: NodeId, dims: Dims) -> TokenStream {
             } else if k < dims.nx + dims.nu {
                 let i = Literal::usize_unsuffixed(k - dims.nx);
                 quote!(u[#i])
-            } else {
+            } else if k < dims.first_weight() {
                 let i = Literal::usize_unsuffixed(k - dims.nx - dims.nu);
                 quote!(p[#i])
+            } else {
+                let i = Literal::usize_unsuffixed(k - dims.first_weight());
+                quote!(w[#i])
             }
         }
         _ => {
@@ -154,9 +157,19 @@ impl Names {
                 Role::TerminalResidual => "NYN",
                 Role::Constraints => "NH",
                 Role::TerminalConstraints => "NHN",
+                Role::StageCost | Role::TerminalCost => unreachable!("costs are scalar"),
             },
             Span::call_site(),
         )
+    }
+    fn hess_core(&self) -> Ident {
+        format_ident!("__ocp_{}_hessian", self.role.name())
+    }
+    fn hess_public(&self) -> Ident {
+        format_ident!("{}_hessian", self.role.name())
+    }
+    fn hess_sparsity(&self) -> Ident {
+        format_ident!("{}_HESS", self.role.name().to_uppercase())
     }
     fn value_core(&self) -> Ident {
         format_ident!("__ocp_{}_value", self.role.name())
@@ -190,8 +203,8 @@ fn nonzeros(l: &Lowered, cols: std::ops::Range<usize>) -> Vec<(usize, usize)> {
 
 fn sparsity_const(
     name: &Ident,
-    rows: &Ident,
-    cols: &Ident,
+    rows: &TokenStream,
+    cols: &TokenStream,
     nz: &[(usize, usize)],
     what: &str,
 ) -> TokenStream {
@@ -264,9 +277,9 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
     );
     let fname = role.name();
     let sx = names.sparsity("X");
-    let n_ident = n.clone();
-    let nx_ident = Ident::new("NX", Span::call_site());
-    let nu_ident = Ident::new("NU", Span::call_site());
+    let n_ident = quote!(#n);
+    let nx_ident = quote!(NX);
+    let nu_ident = quote!(NU);
     let mut items = sparsity_const(&sx, &n_ident, &nx_ident, &nz_x, &format!("d {fname} / d x"));
     let conv = quote! {
         let x: &[f64; #nx] = x.try_into().expect("x must have length NX");
@@ -356,6 +369,211 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
     items
 }
 
+/// Assignments of generated expressions to DAG nodes (`target[i] = node`).
+type Writes = Vec<(TokenStream, NodeId)>;
+
+/// Writes of the structural non-zeros of a symmetric Hessian into `target[j * n + k]`,
+/// with its non-zeros as `(j, k)` pairs.
+fn hessian_writes(l: &Lowered, target: &TokenStream) -> (Writes, Vec<(usize, usize)>) {
+    let hess = l.hess.as_ref().expect("lowered with its Hessian");
+    let n = hess.len();
+    let mut writes = Vec::new();
+    let mut nz = Vec::new();
+    for (j, row) in hess.iter().enumerate() {
+        for (k, &e) in row.iter().enumerate() {
+            if l.dag.constant(e) == Some(0.0) {
+                continue;
+            }
+            let idx = Literal::usize_unsuffixed(j * n + k);
+            writes.push((quote!(#target[#idx]), e));
+            nz.push((j, k));
+        }
+    }
+    (writes, nz)
+}
+
+/// The weighted Hessian of one role (`#[ocp(hessians)]`): its sparsity const, the core
+/// writing the structural non-zeros, the public function. `l` is `None` for an undeclared
+/// role (a zero Hessian).
+fn hessian_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
+    let names = Names { role };
+    let n_out = names.n();
+    let core = names.hess_core();
+    let public = names.hess_public();
+    let sparsity = names.hess_sparsity();
+    let allow = allow();
+    let fname = role.name();
+    let (body_tokens, nz) = match l {
+        Some(l) => {
+            let (writes, nz) = hessian_writes(l, &quote!(hess));
+            (body(&l.dag, &writes, dims), nz)
+        }
+        None => (quote!(), Vec::new()),
+    };
+    let size = if role.has_input() {
+        quote!(NX + NU)
+    } else {
+        quote!(NX)
+    };
+    let mut items = sparsity_const(
+        &sparsity,
+        &size,
+        &size,
+        &nz,
+        &format!("the weighted Hessian of {fname} (symmetric, both triangles)"),
+    );
+    let conv = quote! {
+        let x: &[f64; NX] = x.try_into().expect("x must have length NX");
+        let p: &[f64; NP] = p.try_into().expect("p must have length NP");
+        let w: &[f64; #n_out] = w.try_into().expect("w must have one weight per output");
+        let hess: &mut [f64; (#size) * (#size)] =
+            hess.try_into().expect("hess must have length n * n");
+    };
+    let doc = format!(
+        "Hessian of `sum_i w[i] * {fname}_i` over `(x{u})`, exact, symmetric, row-major. Straight-line generated code, no allocation.",
+        u = if role.has_input() { ", u" } else { "" }
+    );
+    if role.has_input() {
+        items.extend(quote! {
+            #allow
+            fn #core(x: &[f64], u: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+                #conv
+                let u: &[f64; NU] = u.try_into().expect("u must have length NU");
+                #body_tokens
+            }
+            #[doc = #doc]
+            #[inline]
+            pub fn #public(x: &[f64; NX], u: &[f64; NU], p: &[f64; NP], w: &[f64; #n_out]) -> [[f64; NX + NU]; NX + NU] {
+                let mut h = [[0.0; NX + NU]; NX + NU];
+                #core(x, u, p, w, h.as_flattened_mut());
+                h
+            }
+        });
+    } else {
+        items.extend(quote! {
+            #allow
+            fn #core(x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+                #conv
+                #body_tokens
+            }
+            #[doc = #doc]
+            #[inline]
+            pub fn #public(x: &[f64; NX], p: &[f64; NP], w: &[f64; #n_out]) -> [[f64; NX]; NX] {
+                let mut h = [[0.0; NX]; NX];
+                #core(x, p, w, h.as_flattened_mut());
+                h
+            }
+        });
+    }
+    items
+}
+
+/// A scalar cost (`stage_cost`, `terminal_cost`): the Hessian's sparsity const, the value
+/// core, the core writing value, gradient and Hessian, and the public function. Nothing for
+/// an undeclared cost (`l` is `None`; the trait's default is a zero cost).
+fn cost_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
+    let names = Names { role };
+    let fname = role.name();
+    let value_core = names.value_core();
+    let deriv_core = format_ident!("__ocp_{}_derivatives", fname);
+    let public = format_ident!("{}_derivatives", fname);
+    let sparsity = names.hess_sparsity();
+    let allow = allow();
+    let Some(l) = l else {
+        return TokenStream::new();
+    };
+    let out0 = (quote!(out[0]), l.outputs[0]);
+    let value_body = body(&l.dag, std::slice::from_ref(&out0), dims);
+    let mut writes = vec![out0];
+    for (j, &e) in l.jac[0].iter().enumerate() {
+        if l.dag.constant(e) != Some(0.0) {
+            let j = Literal::usize_unsuffixed(j);
+            writes.push((quote!(grad[#j]), e));
+        }
+    }
+    let (hw, nz) = hessian_writes(l, &quote!(hess));
+    writes.extend(hw);
+    let deriv_body = body(&l.dag, &writes, dims);
+    let (size, u_text) = if role.has_input() {
+        (quote!(NX + NU), ", u")
+    } else {
+        (quote!(NX), "")
+    };
+    let mut items = sparsity_const(
+        &sparsity,
+        &size,
+        &size,
+        &nz,
+        &format!("the Hessian of {fname} (symmetric, both triangles)"),
+    );
+    let conv = quote! {
+        let x: &[f64; NX] = x.try_into().expect("x must have length NX");
+        let p: &[f64; NP] = p.try_into().expect("p must have length NP");
+    };
+    let conv_d = quote! {
+        let grad: &mut [f64; #size] = grad.try_into().expect("grad must have length n");
+        let hess: &mut [f64; (#size) * (#size)] =
+            hess.try_into().expect("hess must have length n * n");
+    };
+    let doc = format!(
+        "Value of `{fname}`, its exact gradient over `(x{u_text})` and its exact Hessian (symmetric, row-major). Straight-line generated code, no allocation."
+    );
+    if role.has_input() {
+        items.extend(quote! {
+            #allow
+            fn #value_core(x: &[f64], u: &[f64], p: &[f64]) -> f64 {
+                #conv
+                let u: &[f64; NU] = u.try_into().expect("u must have length NU");
+                let mut out = [0.0_f64; 1];
+                #value_body
+                out[0]
+            }
+            #allow
+            fn #deriv_core(x: &[f64], u: &[f64], p: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {
+                #conv
+                let u: &[f64; NU] = u.try_into().expect("u must have length NU");
+                #conv_d
+                let mut out = [0.0_f64; 1];
+                #deriv_body
+                out[0]
+            }
+            #[doc = #doc]
+            #[inline]
+            pub fn #public(x: &[f64; NX], u: &[f64; NU], p: &[f64; NP]) -> (f64, [f64; NX + NU], [[f64; NX + NU]; NX + NU]) {
+                let mut r = (0.0, [0.0; NX + NU], [[0.0; NX + NU]; NX + NU]);
+                r.0 = #deriv_core(x, u, p, &mut r.1, r.2.as_flattened_mut());
+                r
+            }
+        });
+    } else {
+        items.extend(quote! {
+            #allow
+            fn #value_core(x: &[f64], p: &[f64]) -> f64 {
+                #conv
+                let mut out = [0.0_f64; 1];
+                #value_body
+                out[0]
+            }
+            #allow
+            fn #deriv_core(x: &[f64], p: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {
+                #conv
+                #conv_d
+                let mut out = [0.0_f64; 1];
+                #deriv_body
+                out[0]
+            }
+            #[doc = #doc]
+            #[inline]
+            pub fn #public(x: &[f64; NX], p: &[f64; NP]) -> (f64, [f64; NX], [[f64; NX]; NX]) {
+                let mut r = (0.0, [0.0; NX], [[0.0; NX]; NX]);
+                r.0 = #deriv_core(x, p, &mut r.1, r.2.as_flattened_mut());
+                r
+            }
+        });
+    }
+    items
+}
+
 /// Element access paths of a shape, in flat order: `[i][j]...` suffixes.
 fn element_paths(s: &Shape, prefix: TokenStream, out: &mut Vec<TokenStream>) {
     match s {
@@ -428,11 +646,13 @@ fn conversions(arg: Arg, info: &StructInfo) -> TokenStream {
     }
 }
 
-/// All generated items of the module.
+/// All generated items of the module; the weighted Hessians of the non-cost roles when
+/// `hessians` is set.
 pub fn items(
     structs: &HashMap<Arg, StructInfo>,
     lowered: &[Lowered],
     outputs: &HashMap<Role, usize>,
+    hessians: bool,
 ) -> TokenStream {
     let dims = Dims::of(structs);
     let size = |r| outputs.get(&r).copied().unwrap_or(0);
@@ -467,10 +687,21 @@ pub fn items(
     }
     let find = |r: Role| lowered.iter().find(|l| l.role == r);
     for role in Role::ALL {
+        if role.is_cost() {
+            out.extend(cost_items(role, find(role), dims));
+            continue;
+        }
         out.extend(role_items(role, find(role), dims));
+        if hessians {
+            out.extend(hessian_items(role, find(role), dims));
+        }
     }
     out.extend(dynamics_params(find(Role::Dynamics), dims));
-    out.extend(model_impl());
+    out.extend(model_impl(
+        hessians,
+        find(Role::StageCost).is_some(),
+        find(Role::TerminalCost).is_some(),
+    ));
     out
 }
 
@@ -503,8 +734,82 @@ fn dynamics_params(l: Option<&Lowered>, dims: Dims) -> TokenStream {
     }
 }
 
-fn model_impl() -> TokenStream {
+/// The `OcpModel` items of the weighted Hessians (`#[ocp(hessians)]`).
+fn hessian_impl() -> TokenStream {
+    quote! {
+        const HAS_HESSIANS: bool = true;
+        const DYNAMICS_HESS: __ocp_runtime::Sparsity = DYNAMICS_HESS;
+        const STAGE_RESIDUAL_HESS: __ocp_runtime::Sparsity = STAGE_RESIDUAL_HESS;
+        const TERMINAL_RESIDUAL_HESS: __ocp_runtime::Sparsity = TERMINAL_RESIDUAL_HESS;
+        const CONSTRAINTS_HESS: __ocp_runtime::Sparsity = CONSTRAINTS_HESS;
+        const TERMINAL_CONSTRAINTS_HESS: __ocp_runtime::Sparsity = TERMINAL_CONSTRAINTS_HESS;
+        fn dynamics_hessian(&self, x: &[f64], u: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+            hess.fill(0.0);
+            __ocp_dynamics_hessian(x, u, p, w, hess)
+        }
+        fn stage_residual_hessian(&self, x: &[f64], u: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+            hess.fill(0.0);
+            __ocp_stage_residual_hessian(x, u, p, w, hess)
+        }
+        fn terminal_residual_hessian(&self, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+            hess.fill(0.0);
+            __ocp_terminal_residual_hessian(x, p, w, hess)
+        }
+        fn constraints_hessian(&self, x: &[f64], u: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+            hess.fill(0.0);
+            __ocp_constraints_hessian(x, u, p, w, hess)
+        }
+        fn terminal_constraints_hessian(&self, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+            hess.fill(0.0);
+            __ocp_terminal_constraints_hessian(x, p, w, hess)
+        }
+    }
+}
+
+/// The `OcpModel` items of a declared cost.
+fn cost_impl(role: Role) -> TokenStream {
+    if role.has_input() {
+        quote! {
+            const HAS_STAGE_COST: bool = true;
+            const STAGE_COST_HESS: __ocp_runtime::Sparsity = STAGE_COST_HESS;
+            fn stage_cost(&self, x: &[f64], u: &[f64], p: &[f64]) -> f64 {
+                __ocp_stage_cost_value(x, u, p)
+            }
+            fn stage_cost_derivatives(&self, x: &[f64], u: &[f64], p: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {
+                grad.fill(0.0);
+                hess.fill(0.0);
+                __ocp_stage_cost_derivatives(x, u, p, grad, hess)
+            }
+        }
+    } else {
+        quote! {
+            const HAS_TERMINAL_COST: bool = true;
+            const TERMINAL_COST_HESS: __ocp_runtime::Sparsity = TERMINAL_COST_HESS;
+            fn terminal_cost(&self, x: &[f64], p: &[f64]) -> f64 {
+                __ocp_terminal_cost_value(x, p)
+            }
+            fn terminal_cost_derivatives(&self, x: &[f64], p: &[f64], grad: &mut [f64], hess: &mut [f64]) -> f64 {
+                grad.fill(0.0);
+                hess.fill(0.0);
+                __ocp_terminal_cost_derivatives(x, p, grad, hess)
+            }
+        }
+    }
+}
+
+fn model_impl(hessians: bool, stage_cost: bool, terminal_cost: bool) -> TokenStream {
     let allow = allow();
+    let hessian_items = if hessians { hessian_impl() } else { quote!() };
+    let stage_cost_items = if stage_cost {
+        cost_impl(Role::StageCost)
+    } else {
+        quote!()
+    };
+    let terminal_cost_items = if terminal_cost {
+        cost_impl(Role::TerminalCost)
+    } else {
+        quote!()
+    };
     quote! {
         /// The model as an `ocp_runtime::OcpModel`: slice-based evaluation of the
         /// generated functions, for the solver runtime.
@@ -530,6 +835,9 @@ fn model_impl() -> TokenStream {
             const TERMINAL_CONSTRAINTS_JAC_X: __ocp_runtime::Sparsity = TERMINAL_CONSTRAINTS_JAC_X;
             const DYNAMICS_PARAMS: ::core::option::Option<&'static [usize]> =
                 ::core::option::Option::Some(DYNAMICS_PARAMS);
+            #hessian_items
+            #stage_cost_items
+            #terminal_cost_items
 
             fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64]) {
                 __ocp_dynamics_value(x, u, p, f)

@@ -14,13 +14,14 @@ use crate::{check, emit};
 /// its tokens, and the module is emitted as a stand-in (see [`stand_in`]).
 pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
     let mut errors = Vec::new();
-    let runtime = match runtime_path(attr) {
-        Ok(p) => p,
+    let options = match Options::parse(attr) {
+        Ok(o) => o,
         Err(e) => {
             errors.push(e);
-            syn::parse_quote!(::ocp_runtime)
+            Options::default()
         }
     };
+    let runtime = options.runtime.clone();
     let module: ItemMod = match syn::parse2(item.clone()) {
         Ok(m) => m,
         Err(e) => {
@@ -29,18 +30,12 @@ pub fn expand(attr: TokenStream, item: TokenStream) -> TokenStream {
         }
     };
     let kept = module.clone();
-    match generate(module, &runtime, &mut errors) {
+    match generate(module, &options, &mut errors) {
         Some(expanded) if errors.is_empty() => expanded,
         _ => with_errors(stand_in(kept, &runtime), errors),
     }
 }
 
-/// The module of a failed expansion: its structs and constants as written, every function
-/// with its signature and an `unimplemented!()` body, and the generated items' names with
-/// stand-in values (`NX`, ... = 0, a `Model` implementing `OcpModel` whose methods are
-/// `unimplemented!()`). So rustc reports the macro's errors once, not again for the
-/// bodies, and uses of `Model`, `NX`, ... elsewhere in the crate add no errors of their
-/// own (as thiserror emits stand-in impls on error).
 /// The stand-in `Model`: an `OcpModel` of no states whose methods are `unimplemented!()`.
 fn model_stand_in() -> TokenStream {
     quote! {
@@ -90,6 +85,12 @@ fn model_stand_in() -> TokenStream {
     }
 }
 
+/// The module of a failed expansion: its structs and constants as written, every function
+/// with its signature and an `unimplemented!()` body, and the generated items' names with
+/// stand-in values (`NX`, ... = 0, a `Model` implementing `OcpModel` whose methods are
+/// `unimplemented!()`). So rustc reports the macro's errors once, not again for the
+/// bodies, and uses of `Model`, `NX`, ... elsewhere in the crate add no errors of their
+/// own (as thiserror emits stand-in impls on error).
 fn stand_in(mut module: ItemMod, runtime: &syn::Path) -> TokenStream {
     if let Some((_, items)) = &mut module.content {
         for item in items.iter_mut() {
@@ -136,35 +137,82 @@ fn stand_in(mut module: ItemMod, runtime: &syn::Path) -> TokenStream {
     module.into_token_stream()
 }
 
-/// The runtime crate's path from the attribute's arguments: none (`::ocp_runtime`), or
-/// `crate = path` for a renamed or re-exported runtime (as serde's `crate = "..."`).
-fn runtime_path(attr: TokenStream) -> syn::Result<syn::Path> {
-    if attr.is_empty() {
-        return Ok(syn::parse_quote!(::ocp_runtime));
-    }
-    let parser = |input: syn::parse::ParseStream| {
-        input.parse::<syn::Token![crate]>()?;
-        input.parse::<syn::Token![=]>()?;
-        let path = input.parse::<syn::Path>()?;
-        if !input.is_empty() {
-            return Err(input.error("unexpected tokens after the runtime's path"));
-        }
-        Ok(path)
-    };
-    syn::parse::Parser::parse2(parser, attr.clone()).map_err(|_| {
-        syn::Error::new_spanned(
-            &attr,
-            "#[ocp] takes no arguments, or `crate = path` naming the ocp_runtime crate \
-             (for example `#[ocp(crate = my_runtime)]` where Cargo.toml renames it)",
-        )
-    })
+/// The attribute's arguments: `crate = path` for a renamed or re-exported runtime (as
+/// serde's `crate = "..."`; default `::ocp_runtime`) and `hessians` for the weighted
+/// Hessians of every role, comma-separated in any order.
+#[derive(Clone)]
+struct Options {
+    runtime: syn::Path,
+    hessians: bool,
 }
 
-fn generate(
-    item: ItemMod,
-    runtime: &syn::Path,
-    errors: &mut Vec<syn::Error>,
-) -> Option<TokenStream> {
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            runtime: syn::parse_quote!(::ocp_runtime),
+            hessians: false,
+        }
+    }
+}
+
+impl Options {
+    fn parse(attr: TokenStream) -> syn::Result<Options> {
+        let mut options = Options::default();
+        if attr.is_empty() {
+            return Ok(options);
+        }
+        let parser = |input: syn::parse::ParseStream| {
+            let (mut runtime, mut hessians) = (None, false);
+            loop {
+                if input.peek(syn::Token![crate]) {
+                    input.parse::<syn::Token![crate]>()?;
+                    input.parse::<syn::Token![=]>()?;
+                    if runtime.replace(input.parse::<syn::Path>()?).is_some() {
+                        return Err(input.error("`crate = path` given twice"));
+                    }
+                } else {
+                    let id: syn::Ident = input.parse()?;
+                    if id != "hessians" {
+                        return Err(syn::Error::new(
+                            id.span(),
+                            format!("unknown argument `{id}`"),
+                        ));
+                    }
+                    if hessians {
+                        return Err(syn::Error::new(id.span(), "`hessians` given twice"));
+                    }
+                    hessians = true;
+                }
+                if input.is_empty() {
+                    return Ok((runtime, hessians));
+                }
+                input.parse::<syn::Token![,]>()?;
+                if input.is_empty() {
+                    return Ok((runtime, hessians));
+                }
+            }
+        };
+        let (runtime, hessians) = syn::parse::Parser::parse2(parser, attr).map_err(|e| {
+            syn::Error::new(
+                e.span(),
+                format!(
+                    "{e}: #[ocp] takes no arguments, or a comma-separated list of \
+                         `crate = path` (the ocp_runtime crate, for example \
+                         `#[ocp(crate = my_runtime)]` where Cargo.toml renames it) and \
+                         `hessians` (generate the weighted Hessians)"
+                ),
+            )
+        })?;
+        if let Some(r) = runtime {
+            options.runtime = r;
+        }
+        options.hessians = hessians;
+        Ok(options)
+    }
+}
+
+fn generate(item: ItemMod, options: &Options, errors: &mut Vec<syn::Error>) -> Option<TokenStream> {
+    let runtime = &options.runtime;
     let module = Module::parse(item, errors)?;
     let structs = check::structs(&module, errors);
     if !errors.is_empty() {
@@ -179,7 +227,8 @@ fn generate(
     let dims = Dims::of(&structs);
     let mut lowered = Vec::new();
     for sig in &sigs {
-        match lower(&module, &structs, sig, dims) {
+        let hessian = options.hessians || sig.role.is_cost();
+        match lower(&module, &structs, sig, dims, hessian) {
             Ok(l) => lowered.push(l),
             Err(e) => errors.push(e),
         }
@@ -188,7 +237,7 @@ fn generate(
         return None;
     }
     let outputs: HashMap<Role, usize> = sigs.iter().map(|s| (s.role, s.outputs)).collect();
-    let generated = emit::items(&structs, &lowered, &outputs);
+    let generated = emit::items(&structs, &lowered, &outputs, options.hessians);
     let mut item = module.item;
     if let Some((_, items)) = &mut item.content {
         // The generated items name the runtime through this alias only.

@@ -53,10 +53,14 @@ use proc_macro::TokenStream;
 /// | `pub fn terminal_residual` | no | `(x: &State, p: &Params) -> [f64; NYN]`, the terminal cost |
 /// | `pub fn constraints` | no | `(x: &State, u: &Input, p: &Params) -> [f64; NH]`, path constraints `lh <= h <= uh` at stages `0..N-1` |
 /// | `pub fn terminal_constraints` | no | `(x: &State, p: &Params) -> [f64; NHN]`, constraints `lhN <= h_N <= uhN` at stage N |
+/// | `pub fn stage_cost` | no | `(x: &State, u: &Input, p: &Params) -> f64`, a general stage cost added to the least-squares one (its gradient and Hessian are generated) |
+/// | `pub fn terminal_cost` | no | `(x: &State, p: &Params) -> f64`, a general terminal cost |
 /// | other `fn`s, `const`s | no | helpers the bodies call (inlined) and constants they read |
 ///
-/// `#[ocp(crate = path)]` names the runtime crate when it is not `::ocp_runtime` (a renamed
-/// dependency, or a re-export).
+/// Arguments, comma-separated: `#[ocp(crate = path)]` names the runtime crate when it is
+/// not `::ocp_runtime` (a renamed dependency, or a re-export); `#[ocp(hessians)]` also
+/// generates second derivatives (below), which the exact-Hessian SQP and general costs
+/// need.
 ///
 /// The module stays as written (it is plain `f64` Rust) and gains, beside its items:
 ///
@@ -70,6 +74,14 @@ use proc_macro::TokenStream;
 ///   row-major, `jac[i][j] = d out_i / d in_j`;
 /// - `DYNAMICS_JAC_X`, `DYNAMICS_JAC_U`, `STAGE_RESIDUAL_JAC_X`, ... : the structural
 ///   non-zeros of each Jacobian as `ocp_runtime::Sparsity` consts;
+/// - with `hessians`: `dynamics_hessian(x, u, p, w) -> [[f64; NX + NU]; NX + NU]`, the
+///   weighted Hessian `sum_i w_i d^2 f_i / d(x, u)^2` (`w`: one weight per output; likewise
+///   `stage_residual_hessian`, `constraints_hessian`, and over `x` alone
+///   `terminal_residual_hessian`, `terminal_constraints_hessian`), with the sparsity of
+///   each as `DYNAMICS_HESS`, ...;
+/// - for a declared `stage_cost` (with or without `hessians`):
+///   `stage_cost_derivatives(x, u, p) -> (f64, gradient, Hessian)` and `STAGE_COST_HESS`
+///   (likewise `terminal_cost_derivatives(x, p)`);
 /// - `pub struct Model;` implementing `ocp_runtime::OcpModel`.
 ///
 /// Function bodies may use `let` / `let mut`, assignment and compound assignment, numeric

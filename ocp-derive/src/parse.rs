@@ -15,20 +15,32 @@ pub enum Role {
     TerminalResidual,
     Constraints,
     TerminalConstraints,
+    StageCost,
+    TerminalCost,
 }
 
 impl Role {
-    pub const ALL: [Role; 5] = [
+    pub const ALL: [Role; 7] = [
         Role::Dynamics,
         Role::StageResidual,
         Role::TerminalResidual,
         Role::Constraints,
         Role::TerminalConstraints,
+        Role::StageCost,
+        Role::TerminalCost,
     ];
 
     /// Whether the role's function reads the input (the terminal ones do not).
     pub fn has_input(self) -> bool {
-        !matches!(self, Role::TerminalResidual | Role::TerminalConstraints)
+        !matches!(
+            self,
+            Role::TerminalResidual | Role::TerminalConstraints | Role::TerminalCost
+        )
+    }
+
+    /// Whether the role is a scalar cost (`-> f64`, with gradient and Hessian).
+    pub fn is_cost(self) -> bool {
+        matches!(self, Role::StageCost | Role::TerminalCost)
     }
 
     /// The function name that declares this role.
@@ -39,6 +51,8 @@ impl Role {
             Role::TerminalResidual => "terminal_residual",
             Role::Constraints => "constraints",
             Role::TerminalConstraints => "terminal_constraints",
+            Role::StageCost => "stage_cost",
+            Role::TerminalCost => "terminal_cost",
         }
     }
 }

@@ -7,7 +7,13 @@
 //! y  = y(x, u, p)                      stage residual,    cost 1/2 ||y - y_ref||^2_W
 //! yN = yN(x, p)                        terminal residual, cost 1/2 ||yN - yN_ref||^2_WN
 //! lh <= h(x, u, p) <= uh               path constraints (bounds set at run time)
+//! lN <= h_N(x, p) <= uN                 terminal constraints
+//! l(x, u, p), l_N(x, p)                optional general stage and terminal costs
 //! ```
+//!
+//! Models may also give second derivatives: weighted Hessians `sum_i w_i d^2 g_i` of each
+//! vector function `g` above over `(x, u)` (over `x` for the terminal ones), and the
+//! Hessians of the general costs (`HAS_HESSIANS`, `HAS_STAGE_COST`, ...).
 //!
 //! Every vector is a flat `f64` slice of the documented length; every Jacobian is a
 //! row-major slice, `jac[i * ncols + j] = d out_i / d in_j`. The runtime always passes
@@ -103,6 +109,28 @@ pub trait OcpModel {
     /// `AffineErk`) is not invalidated by parameters that only enter the costs or the
     /// constraints (stage-varying references, say).
     const DYNAMICS_PARAMS: Option<&'static [usize]> = None;
+
+    /// Whether the model provides the weighted Hessians below (`#[ocp(hessians)]`). Solvers
+    /// that need second derivatives refuse a model without them.
+    const HAS_HESSIANS: bool = false;
+    /// Whether the model declares a general stage cost `l(x, u, p)` (beside the residuals).
+    const HAS_STAGE_COST: bool = false;
+    /// Whether the model declares a general terminal cost `l_N(x, p)`.
+    const HAS_TERMINAL_COST: bool = false;
+    /// Sparsity of the weighted dynamics Hessian ((NX + NU) x (NX + NU), symmetric).
+    const DYNAMICS_HESS: Sparsity = Sparsity::new(0, 0, &[]);
+    /// Sparsity of the weighted stage-residual Hessian ((NX + NU) x (NX + NU)).
+    const STAGE_RESIDUAL_HESS: Sparsity = Sparsity::new(0, 0, &[]);
+    /// Sparsity of the weighted terminal-residual Hessian (NX x NX).
+    const TERMINAL_RESIDUAL_HESS: Sparsity = Sparsity::new(0, 0, &[]);
+    /// Sparsity of the weighted path-constraint Hessian ((NX + NU) x (NX + NU)).
+    const CONSTRAINTS_HESS: Sparsity = Sparsity::new(0, 0, &[]);
+    /// Sparsity of the weighted terminal-constraint Hessian (NX x NX).
+    const TERMINAL_CONSTRAINTS_HESS: Sparsity = Sparsity::new(0, 0, &[]);
+    /// Sparsity of the stage cost's Hessian ((NX + NU) x (NX + NU)).
+    const STAGE_COST_HESS: Sparsity = Sparsity::new(0, 0, &[]);
+    /// Sparsity of the terminal cost's Hessian (NX x NX).
+    const TERMINAL_COST_HESS: Sparsity = Sparsity::new(0, 0, &[]);
 
     /// Continuous-time dynamics: writes `f(x, u, p)` (NX) into `f`.
     fn dynamics(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64]);
@@ -214,5 +242,81 @@ pub trait OcpModel {
         jac_x: &mut [f64],
     ) {
         let _ = (x, p, h, jac_x);
+    }
+
+    /// Weighted Hessian of the dynamics, `sum_i w_i d^2 f_i / d(x, u)^2` with `w` of length
+    /// NX, into `hess` ((NX + NU) x (NX + NU), row-major, both triangles). Without
+    /// [`OcpModel::HAS_HESSIANS`] the default fills `hess` with NaN.
+    fn dynamics_hessian(&self, x: &[f64], u: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+        let _ = (x, u, p, w);
+        hess.fill(f64::NAN);
+    }
+
+    /// Weighted Hessian of the stage residual (`w` of length NY), as
+    /// [`OcpModel::dynamics_hessian`].
+    fn stage_residual_hessian(&self, x: &[f64], u: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+        let _ = (x, u, p, w);
+        hess.fill(f64::NAN);
+    }
+
+    /// Weighted Hessian of the terminal residual (`w` of length NYN) over x, NX x NX.
+    fn terminal_residual_hessian(&self, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+        let _ = (x, p, w);
+        hess.fill(f64::NAN);
+    }
+
+    /// Weighted Hessian of the path constraints (`w` of length NH), as
+    /// [`OcpModel::dynamics_hessian`].
+    fn constraints_hessian(&self, x: &[f64], u: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+        let _ = (x, u, p, w);
+        hess.fill(f64::NAN);
+    }
+
+    /// Weighted Hessian of the terminal constraints (`w` of length NHN) over x, NX x NX.
+    fn terminal_constraints_hessian(&self, x: &[f64], p: &[f64], w: &[f64], hess: &mut [f64]) {
+        let _ = (x, p, w);
+        hess.fill(f64::NAN);
+    }
+
+    /// The general stage cost `l(x, u, p)`; zero unless [`OcpModel::HAS_STAGE_COST`].
+    fn stage_cost(&self, x: &[f64], u: &[f64], p: &[f64]) -> f64 {
+        let _ = (x, u, p);
+        0.0
+    }
+
+    /// The stage cost with its gradient over `(x, u)` (NX + NU) and its Hessian
+    /// ((NX + NU) x (NX + NU), row-major); zeros unless [`OcpModel::HAS_STAGE_COST`].
+    fn stage_cost_derivatives(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        grad: &mut [f64],
+        hess: &mut [f64],
+    ) -> f64 {
+        let _ = (x, u, p);
+        grad.fill(0.0);
+        hess.fill(0.0);
+        0.0
+    }
+
+    /// The general terminal cost `l_N(x, p)`; zero unless [`OcpModel::HAS_TERMINAL_COST`].
+    fn terminal_cost(&self, x: &[f64], p: &[f64]) -> f64 {
+        let _ = (x, p);
+        0.0
+    }
+
+    /// The terminal cost with its gradient (NX) and Hessian (NX x NX, row-major).
+    fn terminal_cost_derivatives(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        grad: &mut [f64],
+        hess: &mut [f64],
+    ) -> f64 {
+        let _ = (x, p);
+        grad.fill(0.0);
+        hess.fill(0.0);
+        0.0
     }
 }
