@@ -1,4 +1,5 @@
-//! Derivative checker: compares exact Jacobians with central finite differences.
+//! Derivative checker: compares exact Jacobians (and Hessians) with central finite
+//! differences.
 //!
 //! For use in tests (`cargo test`), not in a control loop: each check allocates its
 //! finite-difference workspace on the heap.
@@ -359,6 +360,231 @@ pub fn check_model<M: OcpModel>(
         constraints_x,
         constraints_u,
         terminal_constraints_x,
+    })
+}
+
+/// Reports for the second derivatives of an [`OcpModel`] at one point: each weighted
+/// Hessian against central differences of the weighted Jacobian rows, each cost gradient
+/// against differences of the cost, each cost Hessian against differences of its gradient.
+/// Roles without Hessians (`HAS_HESSIANS` false) report a 0 x 0 comparison.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HessianReport {
+    /// `sum_i w_i d^2 f_i / d(x, u)^2`.
+    pub dynamics: JacobianReport,
+    /// `sum_i w_i d^2 y_i / d(x, u)^2`.
+    pub stage_residual: JacobianReport,
+    /// `sum_i w_i d^2 yN_i / dx^2`.
+    pub terminal_residual: JacobianReport,
+    /// `sum_i w_i d^2 h_i / d(x, u)^2`.
+    pub constraints: JacobianReport,
+    /// `sum_i w_i d^2 h_N,i / dx^2`.
+    pub terminal_constraints: JacobianReport,
+    /// The stage cost's gradient (1 x (NX + NU)).
+    pub stage_cost_gradient: JacobianReport,
+    /// The stage cost's Hessian.
+    pub stage_cost: JacobianReport,
+    /// The terminal cost's gradient (1 x NX).
+    pub terminal_cost_gradient: JacobianReport,
+    /// The terminal cost's Hessian.
+    pub terminal_cost: JacobianReport,
+}
+
+impl HessianReport {
+    /// All reports with their names.
+    pub fn all(&self) -> [(&'static str, &JacobianReport); 9] {
+        [
+            ("dynamics hessian", &self.dynamics),
+            ("stage_residual hessian", &self.stage_residual),
+            ("terminal_residual hessian", &self.terminal_residual),
+            ("constraints hessian", &self.constraints),
+            ("terminal_constraints hessian", &self.terminal_constraints),
+            ("stage_cost gradient", &self.stage_cost_gradient),
+            ("stage_cost hessian", &self.stage_cost),
+            ("terminal_cost gradient", &self.terminal_cost_gradient),
+            ("terminal_cost hessian", &self.terminal_cost),
+        ]
+    }
+
+    /// Whether every comparison is [`JacobianReport::within`] `tol`.
+    pub fn within(&self, tol: f64) -> bool {
+        self.all().iter().all(|(_, r)| r.within(tol))
+    }
+}
+
+impl std::fmt::Display for HessianReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (name, r) in self.all() {
+            writeln!(f, "{name}: {r}")?;
+        }
+        Ok(())
+    }
+}
+
+/// The weights `check_hessians` applies to a function's outputs: `w_i = (-1)^i (1 + i / n)`,
+/// so that no output's second derivative cancels another's by accident.
+pub fn check_weights(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            let w = 1.0 + i as f64 / n as f64;
+            if i % 2 == 0 {
+                w
+            } else {
+                -w
+            }
+        })
+        .collect()
+}
+
+/// Checks the second derivatives of `model` at `(x, u, p)` (see [`HessianReport`]), with
+/// the output weights of [`check_weights`], against central differences of the model's
+/// own first derivatives and against the declared Hessian sparsity.
+///
+/// ```text
+/// let report = ocp_runtime::check::check_hessians(&my_ocp::Model, &x, &u, &p)?;
+/// assert!(report.within(1e-6), "{report}");
+/// ```
+pub fn check_hessians<M: OcpModel>(
+    model: &M,
+    x: &[f64],
+    u: &[f64],
+    p: &[f64],
+) -> Result<HessianReport, CheckError> {
+    expect_len("x", x, M::NX)?;
+    expect_len("u", u, M::NU)?;
+    expect_len("p", p, M::NP)?;
+    let (nx, nu) = (M::NX, M::NU);
+    let n = nx + nu;
+    let xu: Vec<f64> = x.iter().chain(u).copied().collect();
+    let empty = compare(&[], &[], 0, 0, None);
+
+    type Jac<'a, M> = &'a dyn Fn(&M, &[f64], &[f64], &[f64], &mut [f64], &mut [f64], &mut [f64]);
+    type Hess<'a, M> = &'a dyn Fn(&M, &[f64], &[f64], &[f64], &[f64], &mut [f64]);
+    // Stage roles: the Hessian over (x, u) against differences of w^T [J_x J_u].
+    let stage = |rows: usize,
+                 jacobian: Jac<'_, M>,
+                 hessian: Hess<'_, M>,
+                 sparsity: &Sparsity|
+     -> Result<JacobianReport, CheckError> {
+        if !M::HAS_HESSIANS {
+            return Ok(empty);
+        }
+        let w = check_weights(rows);
+        let mut hess = vec![0.0; n * n];
+        hessian(model, x, u, p, &w, &mut hess);
+        let (mut out, mut jx, mut ju) =
+            (vec![0.0; rows], vec![0.0; rows * nx], vec![0.0; rows * nu]);
+        let gradient = |z: &[f64], g: &mut [f64]| {
+            jacobian(model, &z[..nx], &z[nx..], p, &mut out, &mut jx, &mut ju);
+            for j in 0..nx {
+                g[j] = (0..rows).map(|i| w[i] * jx[i * nx + j]).sum();
+            }
+            for j in 0..nu {
+                g[nx + j] = (0..rows).map(|i| w[i] * ju[i * nu + j]).sum();
+            }
+        };
+        check_jacobian(gradient, &xu, n, &hess, Some(sparsity))
+    };
+    let dynamics = stage(
+        nx,
+        &|m, x, u, p, o, jx, ju| m.dynamics_jacobian(x, u, p, o, jx, ju),
+        &|m, x, u, p, w, h| m.dynamics_hessian(x, u, p, w, h),
+        &M::DYNAMICS_HESS,
+    )?;
+    let stage_residual = stage(
+        M::NY,
+        &|m, x, u, p, o, jx, ju| m.stage_residual_jacobian(x, u, p, o, jx, ju),
+        &|m, x, u, p, w, h| m.stage_residual_hessian(x, u, p, w, h),
+        &M::STAGE_RESIDUAL_HESS,
+    )?;
+    let constraints = stage(
+        M::NH,
+        &|m, x, u, p, o, jx, ju| m.constraints_jacobian(x, u, p, o, jx, ju),
+        &|m, x, u, p, w, h| m.constraints_hessian(x, u, p, w, h),
+        &M::CONSTRAINTS_HESS,
+    )?;
+
+    type TJac<'a, M> = &'a dyn Fn(&M, &[f64], &[f64], &mut [f64], &mut [f64]);
+    type THess<'a, M> = &'a dyn Fn(&M, &[f64], &[f64], &[f64], &mut [f64]);
+    let terminal = |rows: usize,
+                    jacobian: TJac<'_, M>,
+                    hessian: THess<'_, M>,
+                    sparsity: &Sparsity|
+     -> Result<JacobianReport, CheckError> {
+        if !M::HAS_HESSIANS {
+            return Ok(empty);
+        }
+        let w = check_weights(rows);
+        let mut hess = vec![0.0; nx * nx];
+        hessian(model, x, p, &w, &mut hess);
+        let (mut out, mut jx) = (vec![0.0; rows], vec![0.0; rows * nx]);
+        let gradient = |z: &[f64], g: &mut [f64]| {
+            jacobian(model, z, p, &mut out, &mut jx);
+            for j in 0..nx {
+                g[j] = (0..rows).map(|i| w[i] * jx[i * nx + j]).sum();
+            }
+        };
+        check_jacobian(gradient, x, nx, &hess, Some(sparsity))
+    };
+    let terminal_residual = terminal(
+        M::NYN,
+        &|m, x, p, o, jx| m.terminal_residual_jacobian(x, p, o, jx),
+        &|m, x, p, w, h| m.terminal_residual_hessian(x, p, w, h),
+        &M::TERMINAL_RESIDUAL_HESS,
+    )?;
+    let terminal_constraints = terminal(
+        M::NHN,
+        &|m, x, p, o, jx| m.terminal_constraints_jacobian(x, p, o, jx),
+        &|m, x, p, w, h| m.terminal_constraints_hessian(x, p, w, h),
+        &M::TERMINAL_CONSTRAINTS_HESS,
+    )?;
+
+    // Costs: the gradient against differences of the value, the Hessian against
+    // differences of the gradient.
+    let (mut grad, mut hess) = (vec![0.0; n], vec![0.0; n * n]);
+    model.stage_cost_derivatives(x, u, p, &mut grad, &mut hess);
+    let stage_cost_gradient = check_jacobian(
+        |z, o| o[0] = model.stage_cost(&z[..nx], &z[nx..], p),
+        &xu,
+        1,
+        &grad,
+        None,
+    )?;
+    let (mut g2, mut h2) = (vec![0.0; n], vec![0.0; n * n]);
+    let stage_cost = check_jacobian(
+        |z, o| {
+            model.stage_cost_derivatives(&z[..nx], &z[nx..], p, &mut g2, &mut h2);
+            o.copy_from_slice(&g2);
+        },
+        &xu,
+        n,
+        &hess,
+        M::HAS_STAGE_COST.then_some(&M::STAGE_COST_HESS),
+    )?;
+    let (mut grad, mut hess) = (vec![0.0; nx], vec![0.0; nx * nx]);
+    model.terminal_cost_derivatives(x, p, &mut grad, &mut hess);
+    let terminal_cost_gradient =
+        check_jacobian(|z, o| o[0] = model.terminal_cost(z, p), x, 1, &grad, None)?;
+    let (mut g2, mut h2) = (vec![0.0; nx], vec![0.0; nx * nx]);
+    let terminal_cost = check_jacobian(
+        |z, o| {
+            model.terminal_cost_derivatives(z, p, &mut g2, &mut h2);
+            o.copy_from_slice(&g2);
+        },
+        x,
+        nx,
+        &hess,
+        M::HAS_TERMINAL_COST.then_some(&M::TERMINAL_COST_HESS),
+    )?;
+    Ok(HessianReport {
+        dynamics,
+        stage_residual,
+        terminal_residual,
+        constraints,
+        terminal_constraints,
+        stage_cost_gradient,
+        stage_cost,
+        terminal_cost_gradient,
+        terminal_cost,
     })
 }
 

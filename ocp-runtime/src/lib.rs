@@ -54,9 +54,9 @@ pub mod stats;
 /// renames the runtime, say so: `#[my_runtime::ocp(crate = my_runtime)]`.
 pub use ocp_derive::ocp;
 
-pub use check::{check_model, JacobianReport, ModelReport};
+pub use check::{check_hessians, check_model, HessianReport, JacobianReport, ModelReport};
 pub use error::{BackendError, Error, IntoBackendError};
 pub use integrator::{DiscreteDynamics, Erk, ErkMethod};
 pub use model::{OcpModel, Sparsity};
-pub use sqp_rti::{Feedback, ShiftMode, SqpRti, SqpSettings};
+pub use sqp_rti::{Feedback, Globalization, Hessian, ShiftMode, SqpRti, SqpSettings};
 pub use stats::{SqpStats, SqpStatus};

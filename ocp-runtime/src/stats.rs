@@ -4,7 +4,7 @@
 //! named after acados's `time_lin`, `time_qp`, ... The statistics of the latest call are
 //! kept in the solver and overwritten by the next call.
 
-use crate::qp::QpStatus;
+use crate::qp::{KktResiduals, QpStatus};
 
 /// How the latest `feedback` ended. More outcomes may be added: match with a `_` arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -12,7 +12,8 @@ use crate::qp::QpStatus;
 pub enum SqpStatus {
     /// No `feedback` has run yet.
     NotSolved,
-    /// RTI: the QP was solved and the plan updated. Full SQP: the step tolerance was met.
+    /// RTI: the QP was solved and the plan updated. Full SQP: the step tolerance or the
+    /// KKT tolerance was met.
     Solved,
     /// Full SQP only: the iteration cap was reached; the plan holds the last iterate.
     MaxIterations,
@@ -52,8 +53,10 @@ pub struct SqpStats {
     pub sqp_iterations: usize,
     /// How the latest `feedback` ended.
     pub status: SqpStatus,
-    /// The objective `sum_k 1/2 ||y_k - y_ref_k||^2_W + 1/2 ||y_N - yN_ref||^2_W_N` (the
-    /// stage sum and the terminal term, soft-constraint penalties not included) at the
+    /// The objective
+    /// `sum_k 1/2 ||y_k - y_ref_k||^2_W + l(x_k, u_k) + 1/2 ||y_N - yN_ref||^2_W_N + l_N(x_N)`
+    /// (the stage sum and the terminal term, general costs included when the model
+    /// declares them, soft-constraint penalties not included) at the
     /// latest linearisation point: the plan the last QP was built around, so in full SQP
     /// the iterate before the last step (below the step tolerance, the difference is of
     /// its order squared).
@@ -70,6 +73,13 @@ pub struct SqpStats {
     /// Largest slack of any soft constraint in the last QP solution: how far the soft
     /// constraints had to be relaxed (0 when none were, or none are soft).
     pub max_slack: f64,
+    /// KKT residuals of the NLP at the latest linearisation point with the multipliers
+    /// of that point, when full SQP checks them ([`crate::SqpSettings::kkt_tolerance`]
+    /// `> 0`); `None` otherwise. When the step tolerance or the iteration cap ended the
+    /// iterations, that point is the one before the last step.
+    pub kkt: Option<KktResiduals>,
+    /// Step length of the latest SQP iteration (the line search's, or the fixed one).
+    pub step_length: f64,
 }
 
 impl Default for SqpStats {
@@ -90,6 +100,8 @@ impl Default for SqpStats {
             qp_primal_residual: 0.0,
             qp_dual_residual: 0.0,
             max_slack: 0.0,
+            kkt: None,
+            step_length: 0.0,
         }
     }
 }

@@ -2,7 +2,7 @@
 
 use std::time::Instant;
 
-use super::{check_vec, SqpRti, SqpStatus};
+use super::{check_vec, Globalization, SqpRti, SqpStatus};
 use crate::error::Error;
 use crate::integrator::DiscreteDynamics;
 use crate::model::OcpModel;
@@ -25,7 +25,9 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     ///
     /// With [`super::SqpSettings::max_iterations`] `> 1` it continues with full SQP
     /// iterations (re-linearise, solve, update) until the step's infinity norm is below
-    /// the tolerance. If `prepare` has not run since the last `feedback` (or the data
+    /// the step tolerance or the NLP's KKT residuals are below the KKT tolerance; with
+    /// [`Globalization::MeritBacktracking`] the plan first starts at `x0` and each step
+    /// length comes from the line search. If `prepare` has not run since the last `feedback` (or the data
     /// changed after it), its work (shift and linearisation) is done here first, so a
     /// loop of `feedback` calls alone behaves like a loop of `step` calls, with the
     /// preparation inside the feedback delay.
@@ -48,8 +50,18 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             self.stats.time_prepare = 0.0;
             self.shift_and_linearize();
         }
-        let alpha = self.settings.step_length;
         let max_it = self.settings.max_iterations;
+        let line_search =
+            max_it > 1 && self.settings.globalization == Globalization::MeritBacktracking;
+        let check_kkt = max_it > 1 && self.settings.kkt_tolerance > 0.0;
+        self.stats.kkt = None;
+        self.line_search.reset();
+        if line_search && self.mem.x[..nx] != *x0 {
+            // x_0 is data: the plan starts at the measured state, so that a shortened
+            // step does not leave the initial condition violated.
+            self.mem.x[..nx].copy_from_slice(x0);
+            self.linearize();
+        }
         let mut time_qp = 0.0;
         let mut qp_iterations = 0;
         let mut status = SqpStatus::Solved;
@@ -57,6 +69,14 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         while it < max_it {
             if it > 0 {
                 self.linearize();
+                if let (true, Some(kkt)) = (check_kkt, self.kkt_at_linearization) {
+                    self.stats.kkt = Some(kkt);
+                    let tol = self.settings.kkt_tolerance;
+                    if kkt.primal <= tol && kkt.dual <= tol && kkt.complementarity <= tol {
+                        status = SqpStatus::Solved;
+                        break;
+                    }
+                }
             }
             it += 1;
             for ((d, m), p) in self.qp.x0.iter_mut().zip(x0).zip(&self.mem.x[..nx]) {
@@ -87,6 +107,13 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             }
             self.mem.qp_warm = true;
             self.stats.max_slack = self.qp_sol.max_slack();
+            let alpha = if line_search {
+                self.line_search()
+            } else {
+                self.settings.step_length
+            };
+            self.stats.step_length = alpha;
+            self.update_multipliers(alpha);
 
             // Update the plan with the step and measure it.
             let mut step: f64 = 0.0;

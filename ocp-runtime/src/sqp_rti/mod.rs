@@ -1,9 +1,10 @@
-//! SQP real-time iterations (SQP-RTI) for multiple-shooting OCPs in least-squares form.
+//! SQP real-time iterations (SQP-RTI) and full SQP for multiple-shooting OCPs.
 //!
 //! The problem, over horizon N with stage-varying data:
 //!
 //! ```text
-//! min  sum_{k<N} 1/2 ||y(x_k, u_k, p_k) - y_ref_k||^2_{W_k} + 1/2 ||yN(x_N, p_N) - yN_ref||^2_{W_N}
+//! min  sum_{k<N} 1/2 ||y(x_k, u_k, p_k) - y_ref_k||^2_{W_k} + l(x_k, u_k, p_k)
+//!      + 1/2 ||yN(x_N, p_N) - yN_ref||^2_{W_N} + l_N(x_N, p_N)
 //!      + soft-constraint penalties (see [`SoftConstraint`])
 //! s.t. x_0 = x0 (measured),  x_{k+1} = F(x_k, u_k, p_k)          k = 0..N-1
 //!      lbu_k <= u_k <= ubu_k                                    k = 0..N-1
@@ -19,20 +20,27 @@
 //! `(dx, du)` the Gauss-Newton QP (Hessian `J' W J` with `J = [dy/dx dy/du]`, gradient
 //! `J' W (y - y_ref)`, dynamics `dx_{k+1} = A_k dx_k + B_k du_k + (F(x̄_k, ū_k) - x̄_{k+1})`,
 //! bounds shifted by the plan), then sets `x̄ <- x̄ + alpha dx`, `ū <- ū + alpha du`.
+//! A model's general costs `l(x, u, p)`, `l_N(x, p)` add their gradients and Hessians;
+//! [`Hessian::Exact`] uses the Hessian of the Lagrangian instead of `J' W J` (see
+//! `exact.rs`), and [`Globalization::MeritBacktracking`] a line search on a merit
+//! function (see `globalization.rs`) with a stop on the KKT residuals.
 //!
 //! The real-time split is acados's: [`SqpRti::prepare`] shifts the previous plan and
 //! builds the QP (everything that does not need the measured state, the QP solver's own
 //! preparation included), and [`SqpRti::feedback`] only embeds `dx_0 = x0 - x̄_0`, solves
 //! and returns `u_0`, so the feedback delay is the x0-dependent part of one QP solve. [`SqpRti::step`] does both. With
 //! [`SqpSettings::max_iterations`] `> 1`, `feedback` continues with full SQP iterations
-//! (fixed step length, no line search) until the step is below the tolerance.
+//! until the step or the KKT residuals are below their tolerances.
 //!
 //! Memory: everything (plan, data, QP, QP solution, workspaces) is allocated by
 //! [`SqpRti::new`]; `prepare`, `feedback` and `step` allocate nothing themselves (the
 //! QP backend must not either for the loop to be allocation-free; the Clarabel backend
 //! does allocate per solve).
 
+mod convexify;
+mod exact;
 mod feedback;
+mod globalization;
 mod hessian;
 mod memory;
 mod prepare;
@@ -41,7 +49,7 @@ mod shift;
 mod soft;
 
 pub use feedback::Feedback;
-pub use settings::{ShiftMode, SqpSettings};
+pub use settings::{Globalization, Hessian, ShiftMode, SqpSettings};
 pub use soft::{ConstraintRow, SoftConstraint};
 
 pub use crate::stats::{SqpStats, SqpStatus};
@@ -67,6 +75,14 @@ pub struct SqpRti<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> {
     ws: SqpWorkspace,
     qp: OcpQp,
     qp_sol: QpSolution,
+    /// The NLP's multipliers (the QP's, moved by the step length): weights of the exact
+    /// Hessian and of the KKT residuals; their primal part stays zero.
+    multipliers: QpSolution,
+    second: exact::SecondOrderWorkspace,
+    convex: convexify::Convexification,
+    /// The NLP's KKT residuals at the latest linearisation (when full SQP stops on them).
+    kkt_at_linearization: Option<crate::qp::KktResiduals>,
+    line_search: globalization::LineSearch,
     stats: SqpStats,
     /// Path rows left out at stage 0: hard rows whose Jacobian in `u` is structurally
     /// zero (at the fixed `x_0` they are constants the QP cannot change).
@@ -95,6 +111,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     ) -> Result<Self, Error> {
         let (nx, nu, np, ny, nyn, nh) = (M::NX, M::NU, M::NP, M::NY, M::NYN, M::NH);
         settings.validate()?;
+        check_hessian_support(&settings, &model, &dynamics)?;
         if horizon == 0 {
             return Err(Error::InvalidSetting {
                 name: "horizon",
@@ -136,6 +153,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             }
         }
         let qp_sol = QpSolution::new(&qp.dims);
+        let multipliers = QpSolution::new(&qp.dims);
         let h_fixed_at_x0 = (0..nh)
             .map(|i| {
                 let soft_at_0 = qp.dims.soft_idx[0].contains(&(nu + nx + i));
@@ -166,6 +184,11 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             ),
             qp,
             qp_sol,
+            multipliers,
+            second: exact::SecondOrderWorkspace::new(nx, nu, nh, M::NHN),
+            convex: convexify::Convexification::new(n, nx, nu),
+            kkt_at_linearization: None,
+            line_search: globalization::LineSearch::new(n, nx, nu),
             stats: SqpStats::default(),
             h_fixed_at_x0,
         })
@@ -214,8 +237,20 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
     /// Replaces the settings (validated first; on error the old ones stay).
     pub fn set_settings(&mut self, settings: SqpSettings) -> Result<(), Error> {
         settings.validate()?;
+        check_hessian_support(&settings, &self.model, &self.dynamics)?;
+        if settings.hessian != self.settings.hessian {
+            // The prepared QP was built with the other Hessian.
+            self.mem.prepared = false;
+        }
         self.settings = settings;
         Ok(())
+    }
+
+    /// The NLP multipliers of the latest iterate, in the QP's layout and signs (see
+    /// [`crate::qp::QpSolution`]; the primal entries are zero): the dynamics multipliers
+    /// `pi_k` and the constraint rows' `lam_lower`, `lam_upper`.
+    pub fn multipliers(&self) -> &QpSolution {
+        &self.multipliers
     }
 
     /// Timing and statistics of the latest `prepare` / `feedback`.
@@ -527,6 +562,22 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
 }
 
 /// Checks a slice length.
+/// [`Hessian::Exact`] needs second derivatives of the model and of its discretisation.
+fn check_hessian_support<M: OcpModel, D: DiscreteDynamics<M>>(
+    settings: &SqpSettings,
+    model: &M,
+    dynamics: &D,
+) -> Result<(), Error> {
+    if settings.hessian == Hessian::Exact && !(M::HAS_HESSIANS && dynamics.has_hessian(model)) {
+        return Err(Error::InvalidSetting {
+            name: "hessian",
+            reason: "Hessian::Exact needs a model with second derivatives (#[ocp(hessians)]) \
+                     and a discretisation that provides them (Erk does for such models)",
+        });
+    }
+    Ok(())
+}
+
 fn check_len(what: What, v: &[f64], expected: usize) -> Result<(), Error> {
     if v.len() != expected {
         return Err(Error::DimensionMismatch {

@@ -259,6 +259,25 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             }
         }
 
+        if self.has_second_order() {
+            for k in 0..n {
+                cost += self.add_second_order_stage(k);
+            }
+            cost += self.add_second_order_terminal();
+        }
+        // The KKT residuals need the QP's own gradient, before convexification moves
+        // terms between stages.
+        self.kkt_at_linearization =
+            if self.settings.max_iterations > 1 && self.settings.kkt_tolerance > 0.0 {
+                Some(self.nlp_kkt())
+            } else {
+                None
+            };
+        if self.has_second_order() {
+            self.convexify();
+        } else {
+            self.convex.active = false;
+        }
         self.stats.cost = cost;
         self.stats.dynamics_defect = defect;
         self.mem.prepared = true;

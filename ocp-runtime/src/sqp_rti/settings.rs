@@ -14,6 +14,37 @@ pub enum ShiftMode {
     Keep,
 }
 
+/// The Hessian of the QP each SQP iteration solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Hessian {
+    /// `J' W J` of the least-squares residuals (plus the Hessian of a general cost, when
+    /// the model declares one): no second derivatives of the model, positive
+    /// semi-definite, linear convergence. The real-time default.
+    GaussNewton,
+    /// The Hessian of the Lagrangian: the residuals' second derivatives weighted by
+    /// `W (y - y_ref)`, the general costs', the discrete dynamics' weighted by the
+    /// dynamics multipliers and the constraints' weighted by theirs (the previous QP's
+    /// multipliers). Needs a model with Hessians (`#[ocp(hessians)]`) and a discretisation
+    /// with second derivatives; each stage block is projected onto the matrices with
+    /// eigenvalues `>= SqpSettings::min_eigenvalue` so that the QP stays convex.
+    /// Quadratic convergence near a solution.
+    Exact,
+}
+
+/// How a full SQP iteration takes its step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Globalization {
+    /// `x <- x + alpha dx` with the fixed [`SqpSettings::step_length`] (acados's
+    /// fixed-step globalisation). The real-time default.
+    FixedStep,
+    /// Backtracking line search on the L1 merit function `cost + soft penalties + nu *
+    /// (dynamics defects + hard constraint violations)`, `nu` at least the largest QP
+    /// multiplier: the step is halved from `step_length` until the Armijo condition
+    /// holds (down to [`SqpSettings::min_step_length`]). Multipliers move with the same
+    /// step length.
+    MeritBacktracking,
+}
+
 /// Settings of [`super::SqpRti`], checked by [`SqpSettings::validate`] at construction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SqpSettings {
@@ -40,6 +71,22 @@ pub struct SqpSettings {
     /// from a cold start before giving up (an interior-point warm start can stall near a
     /// changed active set). Default `true`. Both solves count in the stats.
     pub retry_cold_qp: bool,
+    /// The QP's Hessian. Default [`Hessian::GaussNewton`].
+    pub hessian: Hessian,
+    /// Smallest eigenvalue of a stage's Hessian block `[Q S'; S R]` when it is projected
+    /// (exact Hessian, or a model with a general cost): eigenvalues below are raised to
+    /// it. Default `1e-6`.
+    pub min_eigenvalue: f64,
+    /// The step rule of full SQP. Default [`Globalization::FixedStep`].
+    pub globalization: Globalization,
+    /// Smallest step length the line search tries before it takes that step anyway.
+    /// Default `1e-4`.
+    pub min_step_length: f64,
+    /// Full SQP also stops when the KKT residuals of the NLP at the current iterate
+    /// (stationarity of the Lagrangian, dynamics defects and constraint violations,
+    /// complementarity; infinity norms, see [`crate::SqpStats::kkt`]) are all below this.
+    /// Default 0: not checked (the step tolerance decides).
+    pub kkt_tolerance: f64,
 }
 
 impl Default for SqpSettings {
@@ -52,6 +99,11 @@ impl Default for SqpSettings {
             shift: ShiftMode::Shift,
             warm_start_qp: true,
             retry_cold_qp: true,
+            hessian: Hessian::GaussNewton,
+            min_eigenvalue: 1e-6,
+            globalization: Globalization::FixedStep,
+            min_step_length: 1e-4,
+            kkt_tolerance: 0.0,
         }
     }
 }
@@ -69,8 +121,38 @@ impl SqpSettings {
         }
     }
 
+    /// Full SQP with the exact Hessian and the merit line search, stopping on KKT
+    /// residuals below `kkt_tolerance` (or a step below `step_tolerance`), the plan kept
+    /// between calls: what an NLP solver does, for problems solved to convergence.
+    pub fn exact_newton(max_iterations: usize, kkt_tolerance: f64) -> Self {
+        Self {
+            hessian: Hessian::Exact,
+            globalization: Globalization::MeritBacktracking,
+            kkt_tolerance,
+            ..Self::full_sqp(max_iterations)
+        }
+    }
+
     /// Checks every field's range.
     pub fn validate(&self) -> Result<(), Error> {
+        if !(self.min_eigenvalue.is_finite() && self.min_eigenvalue > 0.0) {
+            return Err(Error::InvalidSetting {
+                name: "min_eigenvalue",
+                reason: "must be finite and > 0",
+            });
+        }
+        if !(self.min_step_length > 0.0 && self.min_step_length <= 1.0) {
+            return Err(Error::InvalidSetting {
+                name: "min_step_length",
+                reason: "must be in (0, 1]",
+            });
+        }
+        if !(self.kkt_tolerance.is_finite() && self.kkt_tolerance >= 0.0) {
+            return Err(Error::InvalidSetting {
+                name: "kkt_tolerance",
+                reason: "must be finite and >= 0",
+            });
+        }
         if self.max_iterations == 0 {
             return Err(Error::InvalidSetting {
                 name: "max_iterations",

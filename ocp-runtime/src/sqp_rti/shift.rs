@@ -41,6 +41,10 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
         for v in sol.x.iter_mut().chain(sol.u.iter_mut()) {
             v.fill(0.0);
         }
+        let m = &mut self.multipliers;
+        shift_stages(&mut m.pi);
+        shift_stages(&mut m.lam_lower);
+        shift_stages(&mut m.lam_upper);
     }
 }
 

@@ -21,10 +21,17 @@
 //! stays the same (one sensitivity integration per SQP step when `p` is held over the
 //! horizon).
 //!
+//! Second derivatives of the map, `sum_i w_i d^2 F_i / d(x, u)^2` for the exact-Hessian
+//! SQP, come from a forward sweep that stores every stage point, a backward (adjoint)
+//! sweep for the weights of every stage evaluation, and the model's weighted Hessians at
+//! the stage points (see `second_order.rs`).
+//!
 //! A user-supplied discrete map implements [`DiscreteDynamics`] directly.
 //!
 //! Matrices are row-major slices, `jac[i * ncols + j] = d F_i / d in_j`. All buffers are
 //! allocated by the constructor; integrating allocates nothing.
+
+mod second_order;
 
 use std::marker::PhantomData;
 
@@ -68,6 +75,30 @@ pub trait DiscreteDynamics<M: OcpModel> {
     fn sensitivities_repeat(&self, p: &[f64]) -> bool {
         let _ = p;
         false
+    }
+
+    /// Whether [`Self::weighted_hessian`] gives second derivatives. The default answers
+    /// `false`; solvers that need them refuse such a map at construction.
+    fn has_hessian(&self, model: &M) -> bool {
+        let _ = model;
+        false
+    }
+
+    /// Writes the weighted Hessian `sum_i w_i d^2 F_i / d(x, u)^2` (`w`: NX) into `hess`
+    /// ((NX + NU) x (NX + NU), row-major, symmetric). The default (no second derivatives,
+    /// see [`Self::has_hessian`]) fills it with NaN. Must not allocate.
+    #[allow(clippy::too_many_arguments)]
+    fn weighted_hessian(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        w: &[f64],
+        hess: &mut [f64],
+    ) {
+        let _ = (model, x, u, p, w);
+        hess.fill(f64::NAN);
     }
 }
 
@@ -151,6 +182,8 @@ pub struct Erk<M: OcpModel> {
     nz_x: Vec<usize>,
     /// Start of each row's columns in `nz_x` (NX + 1 entries).
     nz_x_start: Vec<usize>,
+    /// Workspace of the second derivatives.
+    second: second_order::Workspace,
     _model: PhantomData<fn() -> M>,
 }
 
@@ -199,6 +232,7 @@ impl<M: OcpModel> Erk<M> {
             fu: vec![0.0; nx * nu],
             nz_x: nz_x.iter().map(|&(_, c)| c).collect(),
             nz_x_start,
+            second: second_order::Workspace::new(nx, nu, ns, num_steps),
             _model: PhantomData,
         })
     }
@@ -245,6 +279,24 @@ impl<M: OcpModel> Erk<M> {
 }
 
 impl<M: OcpModel> DiscreteDynamics<M> for Erk<M> {
+    /// Second derivatives need the model's (`#[ocp(hessians)]`).
+    fn has_hessian(&self, model: &M) -> bool {
+        let _ = model;
+        M::HAS_HESSIANS
+    }
+
+    fn weighted_hessian(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        w: &[f64],
+        hess: &mut [f64],
+    ) {
+        self.second_order(model, x, u, p, w, hess);
+    }
+
     fn simulate(&mut self, model: &M, x: &[f64], u: &[f64], p: &[f64], x_next: &mut [f64]) {
         let nx = M::NX;
         let ns = self.method.stages();
@@ -482,6 +534,25 @@ impl<M: OcpModel> AffineErk<M> {
 impl<M: OcpModel> DiscreteDynamics<M> for AffineErk<M> {
     fn simulate(&mut self, model: &M, x: &[f64], u: &[f64], p: &[f64], x_next: &mut [f64]) {
         self.erk.simulate(model, x, u, p, x_next);
+    }
+
+    /// The map of affine dynamics is affine: its Hessian is zero.
+    fn has_hessian(&self, model: &M) -> bool {
+        let _ = model;
+        true
+    }
+
+    fn weighted_hessian(
+        &mut self,
+        model: &M,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        w: &[f64],
+        hess: &mut [f64],
+    ) {
+        let _ = (model, x, u, p, w);
+        hess.fill(0.0);
     }
 
     /// `true` exactly when `p` equals (bitwise) the parameters of the cached Jacobians:
