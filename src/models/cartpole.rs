@@ -1,9 +1,9 @@
 /// Cart-pole: a pole hinged on a cart that a horizontal force pushes.
 ///
-/// State `(p, theta, v, omega)`: cart position (m), pole angle from upright (rad), their
-/// rates (m/s, rad/s). Input: horizontal force on the cart (N). Parameters: cart and pole
-/// masses (kg), pole length to its centre of mass (m), gravity (m/s^2). Residuals regulate
-/// to the origin.
+/// State `(p, theta, v, omega)`: cart position (m), pole angle from hanging down (rad; pi
+/// is upright), their rates (m/s, rad/s). Input: horizontal force on the cart (N).
+/// Parameters: cart and pole masses (kg), pole length to its centre of mass (m), gravity
+/// (m/s^2). Residuals regulate to the origin.
 #[ocp_derive::ocp]
 pub mod cartpole {
     /// Cart position, pole angle and their rates.
@@ -11,7 +11,7 @@ pub mod cartpole {
     pub struct State {
         /// Cart position (m).
         pub p: f64,
-        /// Pole angle from upright (rad).
+        /// Pole angle from hanging down (rad; pi is upright).
         pub theta: f64,
         /// Cart velocity (m/s).
         pub v: f64,

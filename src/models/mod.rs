@@ -8,3 +8,4 @@ include!("cartpole.rs");
 include!("unicycle.rs");
 include!("arm.rs");
 include!("arm14.rs");
+include!("quadrotor.rs");

@@ -1,0 +1,216 @@
+//! Full SQP with the exact Hessian against Gauss-Newton, and the merit line search
+//! against full steps, on two OCPs declared with `#[ocp(hessians)]`:
+//!
+//! - a planar quadrotor flying past a circular obstacle (N = 30, RK4, thrust bounds, the
+//!   obstacle as a path constraint, least-squares cost);
+//! - a cart-pole swing-up with a general, nonconvex stage cost `1 + cos theta + ...`
+//!   (N = 40, RK4, force bounds).
+//!
+//! For each it prints the SQP iterations, the objective and the KKT residuals each solver
+//! configuration ends with. `cargo run --release --example exact_newton`
+
+use std::f64::consts::PI;
+
+use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use ocp_runtime::{Erk, Globalization, Hessian, SqpRti, SqpSettings, SqpStatus};
+use ocp_toolkit::models::{cartpole_energy, quadrotor};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    println!("planar quadrotor past an obstacle (N = 30)");
+    for (name, settings) in configurations(200) {
+        let r = quadrotor_solve(settings, Start::Hover)?;
+        println!("  {name:<34} {r}");
+    }
+    println!("  from a cold start (thrusts zero):");
+    for (name, settings) in configurations(200) {
+        let r = quadrotor_solve(settings, Start::Cold)?;
+        println!("  {name:<34} {r}");
+    }
+    println!("cart-pole swing-up, general cost (N = 40), guess: the pole turning up to pi");
+    for (name, settings) in configurations(300) {
+        let r = cartpole_solve(settings, PI)?;
+        println!("  {name:<34} {r}");
+    }
+    println!("  guess: the pole turning to pi / 2 only:");
+    for (name, settings) in configurations(300) {
+        let r = cartpole_solve(settings, 0.5 * PI)?;
+        println!("  {name:<34} {r}");
+    }
+    Ok(())
+}
+
+/// The four solver configurations compared.
+fn configurations(max_iterations: usize) -> [(&'static str, SqpSettings); 4] {
+    let tol = 1e-8;
+    let gn = SqpSettings {
+        kkt_tolerance: tol,
+        step_tolerance: 0.0,
+        ..SqpSettings::full_sqp(max_iterations)
+    };
+    [
+        ("Gauss-Newton, full steps", gn),
+        (
+            "Gauss-Newton, line search",
+            SqpSettings {
+                globalization: Globalization::MeritBacktracking,
+                ..gn
+            },
+        ),
+        (
+            "exact Hessian, full steps",
+            SqpSettings {
+                hessian: Hessian::Exact,
+                ..gn
+            },
+        ),
+        (
+            "exact Hessian, line search",
+            SqpSettings {
+                step_tolerance: 0.0,
+                ..SqpSettings::exact_newton(max_iterations, tol)
+            },
+        ),
+    ]
+}
+
+/// QP solves converged well below the SQP's KKT tolerance, so that the SQP's complementarity
+/// residual measures the NLP, not the QP solver's stopping point.
+fn tight_ipm() -> IpmSettings {
+    IpmSettings {
+        tol_stationarity: 1e-11,
+        tol_equality: 1e-11,
+        tol_inequality: 1e-11,
+        tol_complementarity: 1e-11,
+        max_iter: 100,
+        ..IpmSettings::default()
+    }
+}
+
+/// How one solve ended.
+struct Outcome {
+    status: SqpStatus,
+    iterations: usize,
+    cost: f64,
+    kkt: Option<ocp_runtime::qp::KktResiduals>,
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:>4} iterations, {:<18} cost {:.10e}",
+            self.iterations,
+            format!("{:?}", self.status),
+            self.cost
+        )?;
+        if let Some(k) = self.kkt {
+            write!(
+                f,
+                ", KKT stat {:.1e} feas {:.1e} comp {:.1e}",
+                k.dual, k.primal, k.complementarity
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Initial guesses of the quadrotor problem.
+#[derive(Clone, Copy)]
+enum Start {
+    /// Hovering at the start position with hover thrust.
+    Hover,
+    /// Every state at the start position, thrusts zero (a falling, not a hovering, guess).
+    Cold,
+}
+
+fn quadrotor_solve(
+    settings: SqpSettings,
+    start: Start,
+) -> Result<Outcome, Box<dyn std::error::Error>> {
+    const N: usize = 30;
+    let params = quadrotor::Params {
+        mass: 0.5,
+        target: [2.0, 0.0],
+        obstacle: [0.0, 0.05],
+        radius: 0.5,
+    };
+    let x0 = quadrotor::State {
+        p: [-2.0, 0.0],
+        theta: 0.0,
+        v: [0.0, 0.0],
+        omega: 0.0,
+    }
+    .to_array();
+    let mut sqp = SqpRti::new(
+        quadrotor::Model,
+        Erk::rk4(0.1, 2)?,
+        N,
+        &[],
+        settings,
+        |qp| RiccatiIpm::new(&qp.dims, tight_ipm()),
+    )?;
+    sqp.set_params_all(&params.to_array())?;
+    sqp.set_reference_all(&[0.0; 8])?;
+    sqp.set_terminal_reference(&[0.0; 6])?;
+    sqp.set_weight_diag_all(&[10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1])?;
+    sqp.set_terminal_weight_diag(&[100.0; 6])?;
+    sqp.set_input_bounds_all(&[0.0, 0.0], &[6.0, 6.0])?;
+    sqp.set_path_bounds_all(&[0.0], &[f64::INFINITY])?;
+    let hover = params.mass * 9.81 / 2.0;
+    let (x_guess, u_guess) = match start {
+        Start::Hover => (x0, [hover, hover]),
+        Start::Cold => (x0, [0.0, 0.0]),
+    };
+    sqp.initialize(&x_guess, &u_guess)?;
+    let out = sqp.feedback(&x0)?;
+    let status = out.status;
+    let stats = sqp.stats();
+    Ok(Outcome {
+        status,
+        iterations: stats.sqp_iterations,
+        cost: stats.cost,
+        kkt: stats.kkt,
+    })
+}
+
+fn cartpole_solve(
+    settings: SqpSettings,
+    guess_turn: f64,
+) -> Result<Outcome, Box<dyn std::error::Error>> {
+    const N: usize = 40;
+    let params = cartpole_energy::Params {
+        m_cart: 1.0,
+        m_pole: 0.1,
+        l: 0.8,
+        g: 9.81,
+        w_up: 10.0,
+        w_p: 1.0,
+        w_v: 0.1,
+        w_f: 1e-3,
+    };
+    let mut sqp = SqpRti::new(
+        cartpole_energy::Model,
+        Erk::rk4(0.05, 2)?,
+        N,
+        &[],
+        settings,
+        |qp| RiccatiIpm::new(&qp.dims, tight_ipm()),
+    )?;
+    sqp.set_params_all(&params.to_array())?;
+    sqp.set_input_bounds_all(&[-40.0], &[40.0])?;
+    // Hanging down at rest; the guess rotates the pole up linearly.
+    let x0 = [0.0, 0.0, 0.0, 0.0];
+    sqp.initialize(&x0, &[0.0])?;
+    for k in 0..=N {
+        sqp.set_state_guess(k, &[0.0, guess_turn * k as f64 / N as f64, 0.0, 0.0])?;
+    }
+    let out = sqp.feedback(&x0)?;
+    let status = out.status;
+    let stats = sqp.stats();
+    Ok(Outcome {
+        status,
+        iterations: stats.sqp_iterations,
+        cost: stats.cost,
+        kkt: stats.kkt,
+    })
+}

@@ -1,0 +1,270 @@
+//! Full SQP with the exact Hessian (`Hessian::Exact`) and the merit line search
+//! (`Globalization::MeritBacktracking`) on the example models declared with
+//! `#[ocp(hessians)]`: the same optimum as Gauss-Newton, reached in a fraction of the
+//! iterations; quadratic convergence near it (the convexification keeps the Newton step);
+//! a start where pure steps fail and the line search converges; and a model without
+//! second derivatives refused.
+
+use std::f64::consts::PI;
+
+use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
+use ocp_runtime::{Erk, Error, Globalization, Hessian, SqpRti, SqpSettings, SqpStatus};
+use ocp_toolkit::models::{cartpole, cartpole_energy, quadrotor};
+
+/// QP solves far below the SQP's KKT tolerance, so the SQP's complementarity measures
+/// the NLP and not where the interior point stopped.
+fn tight_ipm() -> IpmSettings {
+    IpmSettings {
+        tol_stationarity: 1e-11,
+        tol_equality: 1e-11,
+        tol_inequality: 1e-11,
+        tol_complementarity: 1e-11,
+        max_iter: 100,
+        ..IpmSettings::default()
+    }
+}
+
+const KKT_TOL: f64 = 1e-8;
+
+fn settings(hessian: Hessian, globalization: Globalization, max_iterations: usize) -> SqpSettings {
+    SqpSettings {
+        hessian,
+        globalization,
+        kkt_tolerance: KKT_TOL,
+        step_tolerance: 0.0,
+        ..SqpSettings::full_sqp(max_iterations)
+    }
+}
+
+type Quad = SqpRti<quadrotor::Model, Erk<quadrotor::Model>, RiccatiIpm>;
+
+const QUAD_X0: [f64; 6] = [-2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+
+/// The planar quadrotor of `examples/exact_newton.rs`: from (-2, 0) to (2, 0) past a disc
+/// of radius 0.5 almost on the straight line, thrusts in [0, 6], N = 30, RK4 x 2.
+fn quadrotor_solver(settings: SqpSettings) -> Quad {
+    let params = quadrotor::Params {
+        mass: 0.5,
+        target: [2.0, 0.0],
+        obstacle: [0.0, 0.05],
+        radius: 0.5,
+    };
+    let mut sqp = SqpRti::new(
+        quadrotor::Model,
+        Erk::rk4(0.1, 2).unwrap(),
+        30,
+        &[],
+        settings,
+        |qp| RiccatiIpm::new(&qp.dims, tight_ipm()),
+    )
+    .unwrap();
+    sqp.set_params_all(&params.to_array()).unwrap();
+    sqp.set_reference_all(&[0.0; 8]).unwrap();
+    sqp.set_terminal_reference(&[0.0; 6]).unwrap();
+    sqp.set_weight_diag_all(&[10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1])
+        .unwrap();
+    sqp.set_terminal_weight_diag(&[100.0; 6]).unwrap();
+    sqp.set_input_bounds_all(&[0.0, 0.0], &[6.0, 6.0]).unwrap();
+    sqp.set_path_bounds_all(&[0.0], &[f64::INFINITY]).unwrap();
+    let hover = params.mass * 9.81 / 2.0;
+    sqp.initialize(&QUAD_X0, &[hover, hover]).unwrap();
+    sqp
+}
+
+/// `(status, iterations, cost, KKT dual residual)` of one full-SQP solve.
+fn solve<M, D, Q>(sqp: &mut SqpRti<M, D, Q>, x0: &[f64]) -> (SqpStatus, usize, f64, f64)
+where
+    M: ocp_runtime::OcpModel,
+    D: ocp_runtime::DiscreteDynamics<M>,
+    Q: ocp_runtime::qp::QpSolver,
+{
+    let status = sqp.feedback(x0).unwrap().status;
+    let st = sqp.stats();
+    (
+        status,
+        st.sqp_iterations,
+        st.cost,
+        st.kkt
+            .map_or(f64::NAN, |k| k.dual.max(k.primal).max(k.complementarity)),
+    )
+}
+
+#[test]
+fn exact_hessian_reaches_the_gauss_newton_optimum_in_a_fraction_of_the_iterations() {
+    let mut gn = quadrotor_solver(settings(
+        Hessian::GaussNewton,
+        Globalization::MeritBacktracking,
+        400,
+    ));
+    let (gn_status, gn_it, gn_cost, gn_kkt) = solve(&mut gn, &QUAD_X0);
+    assert_eq!(
+        gn_status,
+        SqpStatus::Solved,
+        "Gauss-Newton: {gn_it} iterations"
+    );
+    assert!(gn_kkt <= KKT_TOL);
+
+    let mut exact = quadrotor_solver(SqpSettings {
+        step_tolerance: 0.0,
+        ..SqpSettings::exact_newton(60, KKT_TOL)
+    });
+    let (status, it, cost, kkt) = solve(&mut exact, &QUAD_X0);
+    assert_eq!(status, SqpStatus::Solved, "exact: {it} iterations");
+    assert!(kkt <= KKT_TOL, "KKT {kkt:e}");
+    assert!(
+        (cost - gn_cost).abs() <= 1e-9 * gn_cost,
+        "optima differ: {cost} vs {gn_cost}"
+    );
+    // The same plan.
+    for k in 0..=30 {
+        for (a, b) in exact.state_plan(k).iter().zip(gn.state_plan(k)) {
+            assert!((a - b).abs() <= 1e-6, "stage {k}: {a} vs {b}");
+        }
+    }
+    assert!(
+        4 * it <= gn_it,
+        "exact Hessian {it} iterations, Gauss-Newton {gn_it}"
+    );
+}
+
+#[test]
+fn near_the_optimum_the_exact_newton_step_converges_quadratically() {
+    // Gauss-Newton brings the plan close; then one exact iteration at a time.
+    let gn = settings(Hessian::GaussNewton, Globalization::FixedStep, 25);
+    let mut sqp = quadrotor_solver(gn);
+    sqp.feedback(&QUAD_X0).unwrap();
+    let one = SqpSettings {
+        hessian: Hessian::Exact,
+        ..SqpSettings::full_sqp(1)
+    };
+    sqp.set_settings(one).unwrap();
+    let mut steps = Vec::new();
+    for _ in 0..4 {
+        sqp.feedback(&QUAD_X0).unwrap();
+        steps.push(sqp.stats().step_norm);
+    }
+    assert!(
+        steps[0] > 1e-4,
+        "the Gauss-Newton phase went too far: {steps:?}"
+    );
+    // Quadratic: each step at most a modest multiple of the previous one squared, down to
+    // rounding.
+    for w in steps.windows(2) {
+        assert!(
+            w[1] <= 50.0 * w[0] * w[0] + 1e-12,
+            "not quadratic: {steps:?}"
+        );
+    }
+    assert!(steps[3] <= 1e-11, "{steps:?}");
+}
+
+type Cart = SqpRti<cartpole_energy::Model, Erk<cartpole_energy::Model>, RiccatiIpm>;
+
+/// The swing-up of `examples/exact_newton.rs` (general cost 1 + cos theta + ...), with the
+/// pole guessed turning from down to `turn` along the horizon.
+fn cartpole_solver(settings: SqpSettings, turn: f64) -> Cart {
+    const N: usize = 40;
+    let params = cartpole_energy::Params {
+        m_cart: 1.0,
+        m_pole: 0.1,
+        l: 0.8,
+        g: 9.81,
+        w_up: 10.0,
+        w_p: 1.0,
+        w_v: 0.1,
+        w_f: 1e-3,
+    };
+    let mut sqp = SqpRti::new(
+        cartpole_energy::Model,
+        Erk::rk4(0.05, 2).unwrap(),
+        N,
+        &[],
+        settings,
+        |qp| RiccatiIpm::new(&qp.dims, tight_ipm()),
+    )
+    .unwrap();
+    sqp.set_params_all(&params.to_array()).unwrap();
+    sqp.set_input_bounds_all(&[-40.0], &[40.0]).unwrap();
+    sqp.initialize(&[0.0; 4], &[0.0]).unwrap();
+    for k in 0..=N {
+        sqp.set_state_guess(k, &[0.0, turn * k as f64 / N as f64, 0.0, 0.0])
+            .unwrap();
+    }
+    sqp
+}
+
+#[test]
+fn the_line_search_converges_where_full_steps_fail() {
+    // A guess that turns the pole only to the horizontal: Gauss-Newton's full steps blow
+    // up, the exact Hessian's full steps end in another, worse stationary point.
+    let x0 = [0.0; 4];
+    let mut full = cartpole_solver(
+        settings(Hessian::GaussNewton, Globalization::FixedStep, 300),
+        0.5 * PI,
+    );
+    let (full_status, _, full_cost, _) = solve(&mut full, &x0);
+
+    let mut reference = cartpole_solver(
+        settings(Hessian::GaussNewton, Globalization::MeritBacktracking, 300),
+        PI,
+    );
+    let (status, _, best, _) = solve(&mut reference, &x0);
+    assert_eq!(status, SqpStatus::Solved);
+    assert!(
+        full_status != SqpStatus::Solved || full_cost > best * 1.5,
+        "full steps did not fail: {full_status:?}, cost {full_cost} (optimum {best})"
+    );
+
+    for hessian in [Hessian::GaussNewton, Hessian::Exact] {
+        let mut ls = cartpole_solver(
+            settings(hessian, Globalization::MeritBacktracking, 300),
+            0.5 * PI,
+        );
+        let (status, it, cost, kkt) = solve(&mut ls, &x0);
+        assert_eq!(status, SqpStatus::Solved, "{hessian:?}: {it} iterations");
+        assert!(kkt <= KKT_TOL, "{hessian:?}: KKT {kkt:e}");
+        assert!(
+            (cost - best).abs() <= 1e-8 * best,
+            "{hessian:?}: cost {cost}, optimum {best}"
+        );
+        // The pole ends up (theta = pi modulo 2 pi), at rest.
+        let xn = ls.state_plan(40);
+        let up = (xn[1] - PI).rem_euclid(2.0 * PI);
+        assert!(
+            up.min(2.0 * PI - up) < 0.05,
+            "{hessian:?}: theta_N = {}",
+            xn[1]
+        );
+    }
+}
+
+#[test]
+fn a_model_without_second_derivatives_refuses_the_exact_hessian() {
+    let exact = SqpSettings::exact_newton(10, 1e-8);
+    let err = SqpRti::new(
+        cartpole::Model,
+        Erk::rk4(0.05, 1).unwrap(),
+        10,
+        &[],
+        exact,
+        |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()),
+    )
+    .err()
+    .expect("Hessian::Exact accepted for a model without hessians");
+    match err {
+        Error::InvalidSetting { name, .. } => assert_eq!(name, "hessian"),
+        other => panic!("unexpected error {other:?}"),
+    }
+    // Switching to it later is refused too, and the solver keeps working.
+    let mut sqp = SqpRti::new(
+        cartpole::Model,
+        Erk::rk4(0.05, 1).unwrap(),
+        10,
+        &[],
+        SqpSettings::default(),
+        |qp| RiccatiIpm::new(&qp.dims, IpmSettings::default()),
+    )
+    .unwrap();
+    assert!(sqp.set_settings(exact).is_err());
+    assert!(sqp.step(&[0.0, 0.1, 0.0, 0.0]).is_ok());
+}
