@@ -9,6 +9,10 @@
 // Index loops: the same indices address several matrices and the hyper-dual directions.
 #![allow(clippy::needless_range_loop)]
 
+#[path = "support/hyperdual.rs"]
+mod hyperdual;
+
+use hyperdual::{assert_close, hyperdual_hessian, weighted};
 use num_dual::{DualNum, HyperDual64};
 use ocp_runtime::{check_hessians, OcpModel};
 use rand::{Rng, SeedableRng};
@@ -141,44 +145,6 @@ fn stage_cost<T: DualNum<Primitive = f64> + Copy>(z: &[T; N], par: &[f64; 4]) ->
 
 fn terminal_cost<T: DualNum<Primitive = f64> + Copy>(z: &[T; NX], par: &[f64; 4]) -> T {
     squared_distance(z[0], z[1], 1.0, 1.0) * 10.0 + z[2].cos() * (z[5] * 0.3).exp() / par[0]
-}
-
-/// The Hessian of a scalar function of `M` variables by hyper-dual numbers: entry `(j, k)`
-/// is the `eps1 eps2` part of `f(z + eps1 e_j + eps2 e_k)`.
-fn hyperdual_hessian<const M: usize>(
-    f: impl Fn(&[HyperDual64; M]) -> HyperDual64,
-    z: &[f64; M],
-) -> [[f64; M]; M] {
-    let mut h = [[0.0; M]; M];
-    for j in 0..M {
-        for k in 0..M {
-            let zz: [HyperDual64; M] = std::array::from_fn(|i| {
-                let e1 = if i == j { 1.0 } else { 0.0 };
-                let e2 = if i == k { 1.0 } else { 0.0 };
-                HyperDual64::new(z[i], e1, e2, 0.0)
-            });
-            h[j][k] = f(&zz).eps1eps2;
-        }
-    }
-    h
-}
-
-fn weighted<T: DualNum<Primitive = f64> + Copy, const R: usize>(out: [T; R], w: &[f64; R]) -> T {
-    out.iter()
-        .zip(w)
-        .fold(T::from(0.0), |acc, (&o, &wi)| acc + o * wi)
-}
-
-fn assert_close<const M: usize>(what: &str, got: &[[f64; M]; M], want: &[[f64; M]; M]) {
-    for j in 0..M {
-        for k in 0..M {
-            let (a, b) = (got[j][k], want[j][k]);
-            assert!(
-                (a - b).abs() <= 1e-10 * (1.0 + b.abs()),
-                "{what} ({j}, {k}): generated {a}, hyper-dual {b}"
-            );
-        }
-    }
 }
 
 struct Point {

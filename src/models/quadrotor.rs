@@ -102,8 +102,8 @@ pub mod quadrotor {
 ///
 /// The dynamics of [`cartpole`] (theta = 0 hanging down, theta = pi upright). The stage
 /// cost `w_up (1 + cos theta) + w_p p^2 + w_v (v^2 + omega^2) + w_f force^2` is zero
-/// only upright at rest; its `cos` makes it nonconvex, which the exact-Hessian SQP handles
-/// by projecting each stage block onto the convex ones. No residuals.
+/// only upright at rest; its `cos` makes it nonconvex, which the SQP convexifies (see
+/// `ocp_runtime::Hessian`). No residuals.
 #[ocp_derive::ocp(hessians)]
 pub mod cartpole_energy {
     /// Cart position, pole angle and their rates.

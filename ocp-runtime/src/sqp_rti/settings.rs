@@ -25,9 +25,12 @@ pub enum Hessian {
     /// `W (y - y_ref)`, the general costs', the discrete dynamics' weighted by the
     /// dynamics multipliers and the constraints' weighted by theirs (the previous QP's
     /// multipliers). Needs a model with Hessians (`#[ocp(hessians)]`) and a discretisation
-    /// with second derivatives; each stage block is projected onto the matrices with
-    /// eigenvalues `>= SqpSettings::min_eigenvalue` so that the QP stays convex.
-    /// Quadratic convergence near a solution.
+    /// with second derivatives. Where the Hessian is indefinite the QP is convexified
+    /// without changing its solution wherever the problem is locally convex (curvature
+    /// across the active rows, then the structure-preserving convexification of
+    /// Verschueren et al. 2017), with an inertia shift `delta I` where it is not, so the
+    /// QP stays convex (eigenvalues `>= SqpSettings::min_eigenvalue`). Quadratic
+    /// convergence near a solution that satisfies the second-order conditions.
     Exact,
 }
 
@@ -73,9 +76,9 @@ pub struct SqpSettings {
     pub retry_cold_qp: bool,
     /// The QP's Hessian. Default [`Hessian::GaussNewton`].
     pub hessian: Hessian,
-    /// Smallest eigenvalue of a stage's Hessian block `[Q S'; S R]` when it is projected
-    /// (exact Hessian, or a model with a general cost): eigenvalues below are raised to
-    /// it. Default `1e-6`.
+    /// Smallest eigenvalue a stage's Hessian block `[Q S'; S R]` may have before the QP is
+    /// convexified (exact Hessian, or a model with a general cost), and the curvature the
+    /// convexification leaves in the directions it moves to earlier stages. Default `1e-6`.
     pub min_eigenvalue: f64,
     /// The step rule of full SQP. Default [`Globalization::FixedStep`].
     pub globalization: Globalization,
