@@ -34,6 +34,23 @@ PERTURBED = [
         ("F/T dropouts (3 steps every 0.25 s)", ["--ft-dropout-steps", "3", "--ft-dropout-period", "0.25"]),
     ]
 ]
+CONTACT_FORCES = [
+    (f"{t} x{s}, {what}", ["--trajectory", t, "--speed", s] + flags)
+    for t in ["rectangle", "lemniscate"]
+    for s in ["2.0", "3.0"]
+    for what, flags in [
+        ("minimum-norm Lambda (reduced OCP)", ["--formulation", "reduced"]),
+        ("null-space contact forces", ["--contact-forces", "null-space"]),
+    ]
+]
+TALL = [
+    (f"{t} x3.0, tall object (40 x 40 x 250 mm), {what}", ["--trajectory", t, "--speed", "3.0", "--object-size", "40,40,250"] + flags)
+    for t in ["rectangle", "lemniscate"]
+    for what, flags in [
+        ("minimum-norm Lambda", []),
+        ("null-space contact forces", ["--contact-forces", "null-space"]),
+    ]
+]
 FIXED_TIME = [
     ("rectangle x1.0, fixed time", ["--trajectory", "rectangle", "--fixed-time"]),
     ("rectangle x1.0, fixed time, `--qp riccati`", ["--trajectory", "rectangle", "--fixed-time", "--qp", "riccati"]),
@@ -132,6 +149,8 @@ def main():
     planner(a.out, a.only)
     table("Path following at the commanded speed", SPEEDS, a.out, a.only)
     table("Perturbations at twice the speed", PERTURBED, a.out, a.only)
+    table("Contact forces: the paper's minimum-norm distribution or any the pyramids allow", CONTACT_FORCES, a.out, a.only)
+    table("A tall object: tipping, not sliding, binds", TALL, a.out, a.only)
     table("The paper's fixed-time tracking (and the safety net)", FIXED_TIME, a.out, a.only)
     table("Variants (formulation, QP solver, actuation, parameters, horizon)", VARIANTS, a.out, a.only)
 

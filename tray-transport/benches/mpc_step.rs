@@ -8,8 +8,8 @@
 //! single steps by a timer tick, 4 ms here, which no solver change can move):
 //!
 //! - the step at N = 10 with each QP backend (the default dual active set backed by the
-//!   Riccati IPM, the Riccati IPM alone, Clarabel) in both formulations, and in the paper's
-//!   fixed-time mode at speed 1;
+//!   Riccati IPM, the Riccati IPM alone, Clarabel) in both formulations, with the null-space
+//!   contact forces, and in the paper's fixed-time mode at speed 1;
 //! - the scaling table: N = 5, 10, 20, 40, both formulations, dual active set and Riccati
 //!   IPM;
 //! - the split of the default step into linearisation and QP, by replaying the default
@@ -32,7 +32,8 @@ use ocp_runtime::qp::{
 };
 use tray_transport::controller::ocp::{LAMBDA, NX_ARM, Q, QD, TAU};
 use tray_transport::controller::{
-    rti_qp_solver, ControllerSettings, Formulation, JointVector, PathMode, TrayMpc, TraySystem,
+    rti_qp_solver, ContactForces, ControllerSettings, Formulation, JointVector, PathMode, TrayMpc,
+    TraySystem,
 };
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -227,6 +228,16 @@ fn step_table(fx: &Fixture, default: &RunResult) {
         "dual active set (+ Riccati IPM fallback)",
         "Reduced",
         &reduced,
+    );
+    let null_space = ControllerSettings {
+        contact_forces: ContactForces::NullSpace,
+        ..fx.settings(Formulation::Reduced, 10)
+    };
+    let r = fx.run(&null_space, rti_qp_solver);
+    row(
+        "dual active set (+ Riccati IPM fallback)",
+        "Reduced, null-space contact forces",
+        &r,
     );
     for formulation in [Formulation::Paper, Formulation::Reduced] {
         let r = fx.run(&fx.settings(formulation, 10), |qp| {

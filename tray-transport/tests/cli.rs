@@ -19,6 +19,9 @@ fn run(args: &[&str]) -> (bool, String, String) {
 /// (flag, bad value, what the message must say).
 const BAD_SIMULATE: &[(&str, &str, &str)] = &[
     ("--speed", "0", "not > 0"),
+    ("--object-size", "40,40", "three edge lengths"),
+    ("--object-size", "40,-1,250", "not > 0"),
+    ("--object-size", "40,x,250", "not a number"),
     ("--speed", "-1.5", "not > 0"),
     ("--speed", "nan", "not a finite number"),
     ("--speed", "fast", "not a number"),
@@ -186,4 +189,27 @@ fn simulate_then_replay_writes_the_run_and_its_animation() {
     let (ok, _, err) = run(&["replay", "/nonexistent/run"]);
     assert!(!ok && err.contains("/nonexistent/run/log.csv"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn null_space_contact_forces_need_the_reduced_ocp() {
+    let dir = std::env::temp_dir().join(format!("tray_cli_null_space_{}", std::process::id()));
+    let dir_s = dir.to_str().unwrap();
+    let (ok, _, err) = run(&[
+        "simulate",
+        "--trajectory",
+        "rectangle",
+        "--formulation",
+        "paper",
+        "--contact-forces",
+        "null-space",
+        "--out",
+        dir_s,
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("contact_forces") && err.contains("Reduced") && !err.contains("NaN"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

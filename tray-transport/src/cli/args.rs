@@ -16,6 +16,21 @@ pub fn positive(s: &str) -> Result<f64, String> {
     }
 }
 
+/// Three positive lengths in mm, `x,y,z` (an object's edge lengths).
+pub fn object_size(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != 3 {
+        return Err(format!(
+            "`{s}`: expected three edge lengths in mm, `x,y,z` (e.g. 40,40,250)"
+        ));
+    }
+    let mut out = [0.0; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = positive(p.trim()).map_err(|e| format!("`{s}`: {e}"))?;
+    }
+    Ok(out)
+}
+
 /// A finite number >= 0.
 pub fn non_negative(s: &str) -> Result<f64, String> {
     let v = number(s)?;
@@ -81,6 +96,33 @@ pub struct PathArgs {
     /// Output directory (default out/<trajectory>, `plan` writes to its plan/ subfolder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The object's edge lengths in mm, `x,y,z` (default the paper's 60,60,70); the paper's
+    /// mass and mu, the inertia of a solid cuboid of that size.
+    #[arg(long, value_parser = object_size)]
+    pub object_size: Option<[f64; 3]>,
+}
+
+impl PathArgs {
+    /// The object: the paper's, or a cuboid of `--object-size`.
+    pub fn object(
+        &self,
+    ) -> Result<tray_transport::object::Cuboid, tray_transport::object::ObjectError> {
+        use tray_transport::object::Cuboid;
+        let paper = Cuboid::paper();
+        match self.object_size {
+            None => Ok(paper),
+            Some([x, y, z]) => {
+                let size = nalgebra::Vector3::new(x, y, z) * 1e-3;
+                let mass = paper.mass();
+                Cuboid::new(
+                    size,
+                    mass,
+                    Cuboid::solid_inertia(&size, mass),
+                    paper.friction_coefficient(),
+                )
+            }
+        }
+    }
 }
 
 /// How the simulated robot is actuated.
@@ -97,8 +139,19 @@ pub enum Mode {
 pub enum FormulationArg {
     /// The paper's (Lambda a state): 40 states with the path state.
     Paper,
-    /// Lambda eliminated: 24 states, Lambda >= 0 as 16 general constraints per stage.
+    /// Lambda eliminated: 24 states, the non-sliding constraint as general constraints per
+    /// stage.
     Reduced,
+}
+
+/// The contact model of the non-sliding constraint.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq, Eq)]
+pub enum ContactForcesArg {
+    /// The paper's: the minimum-norm distribution Lambda >= margin.
+    MinimumNorm,
+    /// Any distribution: some Lambda >= 0 carries the object wrench (the contact wrench
+    /// cone); needs the reduced OCP, chosen by default with it.
+    NullSpace,
 }
 
 /// The QP backend of the SQP-RTI.

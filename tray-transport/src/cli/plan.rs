@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use tray_transport::controller::mpc::PATH_GRID_REFINEMENT;
 use tray_transport::controller::{ControllerSettings, ParameterBuilder, PathReference, TraySystem};
-use tray_transport::object::{ContactModel, Cuboid, PaperContactModel};
+use tray_transport::object::{ContactModel, PaperContactModel};
 use tray_transport::path::TrayPath;
 use tray_transport::planner::{
     plan, ArmLimits, ConstraintFamily, ContactCondition, PlannerSettings, TimeOptimalProfile,
@@ -35,7 +35,7 @@ struct Case {
 /// Runs the command.
 pub fn plan_command(args: &PlanArgs) -> Result<(), Box<dyn std::error::Error>> {
     let kind = &args.path.trajectory;
-    let system = TraySystem::iiwa14(Cuboid::paper())?;
+    let system = TraySystem::iiwa14(args.path.object()?)?;
     let Scenario {
         q_start: q0,
         nominal,

@@ -7,10 +7,9 @@ use std::path::PathBuf;
 use indicatif::{ProgressBar, ProgressStyle};
 use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm};
 use tray_transport::controller::{
-    ContactRates, ControllerSettings, Formulation, JointVector, ParameterMode, PathMode,
-    SafetySettings, TraySystem, Weights,
+    ContactForces, ContactRates, ControllerSettings, Formulation, JointVector, ParameterMode,
+    PathMode, SafetySettings, TraySystem, Weights,
 };
-use tray_transport::object::Cuboid;
 use tray_transport::report::{
     plot_path, plot_profile, plot_tracking, LogWriter, PlotConfig, ProfileSeries, Summary,
 };
@@ -20,7 +19,8 @@ use tray_transport::sim::{
 use tray_transport::trajectory::Trajectory;
 
 use super::args::{
-    count, fraction, non_negative, positive, Backend, FormulationArg, Mode, PathArgs,
+    count, fraction, non_negative, positive, Backend, ContactForcesArg, FormulationArg, Mode,
+    PathArgs,
 };
 
 /// Simulate the closed loop along a path and write log.csv, summary.json and figures.
@@ -40,9 +40,13 @@ pub struct SimulateArgs {
     /// QP backend of the SQP-RTI.
     #[arg(long, value_enum, default_value = "dual-active-set")]
     pub qp: Backend,
-    /// Which OCP the MPC solves.
-    #[arg(long, value_enum, default_value = "paper")]
-    pub formulation: FormulationArg,
+    /// Which OCP the MPC solves [default: paper; reduced with --contact-forces null-space].
+    #[arg(long, value_enum)]
+    pub formulation: Option<FormulationArg>,
+    /// The contact model of the non-sliding constraint: the paper's minimum-norm Lambda, or
+    /// any force distribution the friction pyramids allow.
+    #[arg(long, value_enum, default_value = "minimum-norm")]
+    pub contact_forces: ContactForcesArg,
     /// Re-evaluate the matrices of (2)/(8) at every stage along the prediction.
     #[arg(long)]
     pub stage_varying: bool,
@@ -166,9 +170,15 @@ impl SimulateArgs {
                 ContactRates::Derived
             },
             friction_factor: self.path.friction_factor,
-            formulation: match self.formulation {
-                FormulationArg::Paper => Formulation::Paper,
-                FormulationArg::Reduced => Formulation::Reduced,
+            formulation: match (self.formulation, self.contact_forces) {
+                (Some(FormulationArg::Paper), _) => Formulation::Paper,
+                (Some(FormulationArg::Reduced), _) => Formulation::Reduced,
+                (None, ContactForcesArg::MinimumNorm) => Formulation::Paper,
+                (None, ContactForcesArg::NullSpace) => Formulation::Reduced,
+            },
+            contact_forces: match self.contact_forces {
+                ContactForcesArg::MinimumNorm => ContactForces::MinimumNorm,
+                ContactForcesArg::NullSpace => ContactForces::NullSpace,
             },
             path_mode: if self.fixed_time {
                 PathMode::FixedTime
@@ -214,7 +224,7 @@ impl SimulateArgs {
 /// Runs the command.
 pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     let kind = &args.path.trajectory;
-    let system = TraySystem::iiwa14(Cuboid::paper())?;
+    let system = TraySystem::iiwa14(args.path.object()?)?;
     let Scenario {
         q_start: q0,
         nominal,
@@ -311,6 +321,9 @@ fn run_description(args: &SimulateArgs, c: &ControllerSettings) -> String {
     }
     if c.formulation == Formulation::Reduced {
         parts.push("reduced OCP".into());
+    }
+    if c.non_sliding && c.contact_forces == ContactForces::NullSpace {
+        parts.push("contact forces free in the null space".into());
     }
     parts.join(", ")
 }

@@ -107,6 +107,8 @@ pub struct MpcStep {
 /// next-stage constraint rows Lambda(x_{k+1}) = L' (A_d x_k + B_d u_k + c_d) + l'.
 struct NextStage {
     erk: Erk<ReducedModel>,
+    /// The contact rows R (the contact model's constraint on Lambda).
+    rows: ocp_reduced::ContactRowMap,
     /// c_d = F(0, 0) (NX).
     c_d: [f64; ocp_reduced::NX],
     /// A_d (NX x NX, row-major).
@@ -130,7 +132,7 @@ impl NextStage {
             &mut self.a_d,
             &mut self.b_d,
         );
-        ocp_reduced::write_next_stage_rows(&l, &c, &self.a_d, &self.b_d, &self.c_d, pk);
+        ocp_reduced::write_next_stage_rows(&l, &c, &self.rows, &self.a_d, &self.b_d, &self.c_d, pk);
     }
 }
 
@@ -407,6 +409,8 @@ pub struct TrayMpc<QS: QpSolver> {
     /// them allocates nothing).
     bounds: Box<Bounds>,
     released: Option<Box<Bounds>>,
+    /// Scratch upper state bounds of one stage (NX), for the path-speed envelope.
+    ub_stage: Vec<f64>,
     /// The cost weights, with the path jerk free and pinned.
     weights: Box<StageWeights>,
     safety: SafetyNet,
@@ -438,13 +442,27 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let n = settings.horizon;
         let layout = Layout::of(settings.formulation);
         let (nx, path) = (layout.nx, layout.path);
+        let margin = if settings.non_sliding {
+            settings.lambda_margin
+        } else {
+            f64::NEG_INFINITY
+        };
+        let contact_rows =
+            ocp_reduced::ContactRowMap::new(settings.contact_forces, params.contacts(), margin)
+                .map_err(crate::planner::PlannerError::from)?;
+        // Soft rows of the non-sliding constraint: the Lambda states (paper) or the used
+        // contact rows (reduced).
+        let n_contact = match settings.formulation {
+            Formulation::Paper => N_LAMBDA,
+            Formulation::Reduced => contact_rows.used(),
+        };
         let mut soft = Vec::new();
         let lambda_row = |i| match settings.formulation {
             Formulation::Paper => ConstraintRow::State(LAMBDA + i),
             Formulation::Reduced => ConstraintRow::Path(i),
         };
         if settings.non_sliding {
-            for i in 0..N_LAMBDA {
+            for i in 0..n_contact {
                 soft.push(SoftConstraint::new(
                     lambda_row(i),
                     settings.lambda_slack_l1,
@@ -467,7 +485,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
                     Formulation::Reduced => k < n,
                 };
                 if settings.non_sliding && exists {
-                    N_LAMBDA
+                    n_contact
                 } else {
                     0
                 }
@@ -510,11 +528,12 @@ impl<QS: QpSolver> TrayMpc<QS> {
                     make_qp,
                 )?;
                 configure!(sqp);
-                let lh = [lambda_lower; N_LAMBDA];
-                let uh = [f64::INFINITY; N_LAMBDA];
-                sqp.set_path_bounds_all(&lh, &uh)?;
+                debug_assert_eq!(contact_rows.lower()[0], lambda_lower);
+                let uh = [f64::INFINITY; ocp_reduced::NC];
+                sqp.set_path_bounds_all(contact_rows.lower(), &uh)?;
                 let next = Box::new(NextStage {
                     erk: Erk::rk4(settings.dt, erk_steps)?,
+                    rows: contact_rows,
                     c_d: [0.0; ocp_reduced::NX],
                     a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
                     b_d: [0.0; ocp_reduced::NX * ocp_reduced::NU],
@@ -550,6 +569,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
             path_state: [0.0; 3],
             shifts: false,
             pinned: !following,
+            ub_stage: b.ub.clone(),
             bounds: Box::new(b),
             weights,
             released,
@@ -783,6 +803,38 @@ impl<QS: QpSolver> TrayMpc<QS> {
             .min(self.reference.speed_limit(s))
     }
 
+    /// Bounds the path speed of stages 1..=N by the planner's braking envelope at their
+    /// linearisation points, s-dot_k <= beta K(s-bar_k) (soft, with the path penalties;
+    /// the reference's own cap, `planner_speed_fraction` of the profile):
+    /// the path state may not run ahead of what the constraints let the arm stop from,
+    /// which a horizon shorter than the braking distance does not see. Nothing while s is
+    /// pinned to time. Allocation-free.
+    fn bound_path_speed(&mut self) -> Result<(), MpcError> {
+        if self.pinned {
+            return Ok(());
+        }
+        let b = match (&self.released, self.settings.path_mode) {
+            (Some(r), PathMode::FixedTime) => r,
+            _ => &self.bounds,
+        };
+        let (n, first, sd) = (
+            self.settings.horizon,
+            self.settings.velocity_bound_first_stage,
+            self.layout.path + 1,
+        );
+        for k in 1..=n {
+            let (lb, ub) = if k < first {
+                (&b.lb_free, &b.ub_free)
+            } else {
+                (&b.lb, &b.ub)
+            };
+            self.ub_stage.copy_from_slice(ub);
+            self.ub_stage[sd] = ub[sd].min(self.reference.speed_limit(self.s_bar[k]));
+            with_sqp!(&mut self.sqp, s => s.set_state_bounds(k, lb, &self.ub_stage))?;
+        }
+        Ok(())
+    }
+
     /// Releases the path coordinate from the clock (fixed-time mode after a safety
     /// trigger): the path jerk becomes free and 0 <= s-dot <= max is enforced.
     fn unpin(&mut self) -> Result<(), MpcError> {
@@ -911,6 +963,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 }
             }
         }
+        self.bound_path_speed()?;
         // The path reference of every stage.
         for k in 0..=n {
             let speed = self.speed_ref(self.s_bar[k]);

@@ -93,6 +93,10 @@ pub mod tray_reduced {
     pub const NJ: usize = 7;
     /// Number of contact force coefficients k n_c.
     pub const NL: usize = 16;
+    /// Number of contact rows: the 16 Lambda components of the minimum-norm distribution,
+    /// or the faces of the contact wrench cone (26 for four contacts with four-edge
+    /// pyramids), unused rows zero.
+    pub const NC: usize = 26;
 
     /// State x = (tau, q, q-dot) and the path state.
     #[derive(Debug, Clone, Copy, PartialEq)]
@@ -138,12 +142,13 @@ pub mod tray_reduced {
         pub lambda_offset: [f64; 16],
         /// J_tilt (2 x 7): the world x and y rows of the object frame's angular Jacobian.
         pub j_tilt: [[f64; 7]; 2],
-        /// H_x = L' A_d (16 x 21): Lambda of the next stage, d Lambda(x_{k+1}) / d x_k.
-        pub h_x: [[f64; 21]; 16],
-        /// H_u = L' B_d (16 x 7): d Lambda(x_{k+1}) / d u_k.
-        pub h_u: [[f64; 7]; 16],
-        /// h_0 = L' c_d + l_0' + d (16), N.
-        pub h_0: [f64; 16],
+        /// H_x = R L' A_d (NC x 21): the contact rows R Lambda of the next stage,
+        /// d R Lambda(x_{k+1}) / d x_k.
+        pub h_x: [[f64; 21]; NC],
+        /// H_u = R L' B_d (NC x 7): d R Lambda(x_{k+1}) / d u_k.
+        pub h_u: [[f64; 7]; NC],
+        /// h_0 = R (L' c_d + l_0' + d) (NC), N.
+        pub h_0: [f64; NC],
         /// The path reference's linearisation point s-bar (the reference block starts here,
         /// laid out as in [`super::super::ocp::reference_offsets`]).
         pub s_bar: f64,
@@ -262,11 +267,12 @@ pub mod tray_reduced {
         path_errors(x, p)
     }
 
-    /// h(x_k, u_k) = Lambda(x_{k+1}) = H_x x_k + H_u u_k + h_0: the non-sliding constraint
-    /// (5) on the next stage of the discretised prediction, 16 general rows, h >= 0.
-    pub fn constraints(x: &State, u: &Input, p: &Params) -> [f64; 16] {
-        let mut h = [0.0; 16];
-        for i in 0..16 {
+    /// h(x_k, u_k) = R Lambda(x_{k+1}) = H_x x_k + H_u u_k + h_0: the non-sliding
+    /// constraint on the next stage of the discretised prediction, NC general rows,
+    /// h >= margin (R selects the contact model's rows, see [`super::ContactRowMap`]).
+    pub fn constraints(x: &State, u: &Input, p: &Params) -> [f64; NC] {
+        let mut h = [0.0; NC];
+        for i in 0..NC {
             let mut s = p.h_0[i];
             for j in 0..7 {
                 s += p.h_x[i][j] * x.tau[j]
@@ -290,10 +296,12 @@ pub const PATH: usize = 21;
 pub const NU: usize = tray_reduced::NU;
 /// Number of arm inputs (tau-dot): 7.
 pub const NU_ARM: usize = 7;
-/// Number of parameters NP = 1050.
+/// Number of parameters NP = 1340.
 pub const NP: usize = tray_reduced::NP;
-/// Number of path constraints NH = 16 (Lambda(x_{k+1})).
+/// Number of path constraints NH = NC = 26 (the contact rows R Lambda(x_{k+1})).
 pub const NH: usize = tray_reduced::NH;
+/// Number of contact rows (26).
+pub const NC: usize = tray_reduced::NC;
 
 /// Offsets of the parameter blocks in the flat parameter vector (row-major matrices).
 pub mod param_offsets {
@@ -315,14 +323,14 @@ pub mod param_offsets {
     pub const LAMBDA_OFFSET: usize = 457;
     /// J_tilt.
     pub const J_TILT: usize = 473;
-    /// H_x (16 x 21).
+    /// H_x (NC x 21).
     pub const H_X: usize = 487;
-    /// H_u (16 x 7).
-    pub const H_U: usize = 823;
+    /// H_u (NC x 7).
+    pub const H_U: usize = 1033;
     /// h_0.
-    pub const H_0: usize = 935;
+    pub const H_0: usize = 1215;
     /// The path reference block (laid out as [`super::super::ocp::reference_offsets`]).
-    pub const REFERENCE: usize = 951;
+    pub const REFERENCE: usize = 1241;
 }
 
 /// Number of contact force coefficients (16).
@@ -353,20 +361,112 @@ pub fn contact_coefficients(x: &[f64], p: &[f64]) -> [f64; NL] {
     std::array::from_fn(|i| c[i] + (0..NX_ARM).map(|j| l[i][j] * x[j]).sum::<f64>())
 }
 
+/// The rows of the non-sliding constraint as a map from Lambda: row i of the constraint is
+/// `R_i Lambda >= bound_i`. For the minimum-norm distribution (the paper's) `R = [I; 0]`
+/// with bound `margin` on the 16 components; for "some Lambda >= 0 exists" the rows are the
+/// faces of the contact wrench cone, `R_i = -h_i' G F-hat` with `h_i` a unit outer normal,
+/// so `R_i Lambda = -h_i . F_o` is the distance of the object wrench inside face i
+/// (`G F-hat Lambda = F_o` for the minimum-norm Lambda of every wrench). Unused rows are zero
+/// with no bound.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactRowMap {
+    rows: [[f64; NL]; NC],
+    lower: [f64; NC],
+    used: usize,
+}
+
+impl ContactRowMap {
+    /// The rows of `forces` for the controller's contact model, `margin` on each used row
+    /// (`-inf` for every row without the non-sliding constraint, `margin = -inf`).
+    pub fn new(
+        forces: super::ContactForces,
+        contacts: &crate::object::PaperContactModel,
+        margin: f64,
+    ) -> Result<Self, crate::planner::ConeError> {
+        let mut rows = [[0.0; NL]; NC];
+        let used = match forces {
+            super::ContactForces::MinimumNorm => {
+                for (i, r) in rows.iter_mut().enumerate().take(NL) {
+                    r[i] = 1.0;
+                }
+                NL
+            }
+            super::ContactForces::NullSpace => {
+                let faces = crate::planner::ContactCondition::ConeExists
+                    .rows(contacts)?
+                    .map(|r| r.rows)
+                    .unwrap_or_default();
+                if faces.len() > NC {
+                    return Err(crate::planner::ConeError::TooManyFaces {
+                        count: faces.len(),
+                        max: NC,
+                    });
+                }
+                let ge = contacts.grasp_edges();
+                for (row, f) in rows.iter_mut().zip(&faces) {
+                    for (j, v) in row.iter_mut().enumerate() {
+                        *v = (0..6).map(|a| f[a] * ge[(a, j)]).sum();
+                    }
+                }
+                faces.len()
+            }
+        };
+        let mut lower = [f64::NEG_INFINITY; NC];
+        lower[..used].fill(margin);
+        Ok(Self { rows, lower, used })
+    }
+
+    /// Number of rows in use (16, or the cone's faces).
+    pub fn used(&self) -> usize {
+        self.used
+    }
+
+    /// Lower bounds of the NC rows (`-inf` on the unused ones).
+    pub fn lower(&self) -> &[f64; NC] {
+        &self.lower
+    }
+
+    /// `R Lambda` for a Lambda (16).
+    pub fn apply(&self, lambda: &[f64; NL]) -> [f64; NC] {
+        std::array::from_fn(|i| (0..NL).map(|j| self.rows[i][j] * lambda[j]).sum())
+    }
+
+    /// `(R L, R l)` of the affine map Lambda = L x + l.
+    fn compose(&self, l: &[[f64; NX_ARM]; NL], c: &[f64; NL]) -> ([[f64; NX_ARM]; NC], [f64; NC]) {
+        let mut rl = [[0.0; NX_ARM]; NC];
+        let mut rc = [0.0; NC];
+        for i in 0..self.used {
+            let r = &self.rows[i];
+            for m in 0..NL {
+                if r[m] != 0.0 {
+                    for j in 0..NX_ARM {
+                        rl[i][j] += r[m] * l[m][j];
+                    }
+                    rc[i] += r[m] * c[m];
+                }
+            }
+        }
+        (rl, rc)
+    }
+}
+
 /// Writes the next-stage constraint rows into `out` (NP): with the stage's discretised
 /// dynamics x_{k+1} = A_d x_k + B_d u_k + c_d (`a_d` NX x NX, `b_d` NX x NU row-major, `c_d`
-/// NX, of the full model; their arm blocks are read) and the next stage's map
-/// Lambda = L' x + l', H_x = L' A_d, H_u = L' B_d, h_0 = L' c_d + l'. Allocation-free.
+/// NX, of the full model; their arm blocks are read), the next stage's map Lambda = L' x + l'
+/// and the contact rows R, H_x = R L' A_d, H_u = R L' B_d, h_0 = R (L' c_d + l').
+/// Allocation-free.
 pub fn write_next_stage_rows(
     l: &[[f64; NX_ARM]; NL],
     c: &[f64; NL],
+    rows: &ContactRowMap,
     a_d: &[f64],
     b_d: &[f64],
     c_d: &[f64],
     out: &mut [f64],
 ) {
     use param_offsets as off;
-    for i in 0..NL {
+    let (l, c) = rows.compose(l, c);
+    for i in 0..NC {
         for j in 0..NX_ARM {
             out[off::H_X + i * NX_ARM + j] = (0..NX_ARM).map(|m| l[i][m] * a_d[m * NX + j]).sum();
         }
@@ -384,7 +484,7 @@ mod tests {
 
     #[test]
     fn dimensions_and_layout() {
-        assert_eq!((NX, NU, NP, NH), (24, 8, 1050, 16));
+        assert_eq!((NX, NU, NP, NH), (24, 8, 1340, 26));
         assert_eq!(
             param_offsets::REFERENCE + super::super::ocp::reference_offsets::LEN,
             NP
@@ -395,15 +495,17 @@ mod tests {
         );
         assert_eq!(param_offsets::J_TILT + 14, param_offsets::H_X);
         assert_eq!(param_offsets::LAMBDA_OFFSET + 16, param_offsets::J_TILT);
-        assert_eq!(param_offsets::H_0 + 16, param_offsets::REFERENCE);
+        assert_eq!(param_offsets::H_X + NC * 21, param_offsets::H_U);
+        assert_eq!(param_offsets::H_U + NC * 7, param_offsets::H_0);
+        assert_eq!(param_offsets::H_0 + NC, param_offsets::REFERENCE);
         // Lambda(x_{k+1}) depends on the arm input through B_d: dense rows over the arm.
         assert_eq!(
             <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_U.nnz(),
-            16 * 7
+            NC * 7
         );
         assert_eq!(
             <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_X.nnz(),
-            16 * 21
+            NC * 21
         );
     }
 

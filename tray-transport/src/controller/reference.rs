@@ -17,7 +17,7 @@ use nalgebra::SMatrix;
 
 use super::ocp::{reference_offsets as off, LAMBDA, NX_ARM, N_LAMBDA, Q, QD, TAU};
 use super::params::ParameterBuilder;
-use super::settings::ControllerSettings;
+use super::settings::{ContactForces, ControllerSettings};
 use super::system::{TraySystem, NQ};
 use crate::path::TrayPath;
 use crate::planner::{
@@ -40,8 +40,9 @@ impl PathReference {
     /// controller's minimum-norm map (mu_ctrl), and the speed cap beta times the
     /// time-optimal profile of the controller's own constraint set: joint velocities at
     /// `velocity_limit_fraction` of the URDF's, the URDF's torques (less the damping
-    /// allowance), Lambda >= `lambda_margin` on the minimum-norm distribution when
-    /// `non_sliding` (the paper's contact model), s-dot <= `max_path_speed`.
+    /// allowance), when `non_sliding` the controller's contact model (Lambda >=
+    /// `lambda_margin` on the minimum-norm distribution, or the object wrench in the
+    /// contact wrench cone for [`ContactForces::NullSpace`]), s-dot <= `max_path_speed`.
     pub fn new(
         system: &TraySystem,
         path: TrayPath,
@@ -54,12 +55,12 @@ impl PathReference {
             torque: chain.effort_limits(),
             damping: chain.damping(),
         };
-        let contact = if settings.non_sliding {
-            ContactCondition::MinimumNorm {
+        let contact = match (settings.non_sliding, settings.contact_forces) {
+            (false, _) => ContactCondition::None,
+            (true, ContactForces::MinimumNorm) => ContactCondition::MinimumNorm {
                 margin: settings.lambda_margin,
-            }
-        } else {
-            ContactCondition::None
+            },
+            (true, ContactForces::NullSpace) => ContactCondition::ConeExists,
         };
         let rows = contact.rows(params.contacts())?;
         let planner = PlannerSettings {

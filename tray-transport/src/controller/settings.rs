@@ -41,6 +41,21 @@ pub enum Formulation {
     Reduced,
 }
 
+/// Which contact force distributions the non-sliding constraint admits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ContactForces {
+    /// The paper's: the minimum-norm distribution Lambda = (G F-hat)^+ F_o must be
+    /// `>= lambda_margin` component-wise (16 rows). Default.
+    #[default]
+    MinimumNorm,
+    /// Any distribution: some Lambda >= 0 with G F-hat Lambda = F_o must exist, i.e. the
+    /// object wrench lies in the contact wrench cone of the friction pyramids, kept
+    /// `lambda_margin` (wrench units) inside each of its faces. The minimum-norm part plus
+    /// any null-space component of G F-hat: what the pyramids allow. Needs
+    /// [`Formulation::Reduced`], whose contact rows are general constraints.
+    NullSpace,
+}
+
 /// Which A, B, C of eq. (8) drive Lambda in the prediction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ContactRates {
@@ -150,6 +165,9 @@ pub struct ControllerSettings {
     /// Which OCP: the paper's 37-state one or the reduced 21-state one. Default paper.
     /// ([`ContactRates`] only matters for the paper's; the reduced one has no rates.)
     pub formulation: Formulation,
+    /// The contact model of the non-sliding constraint (and of the planner's speed cap).
+    /// Default [`ContactForces::MinimumNorm`], the paper's.
+    pub contact_forces: ContactForces,
     /// Path following (default) or the paper's fixed-time tracking.
     pub path_mode: PathMode,
     /// The commanded speed factor f: the path speed s-dot asked for (1 is the nominal
@@ -196,6 +214,7 @@ impl Default for ControllerSettings {
             velocity_limit_fraction: 0.995,
             velocity_bound_first_stage: 2,
             formulation: Formulation::Paper,
+            contact_forces: ContactForces::MinimumNorm,
             path_mode: PathMode::Following,
             commanded_speed: 1.0,
             planner_speed_fraction: 0.95,
@@ -210,14 +229,23 @@ impl Default for ControllerSettings {
 
 /// A setting out of its valid range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid controller setting `{name}` = {value}: {reason}")]
+#[error("invalid controller setting `{name}`{}: {reason}", shown_value(*.value))]
 pub struct SettingsError {
     /// Setting name.
     pub name: &'static str,
-    /// Offending value.
+    /// Offending value (NaN for a setting that is not a number, or a combination).
     pub value: f64,
     /// The valid range.
     pub reason: &'static str,
+}
+
+/// ` = value` for a numeric setting, nothing for a choice (NaN).
+fn shown_value(value: f64) -> String {
+    if value.is_nan() {
+        String::new()
+    } else {
+        format!(" = {value}")
+    }
 }
 
 impl ControllerSettings {
@@ -245,6 +273,16 @@ impl ControllerSettings {
                 })
             }
         };
+        if self.contact_forces == ContactForces::NullSpace
+            && self.formulation != Formulation::Reduced
+        {
+            return Err(SettingsError {
+                name: "contact_forces",
+                value: f64::NAN,
+                reason: "NullSpace needs formulation = Reduced (its contact rows are the \
+                         reduced OCP's general constraints)",
+            });
+        }
         positive("horizon", self.horizon as f64)?;
         positive("dt", self.dt)?;
         positive("integrator_steps", self.integrator_steps as f64)?;

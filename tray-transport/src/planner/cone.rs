@@ -23,6 +23,14 @@ pub enum ConeError {
         /// Their rank.
         rank: usize,
     },
+    /// More faces than the controller's OCP has contact rows for.
+    #[error("the contact wrench cone has {count} faces; the controller's OCP has rows for {max}")]
+    TooManyFaces {
+        /// Number of faces.
+        count: usize,
+        /// Rows available.
+        max: usize,
+    },
     /// More generators than the enumeration's bit sets hold.
     #[error("{count} edge wrenches; at most 128 are supported (k n_c <= 128)")]
     TooManyGenerators {

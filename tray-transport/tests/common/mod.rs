@@ -35,7 +35,19 @@ pub fn simulate_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
     sim: SimulationSettings,
     make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
 ) -> (TraySystem, RunResult) {
-    let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+    simulate_object(Cuboid::paper(), kind, speed, controller, sim, make_qp)
+}
+
+/// [`simulate_with`] carrying `object` instead of the paper's.
+pub fn simulate_object<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
+    object: Cuboid,
+    kind: TrajectoryKind,
+    speed: f64,
+    controller: ControllerSettings,
+    sim: SimulationSettings,
+    make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+) -> (TraySystem, RunResult) {
+    let system = TraySystem::iiwa14(object).unwrap();
     let Scenario {
         q_start: q0,
         nominal: trajectory,

@@ -1,0 +1,184 @@
+//! Contact forces free in the null space of G F-hat (`ContactForces::NullSpace`): the
+//! contact rows of the reduced OCP are the faces of the contact wrench cone, so a wrench
+//! passes exactly when some Lambda >= 0 carries it, whatever its minimum-norm
+//! distribution; and in closed loop at three times the nominal speed the controller uses
+//! that freedom: faster than the minimum-norm planner's T_min allows, the object held.
+
+mod common;
+
+use common::{assert_joint_limits, assert_no_slip, simulate, simulate_object};
+use nalgebra::{SVector, Vector6};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tray_transport::controller::ocp_reduced::{ContactRowMap, NC};
+use tray_transport::controller::{ContactForces, ControllerSettings, Formulation};
+use tray_transport::object::{Cuboid, PaperContactModel};
+use tray_transport::sim::{SimulationSettings, TrajectoryKind};
+
+fn contacts() -> PaperContactModel {
+    PaperContactModel::new(&Cuboid::paper()).unwrap()
+}
+
+#[test]
+fn minimum_norm_rows_are_lambda_itself() {
+    let c = contacts();
+    let rows = ContactRowMap::new(ContactForces::MinimumNorm, &c, 0.005).unwrap();
+    assert_eq!(rows.used(), 16);
+    let lambda: [f64; 16] = std::array::from_fn(|i| (i as f64 * 0.7).sin());
+    let r = rows.apply(&lambda);
+    for i in 0..NC {
+        let want = if i < 16 { lambda[i] } else { 0.0 };
+        assert_eq!(r[i], want);
+        let lb = if i < 16 { 0.005 } else { f64::NEG_INFINITY };
+        assert_eq!(rows.lower()[i], lb);
+    }
+}
+
+/// Row values `R Lambda` of the minimum-norm distribution of `w`.
+fn cone_rows(rows: &ContactRowMap, c: &PaperContactModel, w: &Vector6<f64>) -> Vec<f64> {
+    let l = c.lambda_from_wrench(w);
+    let l: [f64; 16] = std::array::from_fn(|i| l[i]);
+    rows.apply(&l)[..rows.used()].to_vec()
+}
+
+#[test]
+fn cone_rows_pass_exactly_the_wrenches_some_non_negative_lambda_carries() {
+    let c = contacts();
+    let rows = ContactRowMap::new(ContactForces::NullSpace, &c, 0.0).unwrap();
+    assert!(
+        rows.used() > 16 && rows.used() <= NC,
+        "{} faces",
+        rows.used()
+    );
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut min_norm_negative = 0;
+    for _ in 0..2000 {
+        // A wrench some Lambda >= 0 carries: inside (or on) the cone.
+        let lambda: SVector<f64, 16> =
+            SVector::from_fn(|_, _| rng.random_range(0.0..1.0_f64).powi(3) * 5.0);
+        let w = c.grasp_edges() * lambda;
+        let r = cone_rows(&rows, &c, &w);
+        let scale = 1.0 + w.norm();
+        assert!(
+            r.iter().all(|&v| v >= -1e-9 * scale),
+            "a carried wrench fails a face: {r:?}"
+        );
+        if c.lambda_from_wrench(&w).min() < 0.0 {
+            min_norm_negative += 1;
+        }
+    }
+    // The freedom is real: many of these wrenches have a negative minimum-norm component,
+    // which the paper's condition would reject.
+    assert!(min_norm_negative > 200, "{min_norm_negative} of 2000");
+
+    // Wrenches no Lambda >= 0 carries fail a face: pulling the object up, and a horizontal
+    // force beyond mu times the weight.
+    let weight = Vector6::new(0.0, 0.0, 10.0, 0.0, 0.0, 0.0);
+    let up = Vector6::new(0.0, 0.0, -1.0, 0.0, 0.0, 0.0);
+    let mu = Cuboid::paper().friction_coefficient();
+    let sideways = weight + Vector6::new(2.0 * mu * 10.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for w in [up, sideways] {
+        let r = cone_rows(&rows, &c, &w);
+        assert!(
+            r.iter().any(|&v| v < -1e-6),
+            "{w:?} passes every face: {r:?}"
+        );
+    }
+    // The object at rest passes with room on every face.
+    let r = cone_rows(&rows, &c, &weight);
+    assert!(r.iter().all(|&v| v > 1e-3), "{r:?}");
+}
+
+#[test]
+fn null_space_forces_need_the_reduced_ocp() {
+    let bad = ControllerSettings {
+        contact_forces: ContactForces::NullSpace,
+        formulation: Formulation::Paper,
+        ..ControllerSettings::default()
+    };
+    let err = bad.validate().unwrap_err();
+    assert_eq!(err.name, "contact_forces");
+    let ok = ControllerSettings {
+        contact_forces: ContactForces::NullSpace,
+        formulation: Formulation::Reduced,
+        ..ControllerSettings::default()
+    };
+    ok.validate().unwrap();
+}
+
+#[test]
+fn null_space_forces_finish_faster_than_the_minimum_norm_optimum_allows() {
+    let null_space = ControllerSettings {
+        formulation: Formulation::Reduced,
+        contact_forces: ContactForces::NullSpace,
+        ..ControllerSettings::default()
+    };
+    let (system, r) = simulate(
+        TrajectoryKind::Rectangle,
+        3.0,
+        null_space,
+        SimulationSettings::default(),
+    );
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    let o = &r.summary.outcome;
+    assert!(o.completed && !o.object_fell_off, "{o:?}");
+    assert_eq!(o.solver_failures, 0);
+    let t = o.completion_time_s.unwrap();
+    let t_min = o.planner_t_min_s.unwrap();
+    assert!(
+        t <= 1.15 * t_min,
+        "{t} s against the cone's T_min {t_min} s"
+    );
+    assert!(r.summary.path_deviation_max_mm < 20.0, "{:?}", r.summary);
+
+    // The minimum-norm condition's own optimum is slower than the run.
+    let (_, m) = simulate(
+        TrajectoryKind::Rectangle,
+        3.0,
+        ControllerSettings {
+            formulation: Formulation::Reduced,
+            ..ControllerSettings::default()
+        },
+        SimulationSettings::default(),
+    );
+    let t_min_norm = m.summary.outcome.planner_t_min_s.unwrap();
+    assert!(t < t_min_norm, "{t} s, minimum-norm T_min {t_min_norm} s");
+}
+
+/// A tall object (40 x 40 x 250 mm, the paper's mass): it would tip at a/g = 0.16, before it
+/// slides at mu = 0.2, so the cone's moment faces bind, not its force faces. The plant's
+/// check on the true cones needs a non-negative normal force at every corner, so a corner
+/// lifting is a failed check: no slip event means no tip.
+#[test]
+fn a_tall_object_does_not_tip() {
+    let paper = Cuboid::paper();
+    let size = nalgebra::Vector3::new(0.040, 0.040, 0.250);
+    let tall = Cuboid::new(
+        size,
+        paper.mass(),
+        Cuboid::solid_inertia(&size, paper.mass()),
+        paper.friction_coefficient(),
+    )
+    .unwrap();
+    let settings = ControllerSettings {
+        formulation: Formulation::Reduced,
+        contact_forces: ContactForces::NullSpace,
+        ..ControllerSettings::default()
+    };
+    let (system, r) = simulate_object(
+        tall,
+        TrajectoryKind::Rectangle,
+        3.0,
+        settings,
+        SimulationSettings::default(),
+        tray_transport::controller::rti_qp_solver,
+    );
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    let o = &r.summary.outcome;
+    assert!(o.completed && !o.object_fell_off, "{o:?}");
+    assert!(r.summary.slip_margin_min > 0.0, "{:?}", r.summary);
+    let t = o.completion_time_s.unwrap();
+    assert!(t <= 1.15 * o.planner_t_min_s.unwrap(), "{o:?}");
+}
