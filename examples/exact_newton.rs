@@ -11,8 +11,10 @@
 
 use std::f64::consts::PI;
 
-use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
-use ocp_runtime::{Erk, Globalization, Hessian, SqpRti, SqpSettings, SqpStatus};
+use ocp_runtime::qp::{IpmSettings, QpSolver, RiccatiIpm};
+use ocp_runtime::{
+    DiscreteDynamics, Erk, Globalization, Hessian, OcpModel, SqpRti, SqpSettings, SqpStatus,
+};
 use ocp_toolkit::models::{cartpole_energy, quadrotor};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -84,6 +86,21 @@ fn tight_ipm() -> IpmSettings {
         max_iter: 100,
         ..IpmSettings::default()
     }
+}
+
+/// One full-SQP solve from `x0` and how it ended.
+fn solve<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver>(
+    sqp: &mut SqpRti<M, D, Q>,
+    x0: &[f64],
+) -> Result<Outcome, Box<dyn std::error::Error>> {
+    let status = sqp.feedback(x0)?.status;
+    let stats = sqp.stats();
+    Ok(Outcome {
+        status,
+        iterations: stats.sqp_iterations,
+        cost: stats.cost,
+        kkt: stats.kkt,
+    })
 }
 
 /// How one solve ended.
@@ -162,15 +179,7 @@ fn quadrotor_solve(
         Start::Cold => (x0, [0.0, 0.0]),
     };
     sqp.initialize(&x_guess, &u_guess)?;
-    let out = sqp.feedback(&x0)?;
-    let status = out.status;
-    let stats = sqp.stats();
-    Ok(Outcome {
-        status,
-        iterations: stats.sqp_iterations,
-        cost: stats.cost,
-        kkt: stats.kkt,
-    })
+    solve(&mut sqp, &x0)
 }
 
 fn cartpole_solve(
@@ -204,13 +213,5 @@ fn cartpole_solve(
     for k in 0..=N {
         sqp.set_state_guess(k, &[0.0, guess_turn * k as f64 / N as f64, 0.0, 0.0])?;
     }
-    let out = sqp.feedback(&x0)?;
-    let status = out.status;
-    let stats = sqp.stats();
-    Ok(Outcome {
-        status,
-        iterations: stats.sqp_iterations,
-        cost: stats.cost,
-        kkt: stats.kkt,
-    })
+    solve(&mut sqp, &x0)
 }
