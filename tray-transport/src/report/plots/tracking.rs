@@ -80,16 +80,27 @@ impl Figure for TrackingFigure<'_> {
             .iter()
             .flat_map(|r| r.lambda.iter())
             .fold((0.0_f64, 0.0_f64), |(a, b), &l| (a.min(l), b.max(l)));
+        // The plant's true-cone margin (what any force distribution leaves of the friction
+        // cones; negative: slip or lift-off) on the right axis.
+        let (mmin, mmax) = rows
+            .iter()
+            .map(|r| r.slip_margin)
+            .filter(|m| m.is_finite())
+            .fold((0.0_f64, 0.0_f64), |(a, b), m| (a.min(m), b.max(m)));
         let mut mid = ChartBuilder::on(&panels[1])
             .margin(12)
-            .margin_right(24 + 105)
+            .margin_right(24)
             .caption(
-                format!("contact force coefficients \u{039b} ({n_lambda} components)"),
+                format!(
+                    "contact force coefficients \u{039b} ({n_lambda} components, minimum norm) and the true-cone margin"
+                ),
                 (FONT, CAPTION_SIZE),
             )
             .x_label_area_size(50)
             .y_label_area_size(105)
-            .build_cartesian_2d(t_range.clone(), padded(lmin, lmax))?;
+            .right_y_label_area_size(105)
+            .build_cartesian_2d(t_range.clone(), padded(lmin, lmax))?
+            .set_secondary_coord(t_range.clone(), padded(mmin, mmax));
         mid.configure_mesh()
             .x_desc("time [s]")
             .y_desc("\u{039b} [N]")
@@ -129,6 +140,18 @@ impl Figure for TrackingFigure<'_> {
         ))?
         .label("\u{039b} \u{2265} 0 (non-sliding)")
         .legend(legend_dashed(BLACK));
+        mid.configure_secondary_axes()
+            .y_desc("true-cone margin [N]")
+            .label_style((FONT, LABEL_SIZE))
+            .axis_desc_style((FONT, DESC_SIZE))
+            .draw()?;
+        let grey = RGBColor(90, 90, 90);
+        mid.draw_secondary_series(LineSeries::new(
+            rows.iter().map(|r| (r.time, r.slip_margin)),
+            grey.stroke_width(3),
+        ))?
+        .label("true-cone margin (plant, right axis)")
+        .legend(legend_line(grey, 3));
         mid.configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
