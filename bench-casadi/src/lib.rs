@@ -1,0 +1,383 @@
+//! CasADi's generated C for the tray OCPs (`casadi/tray_casadi.c`, written by
+//! `tools/casadi_jacobians.py`: the same functions as `tray_transport::controller::ocp` and
+//! `ocp_reduced`, declared again with CasADi SX), called through its C interface, to compare
+//! ocp-derive's generated Jacobians with. Each function computes the value and its dense
+//! Jacobians in x and u, row-major, the layout of the Rust functions.
+
+use std::os::raw::c_int;
+
+/// CasADi's integer type in the generated code (`long long int`).
+type CasadiInt = i64;
+
+type Eval = unsafe extern "C" fn(
+    arg: *const *const f64,
+    res: *const *mut f64,
+    iw: *mut CasadiInt,
+    w: *mut f64,
+    mem: c_int,
+) -> c_int;
+type Work = unsafe extern "C" fn(
+    sz_arg: *mut CasadiInt,
+    sz_res: *mut CasadiInt,
+    sz_iw: *mut CasadiInt,
+    sz_w: *mut CasadiInt,
+) -> c_int;
+type SparsityOut = unsafe extern "C" fn(i: CasadiInt) -> *const CasadiInt;
+
+extern "C" {
+    fn paper_dynamics_jac(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn paper_dynamics_jac_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn paper_dynamics_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn paper_dynamics_jac_sparse(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn paper_dynamics_jac_sparse_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn paper_dynamics_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn paper_residual_jac(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn paper_residual_jac_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn paper_residual_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn paper_residual_jac_sparse(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn paper_residual_jac_sparse_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn paper_residual_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn reduced_dynamics_jac(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn reduced_dynamics_jac_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn reduced_dynamics_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn reduced_dynamics_jac_sparse(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn reduced_dynamics_jac_sparse_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn reduced_dynamics_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn reduced_residual_jac(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn reduced_residual_jac_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn reduced_residual_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn reduced_residual_jac_sparse(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn reduced_residual_jac_sparse_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn reduced_residual_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn reduced_constraints_jac(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn reduced_constraints_jac_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn reduced_constraints_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+}
+
+/// The C compiler flags CasADi's code was built with.
+pub const C_FLAGS: &str = env!("CASADI_C_FLAGS");
+
+/// The generated functions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Function {
+    /// The paper formulation's dynamics (40 states, 8 inputs).
+    PaperDynamics,
+    /// Its stage residual (49 rows).
+    PaperResidual,
+    /// The reduced formulation's dynamics (24 states).
+    ReducedDynamics,
+    /// Its stage residual (49 rows).
+    ReducedResidual,
+    /// Its contact rows (26).
+    ReducedConstraints,
+    /// [`Self::PaperDynamics`] with CasADi's sparse Jacobians (non-zeros only).
+    PaperDynamicsSparse,
+    /// [`Self::PaperResidual`], sparse.
+    PaperResidualSparse,
+    /// [`Self::ReducedDynamics`], sparse.
+    ReducedDynamicsSparse,
+    /// [`Self::ReducedResidual`], sparse.
+    ReducedResidualSparse,
+}
+
+impl Function {
+    fn symbols(self) -> (Eval, Work, SparsityOut) {
+        match self {
+            Self::PaperDynamics => (
+                paper_dynamics_jac,
+                paper_dynamics_jac_work,
+                paper_dynamics_jac_sparsity_out,
+            ),
+            Self::PaperResidual => (
+                paper_residual_jac,
+                paper_residual_jac_work,
+                paper_residual_jac_sparsity_out,
+            ),
+            Self::ReducedDynamics => (
+                reduced_dynamics_jac,
+                reduced_dynamics_jac_work,
+                reduced_dynamics_jac_sparsity_out,
+            ),
+            Self::ReducedResidual => (
+                reduced_residual_jac,
+                reduced_residual_jac_work,
+                reduced_residual_jac_sparsity_out,
+            ),
+            Self::ReducedConstraints => (
+                reduced_constraints_jac,
+                reduced_constraints_jac_work,
+                reduced_constraints_jac_sparsity_out,
+            ),
+            Self::PaperDynamicsSparse => (
+                paper_dynamics_jac_sparse,
+                paper_dynamics_jac_sparse_work,
+                paper_dynamics_jac_sparse_sparsity_out,
+            ),
+            Self::PaperResidualSparse => (
+                paper_residual_jac_sparse,
+                paper_residual_jac_sparse_work,
+                paper_residual_jac_sparse_sparsity_out,
+            ),
+            Self::ReducedDynamicsSparse => (
+                reduced_dynamics_jac_sparse,
+                reduced_dynamics_jac_sparse_work,
+                reduced_dynamics_jac_sparse_sparsity_out,
+            ),
+            Self::ReducedResidualSparse => (
+                reduced_residual_jac_sparse,
+                reduced_residual_jac_sparse_work,
+                reduced_residual_jac_sparse_sparsity_out,
+            ),
+        }
+    }
+}
+
+/// One CasADi function with its work arrays, allocated once.
+#[derive(Debug)]
+pub struct CasadiJacobian {
+    eval: Eval,
+    sparsity: SparsityOut,
+    iw: Vec<CasadiInt>,
+    w: Vec<f64>,
+}
+
+impl CasadiJacobian {
+    /// The function `f` with work arrays of the sizes it asks for.
+    pub fn new(f: Function) -> Self {
+        let (eval, work, sparsity) = f.symbols();
+        let (mut a, mut r, mut iw, mut w) = (0, 0, 0, 0);
+        // SAFETY: the generated `_work` writes four integers.
+        let status = unsafe { work(&mut a, &mut r, &mut iw, &mut w) };
+        assert_eq!(status, 0, "casadi work query failed");
+        assert!(a == 3 && r == 3, "three arguments and three results");
+        Self {
+            eval,
+            sparsity,
+            iw: vec![0; iw as usize],
+            w: vec![0.0; w as usize],
+        }
+    }
+
+    /// Number of entries the function writes into output `i` (0 value, 1 d/dx, 2 d/du):
+    /// the non-zeros of its sparsity pattern (every entry for the dense functions).
+    pub fn output_len(&self, i: usize) -> usize {
+        // SAFETY: the generated `_sparsity_out` returns CasADi's pattern for i < 3:
+        // `[rows, cols, 1]` when dense, else the compressed columns `[rows, cols,
+        // colind[0..=cols], row[..]]` (colind[0] = 0).
+        unsafe {
+            let sp = (self.sparsity)(i as CasadiInt);
+            let (rows, cols) = (*sp as usize, *sp.add(1) as usize);
+            if *sp.add(2) == 1 {
+                rows * cols
+            } else {
+                *sp.add(2 + cols) as usize
+            }
+        }
+    }
+
+    /// `(value, d/dx, d/du)` at `(x, u, p)` into the three buffers (row-major Jacobians).
+    /// The slices must have the function's sizes (checked by the caller's types in the
+    /// benches; a short slice is undefined behaviour in the C code, hence `unsafe`).
+    ///
+    /// # Safety
+    /// Every slice must hold at least as many entries as the function reads or writes.
+    pub unsafe fn eval(
+        &mut self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        value: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    ) {
+        let args = [x.as_ptr(), u.as_ptr(), p.as_ptr()];
+        let res = [value.as_mut_ptr(), jac_x.as_mut_ptr(), jac_u.as_mut_ptr()];
+        let status = (self.eval)(
+            args.as_ptr(),
+            res.as_ptr(),
+            self.iw.as_mut_ptr(),
+            self.w.as_mut_ptr(),
+            0,
+        );
+        debug_assert_eq!(status, 0);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ocp_runtime::OcpModel;
+    use tray_transport::controller::ocp::tray;
+    use tray_transport::controller::ocp_reduced::tray_reduced;
+
+    fn point(n: usize, seed: f64) -> Vec<f64> {
+        (0..n).map(|i| ((i as f64 + 1.0) * seed).sin()).collect()
+    }
+
+    fn same(a: &[f64], b: &[f64], what: &str) {
+        assert_eq!(a.len(), b.len());
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(
+                (x - y).abs() <= 1e-12 * (1.0 + x.abs()),
+                "{what}[{i}]: {x} vs {y}"
+            );
+        }
+    }
+
+    /// CasADi's functions and the generated Rust ones agree at random points: the two
+    /// sides of the benchmark compute the same thing.
+    #[test]
+    fn casadi_and_ocp_derive_compute_the_same_jacobians() {
+        for seed in [0.37, 1.13, 2.71] {
+            let (x, u, p) = (
+                point(40, seed),
+                point(8, seed * 0.7),
+                point(570, seed * 0.3),
+            );
+            let (mut f, mut jx, mut ju) = (vec![0.0; 40], vec![0.0; 40 * 40], vec![0.0; 40 * 8]);
+            let (mut g, mut gx, mut gu) = (f.clone(), jx.clone(), ju.clone());
+            tray::Model.dynamics_jacobian(&x, &u, &p, &mut f, &mut jx, &mut ju);
+            let mut c = CasadiJacobian::new(Function::PaperDynamics);
+            unsafe { c.eval(&x, &u, &p, &mut g, &mut gx, &mut gu) };
+            same(&f, &g, "paper f");
+            same(&jx, &gx, "paper A");
+            same(&ju, &gu, "paper B");
+
+            let (mut y, mut yx, mut yu) = (vec![0.0; 49], vec![0.0; 49 * 40], vec![0.0; 49 * 8]);
+            let (mut z, mut zx, mut zu) = (y.clone(), yx.clone(), yu.clone());
+            tray::Model.stage_residual_jacobian(&x, &u, &p, &mut y, &mut yx, &mut yu);
+            let mut c = CasadiJacobian::new(Function::PaperResidual);
+            unsafe { c.eval(&x, &u, &p, &mut z, &mut zx, &mut zu) };
+            same(&y, &z, "paper y");
+            same(&yx, &zx, "paper dy/dx");
+            same(&yu, &zu, "paper dy/du");
+
+            let (x, p) = (point(24, seed), point(1340, seed * 0.3));
+            let (mut f, mut jx, mut ju) = (vec![0.0; 24], vec![0.0; 24 * 24], vec![0.0; 24 * 8]);
+            let (mut g, mut gx, mut gu) = (f.clone(), jx.clone(), ju.clone());
+            tray_reduced::Model.dynamics_jacobian(&x, &u, &p, &mut f, &mut jx, &mut ju);
+            let mut c = CasadiJacobian::new(Function::ReducedDynamics);
+            unsafe { c.eval(&x, &u, &p, &mut g, &mut gx, &mut gu) };
+            same(&f, &g, "reduced f");
+            same(&jx, &gx, "reduced A");
+            same(&ju, &gu, "reduced B");
+
+            let (mut y, mut yx, mut yu) = (vec![0.0; 49], vec![0.0; 49 * 24], vec![0.0; 49 * 8]);
+            let (mut z, mut zx, mut zu) = (y.clone(), yx.clone(), yu.clone());
+            tray_reduced::Model.stage_residual_jacobian(&x, &u, &p, &mut y, &mut yx, &mut yu);
+            let mut c = CasadiJacobian::new(Function::ReducedResidual);
+            unsafe { c.eval(&x, &u, &p, &mut z, &mut zx, &mut zu) };
+            same(&y, &z, "reduced y");
+            same(&yx, &zx, "reduced dy/dx");
+            same(&yu, &zu, "reduced dy/du");
+
+            let (mut h, mut hx, mut hu) = (vec![0.0; 26], vec![0.0; 26 * 24], vec![0.0; 26 * 8]);
+            let (mut k, mut kx, mut ku) = (h.clone(), hx.clone(), hu.clone());
+            tray_reduced::Model.constraints_jacobian(&x, &u, &p, &mut h, &mut hx, &mut hu);
+            let mut c = CasadiJacobian::new(Function::ReducedConstraints);
+            unsafe { c.eval(&x, &u, &p, &mut k, &mut kx, &mut ku) };
+            same(&h, &k, "reduced h");
+            same(&hx, &kx, "reduced dh/dx");
+            same(&hu, &ku, "reduced dh/du");
+        }
+    }
+}
