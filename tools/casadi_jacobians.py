@@ -5,8 +5,8 @@ The two tray models of tray-transport (`controller/ocp.rs`: 40 states with the p
 paper's 37 arm states; `controller/ocp_reduced.rs`: 24 states, 21 arm states) written again
 with CasADi SX, the same arguments in the same flat layout (struct fields in declaration
 order, arrays row-major). For each model: the dynamics with their Jacobians in x and u, the
-stage residual with its Jacobians, and for the reduced model the constraints with theirs; the
-dynamics and residuals also with CasADi's sparse Jacobians (non-zeros only).
+stage residual with its Jacobians, and for the reduced model the constraints with theirs; each
+also with CasADi's sparse Jacobians (non-zeros only).
 The output is `bench-casadi/casadi/tray_casadi.c` (CasADi's code generator, `casadi_`
 prefix replaced per function name); the Rust benches read the committed file and never need
 Python. `bench-casadi`'s tests check the C functions against the generated Rust ones at
@@ -140,10 +140,9 @@ def main():
             jx, ju = ca.jacobian(expr, x).T, ca.jacobian(expr, u).T
             outs = [ca.densify(expr), ca.densify(jx), ca.densify(ju)]
             funcs.append(ca.Function(f"{name}_{what}_jac", [x, u, p], outs))
-            if what != "constraints":
-                # CasADi's own sparse Jacobians: only the structural non-zeros are written,
-                # as ocp-derive's `*_jacobian_nonzeros` do.
-                funcs.append(ca.Function(f"{name}_{what}_jac_sparse", [x, u, p], [ca.densify(expr), jx, ju]))
+            # CasADi's own sparse Jacobians: only the structural non-zeros are written, as
+            # ocp-derive's `*_jacobian_nonzeros` do.
+            funcs.append(ca.Function(f"{name}_{what}_jac_sparse", [x, u, p], [ca.densify(expr), jx, ju]))
     cg = ca.CodeGenerator("tray_casadi.c", {"with_header": True, "prefix": "tray_"})
     for fn in funcs:
         cg.add(fn)

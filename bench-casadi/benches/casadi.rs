@@ -1,7 +1,8 @@
 //! ocp-derive's generated Jacobians of the tray OCPs against CasADi's generated C, same
 //! machine, same arguments, one run: the paper formulation's dynamics (40 states incl. the
 //! path state; 37 arm states) and stage residual, the reduced formulation's dynamics (24;
-//! 21 arm states), residual and contact rows. Both write dense row-major Jacobians.
+//! 21 arm states), residual and contact rows: dense row-major Jacobians (every entry), and
+//! the structural non-zeros only (ocp-derive's `*_nonzeros`, CasADi's sparse outputs).
 //!
 //! `cargo bench -p bench-casadi` (CasADi's C at `-O3`, the Rust at the release profile), and
 //! `RUSTFLAGS="-C target-cpu=native" cargo bench -p bench-casadi` (both with native CPU
@@ -74,7 +75,7 @@ const CASES: [Case; 5] = [
     Case {
         name: "reduced contact rows (26 x 32)",
         f: Function::ReducedConstraints,
-        sparse: Function::ReducedConstraints,
+        sparse: Function::ReducedConstraintsSparse,
         nx: 24,
         nu: 8,
         np: 1340,
@@ -106,7 +107,7 @@ fn rust(
     }
 }
 
-/// The `*_nonzeros` variant of the generated function (the constraints have none: dense).
+/// The `*_nonzeros` variant of the generated function.
 fn rust_nonzeros(
     f: Function,
     x: &[f64],
@@ -124,6 +125,9 @@ fn rust_nonzeros(
         }
         Function::ReducedResidual => {
             tray_reduced::Model.stage_residual_jacobian_nonzeros(x, u, p, v, jx, ju)
+        }
+        Function::ReducedConstraints => {
+            tray_reduced::Model.constraints_jacobian_nonzeros(x, u, p, v, jx, ju)
         }
         other => rust(other, x, u, p, v, jx, ju),
     }

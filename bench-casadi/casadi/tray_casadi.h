@@ -179,6 +179,24 @@ int reduced_constraints_jac_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, c
 #define reduced_constraints_jac_SZ_RES 3
 #define reduced_constraints_jac_SZ_IW 0
 #define reduced_constraints_jac_SZ_W 0
+int reduced_constraints_jac_sparse(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int reduced_constraints_jac_sparse_checkout(void);
+void reduced_constraints_jac_sparse_release(int mem);
+void reduced_constraints_jac_sparse_incref(void);
+void reduced_constraints_jac_sparse_decref(void);
+casadi_int reduced_constraints_jac_sparse_n_in(void);
+casadi_int reduced_constraints_jac_sparse_n_out(void);
+casadi_real reduced_constraints_jac_sparse_default_in(casadi_int i);
+const char* reduced_constraints_jac_sparse_name_in(casadi_int i);
+const char* reduced_constraints_jac_sparse_name_out(casadi_int i);
+const casadi_int* reduced_constraints_jac_sparse_sparsity_in(casadi_int i);
+const casadi_int* reduced_constraints_jac_sparse_sparsity_out(casadi_int i);
+int reduced_constraints_jac_sparse_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int reduced_constraints_jac_sparse_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define reduced_constraints_jac_sparse_SZ_ARG 3
+#define reduced_constraints_jac_sparse_SZ_RES 3
+#define reduced_constraints_jac_sparse_SZ_IW 0
+#define reduced_constraints_jac_sparse_SZ_W 0
 void tray__casadi_version(int* major, int* minor, int* patch);
 int tray__casadi_int_size(void);
 int tray__casadi_real_size(void);

@@ -151,6 +151,20 @@ extern "C" {
         w: *mut CasadiInt,
     ) -> c_int;
     fn reduced_constraints_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+    fn reduced_constraints_jac_sparse(
+        a: *const *const f64,
+        r: *const *mut f64,
+        iw: *mut CasadiInt,
+        w: *mut f64,
+        mem: c_int,
+    ) -> c_int;
+    fn reduced_constraints_jac_sparse_work(
+        a: *mut CasadiInt,
+        r: *mut CasadiInt,
+        iw: *mut CasadiInt,
+        w: *mut CasadiInt,
+    ) -> c_int;
+    fn reduced_constraints_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
 }
 
 /// The C compiler flags CasADi's code was built with.
@@ -177,6 +191,8 @@ pub enum Function {
     ReducedDynamicsSparse,
     /// [`Self::ReducedResidual`], sparse.
     ReducedResidualSparse,
+    /// [`Self::ReducedConstraints`], sparse.
+    ReducedConstraintsSparse,
 }
 
 impl Function {
@@ -221,6 +237,11 @@ impl Function {
                 reduced_dynamics_jac_sparse,
                 reduced_dynamics_jac_sparse_work,
                 reduced_dynamics_jac_sparse_sparsity_out,
+            ),
+            Self::ReducedConstraintsSparse => (
+                reduced_constraints_jac_sparse,
+                reduced_constraints_jac_sparse_work,
+                reduced_constraints_jac_sparse_sparsity_out,
             ),
             Self::ReducedResidualSparse => (
                 reduced_residual_jac_sparse,

@@ -880,6 +880,10 @@ fn model_impl(hessians: bool, stage_cost: bool, terminal_cost: bool) -> TokenStr
                 jac_u.fill(0.0);
                 __ocp_constraints_jacobian(x, u, p, h, jac_x, jac_u)
             }
+            fn constraints_jacobian_nonzeros(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
+                // The core writes exactly the structural non-zeros (CONSTRAINTS_JAC_*).
+                __ocp_constraints_jacobian(x, u, p, h, jac_x, jac_u)
+            }
             fn terminal_constraints(&self, x: &[f64], p: &[f64], h: &mut [f64]) {
                 __ocp_terminal_constraints_value(x, p, h)
             }

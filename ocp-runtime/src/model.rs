@@ -227,6 +227,21 @@ pub trait OcpModel {
         jac_u: &mut [f64],
     );
 
+    /// [`Self::constraints_jacobian`] writing `h` and the Jacobians' structural non-zeros
+    /// only ([`Self::CONSTRAINTS_JAC_X`], [`Self::CONSTRAINTS_JAC_U`]); other entries may
+    /// keep whatever the buffers held. Default: the full evaluation.
+    fn constraints_jacobian_nonzeros(
+        &self,
+        x: &[f64],
+        u: &[f64],
+        p: &[f64],
+        h: &mut [f64],
+        jac_x: &mut [f64],
+        jac_u: &mut [f64],
+    ) {
+        self.constraints_jacobian(x, u, p, h, jac_x, jac_u);
+    }
+
     /// Terminal constraints: writes `h_N(x, p)` (NHN) into `h`. The default (no terminal
     /// constraints) writes nothing.
     fn terminal_constraints(&self, x: &[f64], p: &[f64], h: &mut [f64]) {

@@ -176,8 +176,16 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
 
             // Path constraints, linearised.
             if nh > 0 {
-                self.model
-                    .constraints_jacobian(x, u, p, &mut ws.h, &mut ws.jac_hx, &mut ws.jac_hu);
+                // Only the structural non-zeros: the buffers' other entries are never
+                // written and stay zero.
+                self.model.constraints_jacobian_nonzeros(
+                    x,
+                    u,
+                    p,
+                    &mut ws.h,
+                    &mut ws.jac_hx,
+                    &mut ws.jac_hu,
+                );
                 let (c, d) = (&mut qp.c[k], &mut qp.d[k]);
                 for i in 0..nh {
                     for j in 0..nx {
