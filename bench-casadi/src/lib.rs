@@ -344,61 +344,58 @@ mod tests {
         }
     }
 
-    /// CasADi's functions and the generated Rust ones agree at random points: the two
+    /// The generated function of one case: `(x, u, p, value, d/dx, d/du)`.
+    type Generated = fn(&[f64], &[f64], &[f64], &mut [f64], &mut [f64], &mut [f64]);
+
+    /// `f` (CasADi) and `ours` (ocp-derive) at one point, every output entry compared.
+    fn check(f: Function, ours: Generated, (nx, np, rows): (usize, usize, usize), seed: f64) {
+        let (x, u, p) = (point(nx, seed), point(8, seed * 0.7), point(np, seed * 0.3));
+        let (mut v, mut jx, mut ju) = (vec![0.0; rows], vec![0.0; rows * nx], vec![0.0; rows * 8]);
+        let (mut w, mut kx, mut ku) = (v.clone(), jx.clone(), ju.clone());
+        ours(&x, &u, &p, &mut v, &mut jx, &mut ju);
+        let mut c = CasadiJacobian::new(f);
+        // SAFETY: the buffers have the function's sizes.
+        unsafe { c.eval(&x, &u, &p, &mut w, &mut kx, &mut ku) };
+        same(&v, &w, &format!("{f:?} value"));
+        same(&jx, &kx, &format!("{f:?} d/dx"));
+        same(&ju, &ku, &format!("{f:?} d/du"));
+    }
+
+    /// CasADi's functions and the generated Rust ones agree at several points: the two
     /// sides of the benchmark compute the same thing.
     #[test]
     fn casadi_and_ocp_derive_compute_the_same_jacobians() {
+        let cases: [(Function, Generated, (usize, usize, usize)); 5] = [
+            (
+                Function::PaperDynamics,
+                |x, u, p, v, a, b| tray::Model.dynamics_jacobian(x, u, p, v, a, b),
+                (40, 570, 40),
+            ),
+            (
+                Function::PaperResidual,
+                |x, u, p, v, a, b| tray::Model.stage_residual_jacobian(x, u, p, v, a, b),
+                (40, 570, 49),
+            ),
+            (
+                Function::ReducedDynamics,
+                |x, u, p, v, a, b| tray_reduced::Model.dynamics_jacobian(x, u, p, v, a, b),
+                (24, 1340, 24),
+            ),
+            (
+                Function::ReducedResidual,
+                |x, u, p, v, a, b| tray_reduced::Model.stage_residual_jacobian(x, u, p, v, a, b),
+                (24, 1340, 49),
+            ),
+            (
+                Function::ReducedConstraints,
+                |x, u, p, v, a, b| tray_reduced::Model.constraints_jacobian(x, u, p, v, a, b),
+                (24, 1340, 26),
+            ),
+        ];
         for seed in [0.37, 1.13, 2.71] {
-            let (x, u, p) = (
-                point(40, seed),
-                point(8, seed * 0.7),
-                point(570, seed * 0.3),
-            );
-            let (mut f, mut jx, mut ju) = (vec![0.0; 40], vec![0.0; 40 * 40], vec![0.0; 40 * 8]);
-            let (mut g, mut gx, mut gu) = (f.clone(), jx.clone(), ju.clone());
-            tray::Model.dynamics_jacobian(&x, &u, &p, &mut f, &mut jx, &mut ju);
-            let mut c = CasadiJacobian::new(Function::PaperDynamics);
-            unsafe { c.eval(&x, &u, &p, &mut g, &mut gx, &mut gu) };
-            same(&f, &g, "paper f");
-            same(&jx, &gx, "paper A");
-            same(&ju, &gu, "paper B");
-
-            let (mut y, mut yx, mut yu) = (vec![0.0; 49], vec![0.0; 49 * 40], vec![0.0; 49 * 8]);
-            let (mut z, mut zx, mut zu) = (y.clone(), yx.clone(), yu.clone());
-            tray::Model.stage_residual_jacobian(&x, &u, &p, &mut y, &mut yx, &mut yu);
-            let mut c = CasadiJacobian::new(Function::PaperResidual);
-            unsafe { c.eval(&x, &u, &p, &mut z, &mut zx, &mut zu) };
-            same(&y, &z, "paper y");
-            same(&yx, &zx, "paper dy/dx");
-            same(&yu, &zu, "paper dy/du");
-
-            let (x, p) = (point(24, seed), point(1340, seed * 0.3));
-            let (mut f, mut jx, mut ju) = (vec![0.0; 24], vec![0.0; 24 * 24], vec![0.0; 24 * 8]);
-            let (mut g, mut gx, mut gu) = (f.clone(), jx.clone(), ju.clone());
-            tray_reduced::Model.dynamics_jacobian(&x, &u, &p, &mut f, &mut jx, &mut ju);
-            let mut c = CasadiJacobian::new(Function::ReducedDynamics);
-            unsafe { c.eval(&x, &u, &p, &mut g, &mut gx, &mut gu) };
-            same(&f, &g, "reduced f");
-            same(&jx, &gx, "reduced A");
-            same(&ju, &gu, "reduced B");
-
-            let (mut y, mut yx, mut yu) = (vec![0.0; 49], vec![0.0; 49 * 24], vec![0.0; 49 * 8]);
-            let (mut z, mut zx, mut zu) = (y.clone(), yx.clone(), yu.clone());
-            tray_reduced::Model.stage_residual_jacobian(&x, &u, &p, &mut y, &mut yx, &mut yu);
-            let mut c = CasadiJacobian::new(Function::ReducedResidual);
-            unsafe { c.eval(&x, &u, &p, &mut z, &mut zx, &mut zu) };
-            same(&y, &z, "reduced y");
-            same(&yx, &zx, "reduced dy/dx");
-            same(&yu, &zu, "reduced dy/du");
-
-            let (mut h, mut hx, mut hu) = (vec![0.0; 26], vec![0.0; 26 * 24], vec![0.0; 26 * 8]);
-            let (mut k, mut kx, mut ku) = (h.clone(), hx.clone(), hu.clone());
-            tray_reduced::Model.constraints_jacobian(&x, &u, &p, &mut h, &mut hx, &mut hu);
-            let mut c = CasadiJacobian::new(Function::ReducedConstraints);
-            unsafe { c.eval(&x, &u, &p, &mut k, &mut kx, &mut ku) };
-            same(&h, &k, "reduced h");
-            same(&hx, &kx, "reduced dh/dx");
-            same(&hu, &ku, "reduced dh/du");
+            for (f, ours, sizes) in cases {
+                check(f, ours, sizes, seed);
+            }
         }
     }
 }
