@@ -12,126 +12,8 @@
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use bench_casadi::{CasadiJacobian, Function, C_FLAGS};
+use bench_casadi::{cases, point, CasadiJacobian, C_FLAGS, NU};
 use criterion::{criterion_group, criterion_main, Criterion};
-use ocp_runtime::OcpModel;
-use tray_transport::controller::ocp::tray;
-use tray_transport::controller::ocp_reduced::tray_reduced;
-
-/// A fixed, generic point (no zeros, no ones).
-fn point(n: usize, seed: f64) -> Vec<f64> {
-    (0..n).map(|i| ((i as f64 + 1.0) * seed).sin()).collect()
-}
-
-/// One function's inputs and outputs; `sparse`: ocp-derive's `*_nonzeros` against
-/// CasADi's sparse Jacobians (each writes its structural non-zeros only).
-struct Case {
-    name: &'static str,
-    f: Function,
-    sparse: Function,
-    nx: usize,
-    nu: usize,
-    np: usize,
-    rows: usize,
-}
-
-const CASES: [Case; 5] = [
-    Case {
-        name: "paper dynamics (40 x 48)",
-        f: Function::PaperDynamics,
-        sparse: Function::PaperDynamicsSparse,
-        nx: 40,
-        nu: 8,
-        np: 570,
-        rows: 40,
-    },
-    Case {
-        name: "paper stage residual (49 x 48)",
-        f: Function::PaperResidual,
-        sparse: Function::PaperResidualSparse,
-        nx: 40,
-        nu: 8,
-        np: 570,
-        rows: 49,
-    },
-    Case {
-        name: "reduced dynamics (24 x 32)",
-        f: Function::ReducedDynamics,
-        sparse: Function::ReducedDynamicsSparse,
-        nx: 24,
-        nu: 8,
-        np: 1340,
-        rows: 24,
-    },
-    Case {
-        name: "reduced stage residual (49 x 32)",
-        f: Function::ReducedResidual,
-        sparse: Function::ReducedResidualSparse,
-        nx: 24,
-        nu: 8,
-        np: 1340,
-        rows: 49,
-    },
-    Case {
-        name: "reduced contact rows (26 x 32)",
-        f: Function::ReducedConstraints,
-        sparse: Function::ReducedConstraintsSparse,
-        nx: 24,
-        nu: 8,
-        np: 1340,
-        rows: 26,
-    },
-];
-
-/// The generated Rust function of a case, through the `OcpModel` trait (what the solver calls).
-fn rust(
-    f: Function,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    v: &mut [f64],
-    jx: &mut [f64],
-    ju: &mut [f64],
-) {
-    match f {
-        Function::PaperDynamics => tray::Model.dynamics_jacobian(x, u, p, v, jx, ju),
-        Function::PaperResidual => tray::Model.stage_residual_jacobian(x, u, p, v, jx, ju),
-        Function::ReducedDynamics => tray_reduced::Model.dynamics_jacobian(x, u, p, v, jx, ju),
-        Function::ReducedResidual => {
-            tray_reduced::Model.stage_residual_jacobian(x, u, p, v, jx, ju)
-        }
-        Function::ReducedConstraints => {
-            tray_reduced::Model.constraints_jacobian(x, u, p, v, jx, ju)
-        }
-        sparse => unreachable!("{sparse:?} is a CasADi variant, not a generated function"),
-    }
-}
-
-/// The `*_nonzeros` variant of the generated function.
-fn rust_nonzeros(
-    f: Function,
-    x: &[f64],
-    u: &[f64],
-    p: &[f64],
-    v: &mut [f64],
-    jx: &mut [f64],
-    ju: &mut [f64],
-) {
-    match f {
-        Function::PaperDynamics => tray::Model.dynamics_jacobian_nonzeros(x, u, p, v, jx, ju),
-        Function::PaperResidual => tray::Model.stage_residual_jacobian_nonzeros(x, u, p, v, jx, ju),
-        Function::ReducedDynamics => {
-            tray_reduced::Model.dynamics_jacobian_nonzeros(x, u, p, v, jx, ju)
-        }
-        Function::ReducedResidual => {
-            tray_reduced::Model.stage_residual_jacobian_nonzeros(x, u, p, v, jx, ju)
-        }
-        Function::ReducedConstraints => {
-            tray_reduced::Model.constraints_jacobian_nonzeros(x, u, p, v, jx, ju)
-        }
-        other => rust(other, x, u, p, v, jx, ju),
-    }
-}
 
 /// Median over `samples` batches of the time per call of `f` (ns).
 fn median_ns(mut f: impl FnMut(), samples: usize, batch: usize) -> f64 {
@@ -165,19 +47,18 @@ fn table() {
     );
     println!("| function | dense: ocp-derive [ns] | dense: CasADi [ns] | ratio | non-zeros only: ocp-derive [ns] | non-zeros only: CasADi [ns] | ratio |");
     println!("|---|---|---|---|---|---|---|");
-    for c in &CASES {
-        let (x, u, p) = (point(c.nx, 0.37), point(c.nu, 0.29), point(c.np, 0.11));
+    for c in cases() {
+        let (x, u, p) = (point(c.nx, 0.37), point(NU, 0.29), point(c.np, 0.11));
         let (mut v, mut jx, mut ju) = (
             vec![0.0; c.rows],
             vec![0.0; c.rows * c.nx],
-            vec![0.0; c.rows * c.nu],
+            vec![0.0; c.rows * NU],
         );
         let (mut v2, mut jx2, mut ju2) = (v.clone(), jx.clone(), ju.clone());
-        let mut cas = CasadiJacobian::new(c.f);
+        let mut cas = CasadiJacobian::new(c.dense);
         let (dr, dc) = compare(
             || {
-                rust(
-                    c.f,
+                (c.ours)(
                     black_box(&x),
                     black_box(&u),
                     black_box(&p),
@@ -206,8 +87,7 @@ fn table() {
         );
         let (sr, sc) = compare(
             || {
-                rust_nonzeros(
-                    c.f,
+                (c.ours_nonzeros)(
                     black_box(&x),
                     black_box(&u),
                     black_box(&p),
@@ -239,18 +119,17 @@ fn table() {
 
 fn benches(cr: &mut Criterion) {
     table();
-    for c in &CASES {
-        let (x, u, p) = (point(c.nx, 0.37), point(c.nu, 0.29), point(c.np, 0.11));
+    for c in cases() {
+        let (x, u, p) = (point(c.nx, 0.37), point(NU, 0.29), point(c.np, 0.11));
         let (mut v, mut jx, mut ju) = (
             vec![0.0; c.rows],
             vec![0.0; c.rows * c.nx],
-            vec![0.0; c.rows * c.nu],
+            vec![0.0; c.rows * NU],
         );
-        let mut cas = CasadiJacobian::new(c.f);
+        let mut cas = CasadiJacobian::new(c.dense);
         cr.bench_function(&format!("ocp-derive {}", c.name), |b| {
             b.iter(|| {
-                rust(
-                    c.f,
+                (c.ours)(
                     black_box(&x),
                     black_box(&u),
                     black_box(&p),

@@ -24,232 +24,161 @@ type Work = unsafe extern "C" fn(
 ) -> c_int;
 type SparsityOut = unsafe extern "C" fn(i: CasadiInt) -> *const CasadiInt;
 
-extern "C" {
-    fn paper_dynamics_jac(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn paper_dynamics_jac_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn paper_dynamics_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn paper_dynamics_jac_sparse(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn paper_dynamics_jac_sparse_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn paper_dynamics_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn paper_residual_jac(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn paper_residual_jac_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn paper_residual_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn paper_residual_jac_sparse(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn paper_residual_jac_sparse_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn paper_residual_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn reduced_dynamics_jac(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn reduced_dynamics_jac_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn reduced_dynamics_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn reduced_dynamics_jac_sparse(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn reduced_dynamics_jac_sparse_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn reduced_dynamics_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn reduced_residual_jac(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn reduced_residual_jac_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn reduced_residual_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn reduced_residual_jac_sparse(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn reduced_residual_jac_sparse_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn reduced_residual_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn reduced_constraints_jac(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn reduced_constraints_jac_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn reduced_constraints_jac_sparsity_out(i: CasadiInt) -> *const CasadiInt;
-    fn reduced_constraints_jac_sparse(
-        a: *const *const f64,
-        r: *const *mut f64,
-        iw: *mut CasadiInt,
-        w: *mut f64,
-        mem: c_int,
-    ) -> c_int;
-    fn reduced_constraints_jac_sparse_work(
-        a: *mut CasadiInt,
-        r: *mut CasadiInt,
-        iw: *mut CasadiInt,
-        w: *mut CasadiInt,
-    ) -> c_int;
-    fn reduced_constraints_jac_sparse_sparsity_out(i: CasadiInt) -> *const CasadiInt;
+/// The CasADi functions: for each, its variant, its three C symbols (evaluation, work
+/// sizes, output sparsity) and what it is.
+macro_rules! casadi_functions {
+    ($($variant:ident => $eval:ident, $work:ident, $sparsity:ident, $doc:literal;)*) => {
+        extern "C" {
+            $(
+                fn $eval(a: *const *const f64, r: *const *mut f64, iw: *mut CasadiInt, w: *mut f64, mem: c_int) -> c_int;
+                fn $work(a: *mut CasadiInt, r: *mut CasadiInt, iw: *mut CasadiInt, w: *mut CasadiInt) -> c_int;
+                fn $sparsity(i: CasadiInt) -> *const CasadiInt;
+            )*
+        }
+
+        /// The generated functions.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+        pub enum Function {
+            $(#[doc = $doc] $variant,)*
+        }
+
+        impl Function {
+            fn symbols(self) -> (Eval, Work, SparsityOut) {
+                match self {
+                    $(Self::$variant => ($eval, $work, $sparsity),)*
+                }
+            }
+        }
+    };
+}
+
+casadi_functions! {
+    PaperDynamics => paper_dynamics_jac, paper_dynamics_jac_work, paper_dynamics_jac_sparsity_out,
+        "The paper formulation's dynamics (40 states, 8 inputs).";
+    PaperResidual => paper_residual_jac, paper_residual_jac_work, paper_residual_jac_sparsity_out,
+        "Its stage residual (49 rows).";
+    ReducedDynamics => reduced_dynamics_jac, reduced_dynamics_jac_work, reduced_dynamics_jac_sparsity_out,
+        "The reduced formulation's dynamics (24 states).";
+    ReducedResidual => reduced_residual_jac, reduced_residual_jac_work, reduced_residual_jac_sparsity_out,
+        "Its stage residual (49 rows).";
+    ReducedConstraints => reduced_constraints_jac, reduced_constraints_jac_work, reduced_constraints_jac_sparsity_out,
+        "Its contact rows (26).";
+    PaperDynamicsSparse => paper_dynamics_jac_sparse, paper_dynamics_jac_sparse_work, paper_dynamics_jac_sparse_sparsity_out,
+        "`PaperDynamics` with CasADi's sparse Jacobians (non-zeros only).";
+    PaperResidualSparse => paper_residual_jac_sparse, paper_residual_jac_sparse_work, paper_residual_jac_sparse_sparsity_out,
+        "`PaperResidual`, sparse.";
+    ReducedDynamicsSparse => reduced_dynamics_jac_sparse, reduced_dynamics_jac_sparse_work, reduced_dynamics_jac_sparse_sparsity_out,
+        "`ReducedDynamics`, sparse.";
+    ReducedResidualSparse => reduced_residual_jac_sparse, reduced_residual_jac_sparse_work, reduced_residual_jac_sparse_sparsity_out,
+        "`ReducedResidual`, sparse.";
+    ReducedConstraintsSparse => reduced_constraints_jac_sparse, reduced_constraints_jac_sparse_work, reduced_constraints_jac_sparse_sparsity_out,
+        "`ReducedConstraints`, sparse.";
 }
 
 /// The C compiler flags CasADi's code was built with.
 pub const C_FLAGS: &str = env!("CASADI_C_FLAGS");
 
-/// The generated functions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Function {
-    /// The paper formulation's dynamics (40 states, 8 inputs).
-    PaperDynamics,
-    /// Its stage residual (49 rows).
-    PaperResidual,
-    /// The reduced formulation's dynamics (24 states).
-    ReducedDynamics,
-    /// Its stage residual (49 rows).
-    ReducedResidual,
-    /// Its contact rows (26).
-    ReducedConstraints,
-    /// [`Self::PaperDynamics`] with CasADi's sparse Jacobians (non-zeros only).
-    PaperDynamicsSparse,
-    /// [`Self::PaperResidual`], sparse.
-    PaperResidualSparse,
-    /// [`Self::ReducedDynamics`], sparse.
-    ReducedDynamicsSparse,
-    /// [`Self::ReducedResidual`], sparse.
-    ReducedResidualSparse,
-    /// [`Self::ReducedConstraints`], sparse.
-    ReducedConstraintsSparse,
+/// The generated Rust function of a dense CasADi function, through the `OcpModel` trait:
+/// `(x, u, p, value, d/dx, d/du)`.
+pub type Generated = fn(&[f64], &[f64], &[f64], &mut [f64], &mut [f64], &mut [f64]);
+
+/// One compared function: the dense and the sparse CasADi variant, ocp-derive's full and
+/// non-zeros-only function (what the SQP calls), and the sizes `(NX, NP, rows)` (NU = 8).
+#[derive(Clone, Copy)]
+pub struct Case {
+    /// What it is, for tables.
+    pub name: &'static str,
+    /// CasADi, dense outputs.
+    pub dense: Function,
+    /// CasADi, its own sparse Jacobians.
+    pub sparse: Function,
+    /// ocp-derive, every entry written.
+    pub ours: Generated,
+    /// ocp-derive, the structural non-zeros only.
+    pub ours_nonzeros: Generated,
+    /// States.
+    pub nx: usize,
+    /// Parameters.
+    pub np: usize,
+    /// Output rows.
+    pub rows: usize,
 }
 
-impl Function {
-    fn symbols(self) -> (Eval, Work, SparsityOut) {
-        match self {
-            Self::PaperDynamics => (
-                paper_dynamics_jac,
-                paper_dynamics_jac_work,
-                paper_dynamics_jac_sparsity_out,
-            ),
-            Self::PaperResidual => (
-                paper_residual_jac,
-                paper_residual_jac_work,
-                paper_residual_jac_sparsity_out,
-            ),
-            Self::ReducedDynamics => (
-                reduced_dynamics_jac,
-                reduced_dynamics_jac_work,
-                reduced_dynamics_jac_sparsity_out,
-            ),
-            Self::ReducedResidual => (
-                reduced_residual_jac,
-                reduced_residual_jac_work,
-                reduced_residual_jac_sparsity_out,
-            ),
-            Self::ReducedConstraints => (
-                reduced_constraints_jac,
-                reduced_constraints_jac_work,
-                reduced_constraints_jac_sparsity_out,
-            ),
-            Self::PaperDynamicsSparse => (
-                paper_dynamics_jac_sparse,
-                paper_dynamics_jac_sparse_work,
-                paper_dynamics_jac_sparse_sparsity_out,
-            ),
-            Self::PaperResidualSparse => (
-                paper_residual_jac_sparse,
-                paper_residual_jac_sparse_work,
-                paper_residual_jac_sparse_sparsity_out,
-            ),
-            Self::ReducedDynamicsSparse => (
-                reduced_dynamics_jac_sparse,
-                reduced_dynamics_jac_sparse_work,
-                reduced_dynamics_jac_sparse_sparsity_out,
-            ),
-            Self::ReducedConstraintsSparse => (
-                reduced_constraints_jac_sparse,
-                reduced_constraints_jac_sparse_work,
-                reduced_constraints_jac_sparse_sparsity_out,
-            ),
-            Self::ReducedResidualSparse => (
-                reduced_residual_jac_sparse,
-                reduced_residual_jac_sparse_work,
-                reduced_residual_jac_sparse_sparsity_out,
-            ),
-        }
-    }
+/// Inputs of both tray models.
+pub const NU: usize = 8;
+
+/// The five compared functions.
+pub fn cases() -> [Case; 5] {
+    use ocp_runtime::OcpModel;
+    use tray_transport::controller::ocp::tray;
+    use tray_transport::controller::ocp_reduced::tray_reduced;
+    [
+        Case {
+            name: "paper dynamics (40 x 48)",
+            dense: Function::PaperDynamics,
+            sparse: Function::PaperDynamicsSparse,
+            ours: |x, u, p, v, a, b| tray::Model.dynamics_jacobian(x, u, p, v, a, b),
+            ours_nonzeros: |x, u, p, v, a, b| {
+                tray::Model.dynamics_jacobian_nonzeros(x, u, p, v, a, b)
+            },
+            nx: 40,
+            np: 570,
+            rows: 40,
+        },
+        Case {
+            name: "paper stage residual (49 x 48)",
+            dense: Function::PaperResidual,
+            sparse: Function::PaperResidualSparse,
+            ours: |x, u, p, v, a, b| tray::Model.stage_residual_jacobian(x, u, p, v, a, b),
+            ours_nonzeros: |x, u, p, v, a, b| {
+                tray::Model.stage_residual_jacobian_nonzeros(x, u, p, v, a, b)
+            },
+            nx: 40,
+            np: 570,
+            rows: 49,
+        },
+        Case {
+            name: "reduced dynamics (24 x 32)",
+            dense: Function::ReducedDynamics,
+            sparse: Function::ReducedDynamicsSparse,
+            ours: |x, u, p, v, a, b| tray_reduced::Model.dynamics_jacobian(x, u, p, v, a, b),
+            ours_nonzeros: |x, u, p, v, a, b| {
+                tray_reduced::Model.dynamics_jacobian_nonzeros(x, u, p, v, a, b)
+            },
+            nx: 24,
+            np: 1340,
+            rows: 24,
+        },
+        Case {
+            name: "reduced stage residual (49 x 32)",
+            dense: Function::ReducedResidual,
+            sparse: Function::ReducedResidualSparse,
+            ours: |x, u, p, v, a, b| tray_reduced::Model.stage_residual_jacobian(x, u, p, v, a, b),
+            ours_nonzeros: |x, u, p, v, a, b| {
+                tray_reduced::Model.stage_residual_jacobian_nonzeros(x, u, p, v, a, b)
+            },
+            nx: 24,
+            np: 1340,
+            rows: 49,
+        },
+        Case {
+            name: "reduced contact rows (26 x 32)",
+            dense: Function::ReducedConstraints,
+            sparse: Function::ReducedConstraintsSparse,
+            ours: |x, u, p, v, a, b| tray_reduced::Model.constraints_jacobian(x, u, p, v, a, b),
+            ours_nonzeros: |x, u, p, v, a, b| {
+                tray_reduced::Model.constraints_jacobian_nonzeros(x, u, p, v, a, b)
+            },
+            nx: 24,
+            np: 1340,
+            rows: 26,
+        },
+    ]
+}
+
+/// A fixed, generic point of length `n` (no zeros, no ones).
+pub fn point(n: usize, seed: f64) -> Vec<f64> {
+    (0..n).map(|i| ((i as f64 + 1.0) * seed).sin()).collect()
 }
 
 /// One CasADi function with its work arrays, allocated once.
@@ -326,13 +255,6 @@ impl CasadiJacobian {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ocp_runtime::OcpModel;
-    use tray_transport::controller::ocp::tray;
-    use tray_transport::controller::ocp_reduced::tray_reduced;
-
-    fn point(n: usize, seed: f64) -> Vec<f64> {
-        (0..n).map(|i| ((i as f64 + 1.0) * seed).sin()).collect()
-    }
 
     fn same(a: &[f64], b: &[f64], what: &str) {
         assert_eq!(a.len(), b.len());
@@ -344,57 +266,30 @@ mod tests {
         }
     }
 
-    /// The generated function of one case: `(x, u, p, value, d/dx, d/du)`.
-    type Generated = fn(&[f64], &[f64], &[f64], &mut [f64], &mut [f64], &mut [f64]);
-
-    /// `f` (CasADi) and `ours` (ocp-derive) at one point, every output entry compared.
-    fn check(f: Function, ours: Generated, (nx, np, rows): (usize, usize, usize), seed: f64) {
-        let (x, u, p) = (point(nx, seed), point(8, seed * 0.7), point(np, seed * 0.3));
-        let (mut v, mut jx, mut ju) = (vec![0.0; rows], vec![0.0; rows * nx], vec![0.0; rows * 8]);
-        let (mut w, mut kx, mut ku) = (v.clone(), jx.clone(), ju.clone());
-        ours(&x, &u, &p, &mut v, &mut jx, &mut ju);
-        let mut c = CasadiJacobian::new(f);
-        // SAFETY: the buffers have the function's sizes.
-        unsafe { c.eval(&x, &u, &p, &mut w, &mut kx, &mut ku) };
-        same(&v, &w, &format!("{f:?} value"));
-        same(&jx, &kx, &format!("{f:?} d/dx"));
-        same(&ju, &ku, &format!("{f:?} d/du"));
-    }
-
-    /// CasADi's functions and the generated Rust ones agree at several points: the two
-    /// sides of the benchmark compute the same thing.
+    /// CasADi's dense functions and the generated Rust ones agree at several points: the
+    /// two sides of the benchmark compute the same thing.
     #[test]
     fn casadi_and_ocp_derive_compute_the_same_jacobians() {
-        let cases: [(Function, Generated, (usize, usize, usize)); 5] = [
-            (
-                Function::PaperDynamics,
-                |x, u, p, v, a, b| tray::Model.dynamics_jacobian(x, u, p, v, a, b),
-                (40, 570, 40),
-            ),
-            (
-                Function::PaperResidual,
-                |x, u, p, v, a, b| tray::Model.stage_residual_jacobian(x, u, p, v, a, b),
-                (40, 570, 49),
-            ),
-            (
-                Function::ReducedDynamics,
-                |x, u, p, v, a, b| tray_reduced::Model.dynamics_jacobian(x, u, p, v, a, b),
-                (24, 1340, 24),
-            ),
-            (
-                Function::ReducedResidual,
-                |x, u, p, v, a, b| tray_reduced::Model.stage_residual_jacobian(x, u, p, v, a, b),
-                (24, 1340, 49),
-            ),
-            (
-                Function::ReducedConstraints,
-                |x, u, p, v, a, b| tray_reduced::Model.constraints_jacobian(x, u, p, v, a, b),
-                (24, 1340, 26),
-            ),
-        ];
         for seed in [0.37, 1.13, 2.71] {
-            for (f, ours, sizes) in cases {
-                check(f, ours, sizes, seed);
+            for c in cases() {
+                let (x, u, p) = (
+                    point(c.nx, seed),
+                    point(NU, seed * 0.7),
+                    point(c.np, seed * 0.3),
+                );
+                let (mut v, mut jx, mut ju) = (
+                    vec![0.0; c.rows],
+                    vec![0.0; c.rows * c.nx],
+                    vec![0.0; c.rows * NU],
+                );
+                let (mut w, mut kx, mut ku) = (v.clone(), jx.clone(), ju.clone());
+                (c.ours)(&x, &u, &p, &mut v, &mut jx, &mut ju);
+                let mut cas = CasadiJacobian::new(c.dense);
+                // SAFETY: the buffers have the function's sizes.
+                unsafe { cas.eval(&x, &u, &p, &mut w, &mut kx, &mut ku) };
+                same(&v, &w, &format!("{} value", c.name));
+                same(&jx, &kx, &format!("{} d/dx", c.name));
+                same(&ju, &ku, &format!("{} d/du", c.name));
             }
         }
     }
