@@ -442,14 +442,21 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let n = settings.horizon;
         let layout = Layout::of(settings.formulation);
         let (nx, path) = (layout.nx, layout.path);
-        let margin = if settings.non_sliding {
-            settings.lambda_margin
+        let following = settings.path_mode == PathMode::Following;
+        let path_bounds = if following {
+            PathBounds::Following {
+                length: reference.length(),
+            }
         } else {
-            f64::NEG_INFINITY
+            PathBounds::Pinned
         };
-        let contact_rows =
-            ocp_reduced::ContactRowMap::new(settings.contact_forces, params.contacts(), margin)
-                .map_err(crate::planner::PlannerError::from)?;
+        let b = Bounds::new(&system, &settings, layout, path_bounds);
+        let contact_rows = ocp_reduced::ContactRowMap::new(
+            settings.contact_forces,
+            params.contacts(),
+            b.lambda_lower,
+        )
+        .map_err(crate::planner::PlannerError::from)?;
         // Soft rows of the non-sliding constraint: the Lambda states (paper) or the used
         // contact rows (reduced).
         let n_contact = match settings.formulation {
@@ -470,7 +477,6 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 ));
             }
         }
-        let following = settings.path_mode == PathMode::Following;
         for i in [path, path + 1] {
             soft.push(SoftConstraint::new(
                 ConstraintRow::State(i),
@@ -492,15 +498,6 @@ impl<QS: QpSolver> TrayMpc<QS> {
             })
             .collect();
         let weights = StageWeights::new(&settings);
-        let path_bounds = if following {
-            PathBounds::Following {
-                length: reference.length(),
-            }
-        } else {
-            PathBounds::Pinned
-        };
-        let b = Bounds::new(&system, &settings, layout, path_bounds);
-        let lambda_lower = b.lambda_lower;
         let erk_steps = settings.integrator_steps;
         macro_rules! configure {
             ($sqp:expr) => {{
@@ -528,7 +525,6 @@ impl<QS: QpSolver> TrayMpc<QS> {
                     make_qp,
                 )?;
                 configure!(sqp);
-                debug_assert_eq!(contact_rows.lower()[0], lambda_lower);
                 let uh = [f64::INFINITY; ocp_reduced::NC];
                 sqp.set_path_bounds_all(contact_rows.lower(), &uh)?;
                 let next = Box::new(NextStage {

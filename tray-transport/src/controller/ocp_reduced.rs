@@ -466,7 +466,12 @@ pub fn write_next_stage_rows(
 ) {
     use param_offsets as off;
     let (l, c) = rows.compose(l, c);
-    for i in 0..NC {
+    let used = rows.used();
+    // Unused rows are zero: no products for them (10 of 26 with the minimum-norm rows).
+    out[off::H_X + used * NX_ARM..off::H_X + NC * NX_ARM].fill(0.0);
+    out[off::H_U + used * NU_ARM..off::H_U + NC * NU_ARM].fill(0.0);
+    out[off::H_0 + used..off::H_0 + NC].fill(0.0);
+    for i in 0..used {
         for j in 0..NX_ARM {
             out[off::H_X + i * NX_ARM + j] = (0..NX_ARM).map(|m| l[i][m] * a_d[m * NX + j]).sum();
         }
