@@ -76,7 +76,7 @@ fn bench_arm37(c: &mut Criterion) {
         b.iter(|| arm37::dynamics_jacobian(black_box(&x), black_box(&u), black_box(&p)))
     });
     let (mut f, mut jx, mut ju) = ([0.0; 37], [0.0; 37 * 37], [0.0; 37 * 7]);
-    g.bench_function("generated via OcpModel slices (zero fill + write)", |b| {
+    g.bench_function("generated via OcpModel slices (every entry written once)", |b| {
         b.iter(|| {
             arm37::Model.dynamics_jacobian(
                 black_box(&x),
@@ -133,7 +133,7 @@ fn bench_arm21(c: &mut Criterion) {
         b.iter(|| arm21::dynamics_jacobian(black_box(&x), black_box(&u), black_box(&p)))
     });
     let (mut f, mut jx, mut ju) = ([0.0; 21], [0.0; 21 * 21], [0.0; 21 * 7]);
-    g.bench_function("generated via OcpModel slices (zero fill + write)", |b| {
+    g.bench_function("generated via OcpModel slices (every entry written once)", |b| {
         b.iter(|| {
             arm21::Model.dynamics_jacobian(
                 black_box(&x),

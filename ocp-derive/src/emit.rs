@@ -1,10 +1,11 @@
 //! Code generation: straight-line `f64` code, one temporary per live DAG node.
 //!
 //! Variables are read as `x[i]`, `u[i]`, `p[i]` from fixed-size arrays, constants are inlined,
-//! every other live node becomes one temporary (declared in groups, assigned once); outputs
-//! and the structural non-zeros of the Jacobians are written into flat row-major arrays.
-//! Structural zeros are never computed nor written (the callers zero the Jacobian storage
-//! first).
+//! every other live node becomes one temporary (declared in groups, assigned once), except
+//! products fused into the sum that is their only use; outputs and the Jacobians are written
+//! into flat row-major arrays. Each Jacobian has two cores: one writes its structural
+//! non-zeros only (what the solver calls), the other every entry once, in memory order (the
+//! dense API). Structural zeros are never computed.
 
 use std::collections::HashMap;
 
@@ -72,16 +73,26 @@ const LET_GROUP: usize = 256;
 /// Straight-line code for `writes` (`target = node;`): one temporary for every live non-leaf
 /// node, assigned in topological order, then the writes in order. (Placing each write right
 /// after its assignment measured about 2x slower: grouped, adjacent stores vectorise.)
+///
+/// A product used once, by a sum or a difference, is fused into it: `__ocp_fma(a, b, c)`,
+/// which is `a.mul_add(b, c)` where the build targets FMA hardware (`-C target-cpu=native`
+/// on a current x86-64, aarch64) and `a * b + c`, the unfused expression, elsewhere.
 fn body(dag: &Dag, writes: &[(TokenStream, NodeId)], dims: Dims) -> TokenStream {
     let live = dag.live(writes.iter().map(|w| w.1));
+    let fused = fused_products(dag, &live, writes);
     let mut names = Vec::new();
     let mut assigns = TokenStream::new();
     for (id, &is_live) in live.iter().enumerate() {
-        if !is_live {
+        if !is_live || fused[id] {
             continue;
         }
         let id = id as NodeId;
         let o = |c: NodeId| operand(dag, c, dims);
+        // The factors of a fused product.
+        let factors = |c: NodeId| match dag.node(c) {
+            Node::Binary(Binary::Mul, a, b) if fused[c as usize] => Some((o(a), o(b))),
+            _ => None,
+        };
         let rhs = match dag.node(id) {
             Node::Const(_) | Node::Var(_) => continue,
             Node::Unary(op, a) => {
@@ -97,6 +108,32 @@ fn body(dag: &Dag, writes: &[(TokenStream, NodeId)], dims: Dims) -> TokenStream 
                     Unary::Tanh => quote!(#a.tanh()),
                     Unary::Abs => quote!(#a.abs()),
                     Unary::Signum => quote!(#a.signum()),
+                }
+            }
+            Node::Binary(Binary::Add, a, b) if factors(b).is_some() || factors(a).is_some() => {
+                match (factors(a), factors(b)) {
+                    (_, Some((m1, m2))) => {
+                        let a = o(a);
+                        quote!(__ocp_fma(#m1, #m2, #a))
+                    }
+                    (Some((m1, m2)), None) => {
+                        let b = o(b);
+                        quote!(__ocp_fma(#m1, #m2, #b))
+                    }
+                    (None, None) => unreachable!("guarded"),
+                }
+            }
+            Node::Binary(Binary::Sub, a, b) if factors(b).is_some() || factors(a).is_some() => {
+                match (factors(a), factors(b)) {
+                    (_, Some((m1, m2))) => {
+                        let a = o(a);
+                        quote!(__ocp_fma(-#m1, #m2, #a))
+                    }
+                    (Some((m1, m2)), None) => {
+                        let b = o(b);
+                        quote!(__ocp_fma(#m1, #m2, -#b))
+                    }
+                    (None, None) => unreachable!("guarded"),
                 }
             }
             Node::Binary(op, a, b) => {
@@ -143,6 +180,59 @@ fn body(dag: &Dag, writes: &[(TokenStream, NodeId)], dims: Dims) -> TokenStream 
     out
 }
 
+/// The products fused into the sum or difference that is their only use (see [`body`]):
+/// for each live `a + b` or `a - b`, its second operand if that is a product used once,
+/// else its first. A product that is also written out, or read twice, keeps its temporary.
+fn fused_products(dag: &Dag, live: &[bool], writes: &[(TokenStream, NodeId)]) -> Vec<bool> {
+    let mut uses = vec![0u32; live.len()];
+    for (id, &is_live) in live.iter().enumerate() {
+        if is_live {
+            for c in crate::dag::children(dag.node(id as NodeId)) {
+                uses[c as usize] += 1;
+            }
+        }
+    }
+    for w in writes {
+        uses[w.1 as usize] += 1;
+    }
+    let fusable =
+        |c: NodeId| matches!(dag.node(c), Node::Binary(Binary::Mul, _, _)) && uses[c as usize] == 1;
+    let mut fused = vec![false; live.len()];
+    for (id, &is_live) in live.iter().enumerate() {
+        if !is_live {
+            continue;
+        }
+        if let Node::Binary(Binary::Add | Binary::Sub, a, b) = dag.node(id as NodeId) {
+            if fusable(b) {
+                fused[b as usize] = true;
+            } else if fusable(a) {
+                fused[a as usize] = true;
+            }
+        }
+    }
+    fused
+}
+
+/// The fused multiply-add the generated bodies call (see [`body`]).
+fn fma_helper() -> TokenStream {
+    quote! {
+        /// `a * b + c`: one rounding with FMA hardware enabled at build time, the plain
+        /// expression otherwise (never a software `fma`).
+        #[inline(always)]
+        #[allow(dead_code)]
+        fn __ocp_fma(a: f64, b: f64, c: f64) -> f64 {
+            #[cfg(target_feature = "fma")]
+            {
+                a.mul_add(b, c)
+            }
+            #[cfg(not(target_feature = "fma"))]
+            {
+                a * b + c
+            }
+        }
+    }
+}
+
 /// Names of the generated items of one role.
 struct Names {
     role: Role,
@@ -177,6 +267,9 @@ impl Names {
     fn jac_core(&self) -> Ident {
         format_ident!("__ocp_{}_jacobian", self.role.name())
     }
+    fn dense_core(&self) -> Ident {
+        format_ident!("__ocp_{}_jacobian_dense", self.role.name())
+    }
     fn public(&self) -> Ident {
         format_ident!("{}_jacobian", self.role.name())
     }
@@ -186,6 +279,39 @@ impl Names {
     fn has_u(&self) -> bool {
         self.role.has_input()
     }
+}
+
+/// The Jacobian entries as writes `jac_x[i * NX + j] = node` (and `jac_u[i * NU + j]`): the
+/// structural non-zeros, row by row, or with `dense` every entry, `jac_x` then `jac_u`, each
+/// in memory order. Written once each in that order, the runs of zeros between the
+/// non-zeros compile to wide stores; a zero fill of the whole array followed by the non-zeros
+/// measured up to 1.3x slower on the tray's 40-state dynamics (the fill is a separate pass).
+fn jacobian_writes(l: &Lowered, dims: Dims, dense: bool) -> Writes {
+    // Non-zeros: row by row (`jac_x` then `jac_u` entries of each row). Dense: `jac_x`
+    // whole, then `jac_u` whole.
+    let mut writes = Vec::new();
+    let mut u_part = Vec::new();
+    for (i, row) in l.jac.iter().enumerate() {
+        for (j, &e) in row.iter().enumerate() {
+            if !dense && l.dag.constant(e) == Some(0.0) {
+                continue;
+            }
+            if j < dims.nx {
+                let k = Literal::usize_unsuffixed(i * dims.nx + j);
+                writes.push((quote!(jac_x[#k]), e));
+            } else {
+                let k = Literal::usize_unsuffixed(i * dims.nu + (j - dims.nx));
+                let w = (quote!(jac_u[#k]), e);
+                if dense {
+                    u_part.push(w);
+                } else {
+                    writes.push(w);
+                }
+            }
+        }
+    }
+    writes.extend(u_part);
+    writes
 }
 
 /// Row-major structural non-zeros of `jac[.][cols]` as `(row, col)` pairs.
@@ -232,10 +358,17 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
     let nu = quote!(NU);
     let value_core = names.value_core();
     let jac_core = names.jac_core();
+    let dense_core = names.dense_core();
     let allow = allow();
+    // An undeclared role: empty outputs; its dense core only fills the (empty) Jacobians.
+    let mut dense_body = if names.has_u() {
+        quote!(jac_x.fill(0.0); jac_u.fill(0.0);)
+    } else {
+        quote!(jac_x.fill(0.0);)
+    };
     let (value_body, jac_body, nz_x, nz_u, mode) = match l {
         Some(l) => {
-            let mut writes: Vec<(TokenStream, NodeId)> = l
+            let values: Writes = l
                 .outputs
                 .iter()
                 .enumerate()
@@ -244,23 +377,13 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
                     (quote!(out[#i]), o)
                 })
                 .collect();
-            let value_body = body(&l.dag, &writes, dims);
-            for (i, row) in l.jac.iter().enumerate() {
-                for (j, &e) in row.iter().enumerate() {
-                    if l.dag.constant(e) == Some(0.0) {
-                        continue;
-                    }
-                    let target = if j < dims.nx {
-                        let k = Literal::usize_unsuffixed(i * dims.nx + j);
-                        quote!(jac_x[#k])
-                    } else {
-                        let k = Literal::usize_unsuffixed(i * dims.nu + (j - dims.nx));
-                        quote!(jac_u[#k])
-                    };
-                    writes.push((target, e));
-                }
-            }
+            let value_body = body(&l.dag, &values, dims);
+            let mut writes = values.clone();
+            writes.extend(jacobian_writes(l, dims, false));
             let jac_body = body(&l.dag, &writes, dims);
+            let mut writes = values;
+            writes.extend(jacobian_writes(l, dims, true));
+            dense_body = body(&l.dag, &writes, dims);
             let nz_x = nonzeros(l, 0..dims.nx);
             let nz_u = if names.has_u() {
                 nonzeros(l, dims.nx..dims.nx + dims.nu)
@@ -314,6 +437,18 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
                 let jac_u: &mut [f64; #n * #nu] = jac_u.try_into().expect("jac_u must have length rows * NU");
                 #jac_body
             }
+            #allow
+            #[doc = "Generated code: the value and every entry of the dense Jacobians, each written once."]
+            fn #dense_core(
+                x: &[f64], u: &[f64], p: &[f64],
+                out: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64],
+            ) {
+                #conv
+                let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
+                let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
+                let jac_u: &mut [f64; #n * #nu] = jac_u.try_into().expect("jac_u must have length rows * NU");
+                #dense_body
+            }
         });
         let declared = l.is_some() || role != Role::Constraints;
         if declared {
@@ -362,6 +497,13 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
                 #conv
                 let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
                 #jac_body
+            }
+            #allow
+            #[doc = "Generated code: the value and every entry of the dense Jacobian, each written once."]
+            fn #dense_core(x: &[f64], p: &[f64], out: &mut [f64], jac_x: &mut [f64]) {
+                #conv
+                let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
+                #dense_body
             }
             #public_fn
         });
@@ -697,6 +839,7 @@ pub fn items(
         }
     }
     out.extend(dynamics_params(find(Role::Dynamics), dims));
+    out.extend(fma_helper());
     out.extend(model_impl(
         hessians,
         find(Role::StageCost).is_some(),
@@ -843,9 +986,7 @@ fn model_impl(hessians: bool, stage_cost: bool, terminal_cost: bool) -> TokenStr
                 __ocp_dynamics_value(x, u, p, f)
             }
             fn dynamics_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
-                jac_x.fill(0.0);
-                jac_u.fill(0.0);
-                __ocp_dynamics_jacobian(x, u, p, f, jac_x, jac_u)
+                __ocp_dynamics_jacobian_dense(x, u, p, f, jac_x, jac_u)
             }
             fn dynamics_jacobian_nonzeros(&self, x: &[f64], u: &[f64], p: &[f64], f: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
                 // The core writes exactly the structural non-zeros (DYNAMICS_JAC_*).
@@ -855,9 +996,7 @@ fn model_impl(hessians: bool, stage_cost: bool, terminal_cost: bool) -> TokenStr
                 __ocp_stage_residual_value(x, u, p, y)
             }
             fn stage_residual_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
-                jac_x.fill(0.0);
-                jac_u.fill(0.0);
-                __ocp_stage_residual_jacobian(x, u, p, y, jac_x, jac_u)
+                __ocp_stage_residual_jacobian_dense(x, u, p, y, jac_x, jac_u)
             }
             fn stage_residual_jacobian_nonzeros(&self, x: &[f64], u: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
                 __ocp_stage_residual_jacobian(x, u, p, y, jac_x, jac_u)
@@ -866,8 +1005,7 @@ fn model_impl(hessians: bool, stage_cost: bool, terminal_cost: bool) -> TokenStr
                 __ocp_terminal_residual_value(x, p, y)
             }
             fn terminal_residual_jacobian(&self, x: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64]) {
-                jac_x.fill(0.0);
-                __ocp_terminal_residual_jacobian(x, p, y, jac_x)
+                __ocp_terminal_residual_jacobian_dense(x, p, y, jac_x)
             }
             fn terminal_residual_jacobian_nonzeros(&self, x: &[f64], p: &[f64], y: &mut [f64], jac_x: &mut [f64]) {
                 __ocp_terminal_residual_jacobian(x, p, y, jac_x)
@@ -876,9 +1014,7 @@ fn model_impl(hessians: bool, stage_cost: bool, terminal_cost: bool) -> TokenStr
                 __ocp_constraints_value(x, u, p, h)
             }
             fn constraints_jacobian(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
-                jac_x.fill(0.0);
-                jac_u.fill(0.0);
-                __ocp_constraints_jacobian(x, u, p, h, jac_x, jac_u)
+                __ocp_constraints_jacobian_dense(x, u, p, h, jac_x, jac_u)
             }
             fn constraints_jacobian_nonzeros(&self, x: &[f64], u: &[f64], p: &[f64], h: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64]) {
                 // The core writes exactly the structural non-zeros (CONSTRAINTS_JAC_*).
@@ -888,8 +1024,7 @@ fn model_impl(hessians: bool, stage_cost: bool, terminal_cost: bool) -> TokenStr
                 __ocp_terminal_constraints_value(x, p, h)
             }
             fn terminal_constraints_jacobian(&self, x: &[f64], p: &[f64], h: &mut [f64], jac_x: &mut [f64]) {
-                jac_x.fill(0.0);
-                __ocp_terminal_constraints_jacobian(x, p, h, jac_x)
+                __ocp_terminal_constraints_jacobian_dense(x, p, h, jac_x)
             }
         }
     }

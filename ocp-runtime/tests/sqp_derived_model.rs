@@ -117,7 +117,8 @@ fn macro_declared_cartpole_swings_up_and_a_soft_track_limit_acts() {
 }
 
 /// The `_nonzeros` evaluations the linearisation uses write the value and exactly the
-/// structural non-zeros (equal, bitwise, to the full evaluation's), and nothing else.
+/// structural non-zeros (equal, bitwise, to the full evaluation's), and nothing else; the
+/// full evaluations write every entry (the structural zeros over whatever was there).
 #[test]
 fn nonzero_jacobians_write_exactly_the_structural_nonzeros() {
     use ocp_runtime::{OcpModel, Sparsity};
@@ -138,7 +139,7 @@ fn nonzero_jacobians_write_exactly_the_structural_nonzeros() {
         }
     };
     let (nx, nu, ny, nyn) = (M::NX, M::NU, M::NY, M::NYN);
-    let (mut v, mut jx, mut ju) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
+    let (mut v, mut jx, mut ju) = (vec![0.0; nx], vec![-3.0; nx * nx], vec![-3.0; nx * nu]);
     let (mut v2, mut jx2, mut ju2) = (vec![0.0; nx], vec![7.5; nx * nx], vec![7.5; nx * nu]);
     m.dynamics_jacobian(&x, &u, &p, &mut v, &mut jx, &mut ju);
     m.dynamics_jacobian_nonzeros(&x, &u, &p, &mut v2, &mut jx2, &mut ju2);
@@ -146,7 +147,7 @@ fn nonzero_jacobians_write_exactly_the_structural_nonzeros() {
     untouched(&jx, &jx2, M::DYNAMICS_JAC_X, "f_x");
     untouched(&ju, &ju2, M::DYNAMICS_JAC_U, "f_u");
 
-    let (mut y, mut jx, mut ju) = (vec![0.0; ny], vec![0.0; ny * nx], vec![0.0; ny * nu]);
+    let (mut y, mut jx, mut ju) = (vec![0.0; ny], vec![-3.0; ny * nx], vec![-3.0; ny * nu]);
     let (mut y2, mut jx2, mut ju2) = (vec![0.0; ny], vec![7.5; ny * nx], vec![7.5; ny * nu]);
     m.stage_residual_jacobian(&x, &u, &p, &mut y, &mut jx, &mut ju);
     m.stage_residual_jacobian_nonzeros(&x, &u, &p, &mut y2, &mut jx2, &mut ju2);
@@ -154,7 +155,7 @@ fn nonzero_jacobians_write_exactly_the_structural_nonzeros() {
     untouched(&jx, &jx2, M::STAGE_RESIDUAL_JAC_X, "y_x");
     untouched(&ju, &ju2, M::STAGE_RESIDUAL_JAC_U, "y_u");
 
-    let (mut y, mut jx) = (vec![0.0; nyn], vec![0.0; nyn * nx]);
+    let (mut y, mut jx) = (vec![0.0; nyn], vec![-3.0; nyn * nx]);
     let (mut y2, mut jx2) = (vec![0.0; nyn], vec![7.5; nyn * nx]);
     m.terminal_residual_jacobian(&x, &p, &mut y, &mut jx);
     m.terminal_residual_jacobian_nonzeros(&x, &p, &mut y2, &mut jx2);

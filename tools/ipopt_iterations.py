@@ -1,0 +1,73 @@
+"""IPOPT's iteration count on the exact_newton example's quadrotor NLP, from the same guesses.
+
+The planar quadrotor of `src/models/quadrotor.rs` past its obstacle, discretised as the
+example does (N = 30, RK4 with 2 substeps of 0.05 s, the least-squares cost
+1/2 sum_k |y_k|_W^2 + 1/2 |y_N|_WN^2, thrusts in [0, 6], the obstacle row at stages 1..N-1
+(the stage-0 row reads only the fixed x0 and is dropped, as the SQP drops it)), solved by
+IPOPT (CasADi 3.8, exact Hessian, default options, tol 1e-8) from the example's two initial
+guesses. Prints iterations and the optimal objective, to set beside the SQP's counts.
+
+    python3 -m venv tools/.venv && tools/.venv/bin/pip install casadi
+    tools/.venv/bin/python tools/ipopt_iterations.py
+"""
+
+import casadi as ca
+
+N, H, SUB = 30, 0.1, 2
+MASS, G, ARM, INERTIA = 0.5, 9.81, 0.2, 0.02
+TARGET, OBSTACLE, RADIUS = (2.0, 0.0), (0.0, 0.05), 0.5
+W = [10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1]
+WN = [100.0] * 6
+X0 = [-2.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+HOVER = MASS * G / 2.0
+
+
+def f(x, u):
+    total = u[0] + u[1]
+    return ca.vertcat(
+        x[3], x[4], x[5],
+        -total * ca.sin(x[2]) / MASS,
+        total * ca.cos(x[2]) / MASS - G,
+        (u[1] - u[0]) * ARM / INERTIA,
+    )
+
+
+def rk4(x, u):
+    h = H / SUB
+    for _ in range(SUB):
+        k1 = f(x, u)
+        k2 = f(x + h / 2 * k1, u)
+        k3 = f(x + h / 2 * k2, u)
+        k4 = f(x + h * k3, u)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
+
+
+def solve(thrust_guess):
+    opti = ca.Opti()
+    X = opti.variable(6, N + 1)
+    U = opti.variable(2, N)
+    cost = 0
+    for k in range(N):
+        y = ca.vertcat(X[0, k] - TARGET[0], X[1, k] - TARGET[1], X[2:6, k], U[:, k] - HOVER)
+        cost += 0.5 * ca.sumsqr(ca.sqrt(ca.DM(W)) * y)
+        opti.subject_to(X[:, k + 1] == rk4(X[:, k], U[:, k]))
+        opti.subject_to(opti.bounded(0.0, U[:, k], 6.0))
+        if k > 0:
+            d = (X[0, k] - OBSTACLE[0]) ** 2 + (X[1, k] - OBSTACLE[1]) ** 2
+            opti.subject_to(d - RADIUS**2 >= 0)
+    yn = ca.vertcat(X[0, N] - TARGET[0], X[1, N] - TARGET[1], X[2:6, N])
+    cost += 0.5 * ca.sumsqr(ca.sqrt(ca.DM(WN)) * yn)
+    opti.subject_to(X[:, 0] == ca.DM(X0))
+    opti.minimize(cost)
+    opti.set_initial(X, ca.repmat(ca.DM(X0), 1, N + 1))
+    opti.set_initial(U, thrust_guess)
+    opti.solver("ipopt", {"print_time": False}, {"tol": 1e-8, "print_level": 0})
+    sol = opti.solve()
+    return sol.stats()["iter_count"], sol.value(cost)
+
+
+if __name__ == "__main__":
+    for name, guess in [("hover thrust", HOVER), ("thrusts zero", 0.0)]:
+        it, obj = solve(guess)
+        print(f"IPOPT, guess {name}: {it} iterations, objective {obj:.10e}")
