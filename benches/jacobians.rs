@@ -76,19 +76,22 @@ fn bench_arm37(c: &mut Criterion) {
         b.iter(|| arm37::dynamics_jacobian(black_box(&x), black_box(&u), black_box(&p)))
     });
     let (mut f, mut jx, mut ju) = ([0.0; 37], [0.0; 37 * 37], [0.0; 37 * 7]);
-    g.bench_function("generated via OcpModel slices (every entry written once)", |b| {
-        b.iter(|| {
-            arm37::Model.dynamics_jacobian(
-                black_box(&x),
-                black_box(&u),
-                black_box(&p),
-                &mut f,
-                &mut jx,
-                &mut ju,
-            );
-            black_box((&f, &jx, &ju));
-        })
-    });
+    g.bench_function(
+        "generated via OcpModel slices (every entry written once)",
+        |b| {
+            b.iter(|| {
+                arm37::Model.dynamics_jacobian(
+                    black_box(&x),
+                    black_box(&u),
+                    black_box(&p),
+                    &mut f,
+                    &mut jx,
+                    &mut ju,
+                );
+                black_box((&f, &jx, &ju));
+            })
+        },
+    );
     let (mut xs, mut us, mut work) = (x, u, [0.0; 74]);
     g.bench_function("central finite differences (88 evaluations of f)", |b| {
         b.iter(|| {
@@ -133,19 +136,22 @@ fn bench_arm21(c: &mut Criterion) {
         b.iter(|| arm21::dynamics_jacobian(black_box(&x), black_box(&u), black_box(&p)))
     });
     let (mut f, mut jx, mut ju) = ([0.0; 21], [0.0; 21 * 21], [0.0; 21 * 7]);
-    g.bench_function("generated via OcpModel slices (every entry written once)", |b| {
-        b.iter(|| {
-            arm21::Model.dynamics_jacobian(
-                black_box(&x),
-                black_box(&u),
-                black_box(&p),
-                &mut f,
-                &mut jx,
-                &mut ju,
-            );
-            black_box((&f, &jx, &ju));
-        })
-    });
+    g.bench_function(
+        "generated via OcpModel slices (every entry written once)",
+        |b| {
+            b.iter(|| {
+                arm21::Model.dynamics_jacobian(
+                    black_box(&x),
+                    black_box(&u),
+                    black_box(&p),
+                    &mut f,
+                    &mut jx,
+                    &mut ju,
+                );
+                black_box((&f, &jx, &ju));
+            })
+        },
+    );
     let (mut xs, mut us, mut work) = (x, u, [0.0; 42]);
     g.bench_function("central finite differences (56 evaluations of f)", |b| {
         b.iter(|| {

@@ -293,7 +293,6 @@ pub(crate) enum Out {
     /// `C = alpha A B`.
     Set,
     /// `C += alpha A B`.
-    #[cfg_attr(not(test), allow(dead_code))]
     Add,
     /// `C = alpha A B` on and below the diagonal (see [`gemm`]).
     SetLower,

@@ -12,9 +12,23 @@
 //!
 //! (`E_k` picks `u_k`), and every constraint row is `a' u + c` with `a` a row of `G_k`
 //! (state bounds), a unit vector (input bounds) or `C_k G_k + D_k E_k` (general rows).
+//!
+//! `H` is formed one of two ways, whichever costs fewer multiply-adds for the sizes and the
+//! non-zeros of `Q` ([`HessianCondensing`]):
+//!
+//! - **forward**, the sum above term by term: `O(N^3 nx nu^2)` for the `G_k' Q_k G_k`;
+//! - **backward** (Frison's `O(N^2 nx nu^2)` condensing): with `P_N = Q_N`,
+//!   `P_j = Q_j + A_j' P_{j+1} A_j` (the cost-to-go of the state terms, no input eliminated),
+//!   the block column `j` is
+//!   `H_jj = R_j + B_j' P_{j+1} B_j` and `H_[<j], j = G_j' (A_j' P_{j+1} B_j + S_j')`, since
+//!   every later state's sensitivity to `u_i`, `i < j`, passes through `x_{j+1} = A_j x_j + ...`.
+//!   `O(N nx^3 + N^2 nx nu^2)`: at N = 40 on the tray's 40 states and 8 inputs about a
+//!   quarter of the forward sum.
+//!
 //! The dense products run on the register-blocked kernels of the Riccati solver; nothing
-//! allocates after construction. Cost: `O(N^2 nx^2 nu + N^3 nx nu^2)`, about 1.2 M
-//! multiply-adds for the tray's 37 states, 7 inputs and N = 10.
+//! allocates after construction. `G` costs `O(N^2 nx^2 nu)` (less where `A` has unit
+//! columns), about 1.2 M multiply-adds with `H` for the tray's 37 states, 7 inputs and
+//! N = 10.
 
 // Index loops mirror the stage/row notation.
 #![allow(clippy::needless_range_loop)]
@@ -24,6 +38,40 @@ use crate::linalg::dense::{self, Isa};
 use crate::linalg::kernels::axpy;
 #[cfg(doc)]
 use crate::linalg::kernels::cholesky_lower;
+
+/// How [`Condensed`] forms the Hessian (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum HessianCondensing {
+    /// The sum of `E' R E`, the cross terms and `G_k' Q_k G_k`.
+    Forward,
+    /// The backward recursion over `P_j = Q_j + A_j' P_{j+1} A_j`.
+    Backward,
+}
+
+impl HessianCondensing {
+    /// Multiply-adds of `(forward, backward)` for horizon `nn`, sizes `nx`, `nu` and
+    /// `q_nonzeros` non-zeros in `Q`: forward `sum_k (k nu)^2 nx / 2 + k nu q_nonzeros`,
+    /// backward `sum_j 2 nx^3 + 2 nx^2 nu + j nu (nu + 1) nx`. (The sensitivities `G`,
+    /// which both need, cost the same either way.)
+    pub(crate) fn costs(nn: usize, nx: usize, nu: usize, q_nonzeros: usize) -> (usize, usize) {
+        let (mut forward, mut backward) = (0usize, 0usize);
+        for k in 0..=nn {
+            forward += (k * nu).pow(2) * nx / 2 + k * nu * q_nonzeros;
+            backward += 2 * nx.pow(3) + 2 * nx * nx * nu + k * nu * (nu + 1) * nx;
+        }
+        (forward, backward)
+    }
+
+    /// The method with the smaller count of [`Self::costs`].
+    pub(crate) fn choose(nn: usize, nx: usize, nu: usize, q_nonzeros: usize) -> Self {
+        let (forward, backward) = Self::costs(nn, nx, nu, q_nonzeros);
+        if backward < forward {
+            HessianCondensing::Backward
+        } else {
+            HessianCondensing::Forward
+        }
+    }
+}
 
 /// The condensed Hessian, gradient and sensitivities of one QP.
 #[derive(Debug, Clone)]
@@ -50,6 +98,17 @@ pub(crate) struct Condensed {
     a_dense_idx: Vec<usize>,
     a_unit: Vec<(usize, usize)>,
     g_rows: Vec<f64>,
+    /// How the last [`Self::build_matrices`] formed `H`.
+    pub(crate) hessian: HessianCondensing,
+    /// The method to use, or `None` for the cheaper by [`HessianCondensing::choose`].
+    pub(crate) force_hessian: Option<HessianCondensing>,
+    /// Scratch of the backward recursion: `P_{j+1}` (nx x nx), `A_j'` (nx x nx), `P A`
+    /// (nx x nx), `P B` (nx x nu), `A' P B + S'` (nx x nu).
+    p_mat: Vec<f64>,
+    a_t: Vec<f64>,
+    pa: Vec<f64>,
+    pb: Vec<f64>,
+    m_j: Vec<f64>,
     /// Free response `xbar_k`, k = 0..=N (nx each).
     pub(crate) xbar: Vec<f64>,
     /// `H` (n x n, column-major), full.
@@ -93,6 +152,13 @@ impl Condensed {
             a_dense_idx: Vec::with_capacity(nx),
             a_unit: Vec::with_capacity(nx),
             g_rows: vec![0.0; nx * n],
+            hessian: HessianCondensing::Forward,
+            force_hessian: None,
+            p_mat: vec![0.0; nx * nx],
+            a_t: vec![0.0; nx * nx],
+            pa: vec![0.0; nx * nx],
+            pb: vec![0.0; nx * nu],
+            m_j: vec![0.0; nx * nu],
             xbar: vec![0.0; (nn + 1) * nx],
             h: vec![0.0; n * n],
             l: vec![0.0; n * n],
@@ -119,7 +185,7 @@ impl Condensed {
     /// Builds the sensitivities `G` and the Hessian `H`: everything that does not depend
     /// on `x0` or on the QP's vectors (`b`, `q`, `r`).
     pub(crate) fn build_matrices(&mut self, qp: &OcpQp) {
-        let (nn, nx, nu, n) = (self.horizon, self.nx, self.nu, self.n);
+        let (nn, nx, nu) = (self.horizon, self.nx, self.nu);
         let isa = self.isa;
         // Sensitivities.
         // While the dynamics are the same at every stage so far (the tray's matrices held
@@ -175,6 +241,23 @@ impl Condensed {
                 gk1[nx * kc..].copy_from_slice(b);
             }
         }
+        if qp.q_hess.len() > 1 && nn > 0 {
+            self.scan_q(qp.q_hess[1].as_slice());
+        }
+        let method = self
+            .force_hessian
+            .unwrap_or_else(|| HessianCondensing::choose(nn, nx, nu, self.qnz.len()));
+        self.hessian = method;
+        match method {
+            HessianCondensing::Forward => self.hessian_forward(qp),
+            HessianCondensing::Backward => self.hessian_backward(qp),
+        }
+    }
+
+    /// `H` as the sum of its terms (see the module docs), lower triangle then mirrored.
+    fn hessian_forward(&mut self, qp: &OcpQp) {
+        let (nn, nx, nu, n) = (self.horizon, self.nx, self.nu, self.n);
+        let isa = self.isa;
         // Input Hessians.
         self.h.fill(0.0);
         for k in 0..nn {
@@ -254,6 +337,97 @@ impl Condensed {
         for j in 0..n {
             for i in j + 1..n {
                 self.h[i * n + j] = self.h[j * n + i];
+            }
+        }
+    }
+
+    /// `H` by the backward recursion of the module docs: block column `j` from
+    /// `P_{j+1}`, above the diagonal and on it, then mirrored.
+    fn hessian_backward(&mut self, qp: &OcpQp) {
+        let (nn, nx, nu, n) = (self.horizon, self.nx, self.nu, self.n);
+        let isa = self.isa;
+        self.p_mat.copy_from_slice(qp.q_hess[nn].as_slice());
+        for j in (0..nn).rev() {
+            let (a, b) = (qp.a[j].as_slice(), qp.b[j].as_slice());
+            // P B (nx x nu).
+            dense::gemm(
+                isa,
+                1.0,
+                dense::Mat::new(&self.p_mat, nx, nx, nx),
+                dense::Mat::new(b, nx, nu, nx),
+                dense::MatMut::new(&mut self.pb, nx, nu, nx),
+                dense::Out::Set,
+            );
+            // H_jj = R_j + B' P B.
+            let o = j * nu;
+            let r = qp.r_hess[j].as_slice();
+            for c in 0..nu {
+                for i in 0..nu {
+                    let bpb: f64 = (0..nx).map(|t| b[i * nx + t] * self.pb[c * nx + t]).sum();
+                    self.h[(o + c) * n + o + i] = r[c * nu + i] + bpb;
+                }
+            }
+            if j == 0 {
+                break;
+            }
+            for c in 0..nx {
+                for r in 0..nx {
+                    self.a_t[r * nx + c] = a[c * nx + r];
+                }
+            }
+            // M_j = A' P B + S' (nx x nu).
+            dense::gemm(
+                isa,
+                1.0,
+                dense::Mat::new(&self.a_t, nx, nx, nx),
+                dense::Mat::new(&self.pb, nx, nu, nx),
+                dense::MatMut::new(&mut self.m_j, nx, nu, nx),
+                dense::Out::Set,
+            );
+            let s_j = qp.s_cross[j].as_slice();
+            for c in 0..nu {
+                for t in 0..nx {
+                    self.m_j[c * nx + t] += s_j[t * nu + c];
+                }
+            }
+            // H[..o, o..o + nu] = G_j' M_j.
+            let gj = &self.g[self.g_off[j]..self.g_off[j + 1]];
+            for i in 0..nx {
+                for c in 0..o {
+                    self.gt[i * n + c] = gj[c * nx + i];
+                }
+            }
+            dense::gemm(
+                isa,
+                1.0,
+                dense::Mat::new(&self.gt, o, nx, n),
+                dense::Mat::new(&self.m_j, nx, nu, nx),
+                dense::MatMut::new(&mut self.h[o * n..], o, nu, n),
+                dense::Out::Set,
+            );
+            // P_j = Q_j + A' (P A).
+            dense::gemm(
+                isa,
+                1.0,
+                dense::Mat::new(&self.p_mat, nx, nx, nx),
+                dense::Mat::new(a, nx, nx, nx),
+                dense::MatMut::new(&mut self.pa, nx, nx, nx),
+                dense::Out::Set,
+            );
+            self.p_mat.copy_from_slice(qp.q_hess[j].as_slice());
+            dense::gemm(
+                isa,
+                1.0,
+                dense::Mat::new(&self.a_t, nx, nx, nx),
+                dense::Mat::new(&self.pa, nx, nx, nx),
+                dense::MatMut::new(&mut self.p_mat, nx, nx, nx),
+                dense::Out::Add,
+            );
+        }
+        // Block columns hold the upper triangle (and the diagonal blocks): mirror it.
+        for j in 0..n {
+            for i in j + 1..n {
+                self.h[j * n + i] = self.h[i * n + j];
             }
         }
     }
@@ -485,9 +659,24 @@ mod tests {
     }
 
     fn check_condensed(qp: &OcpQp, s: &mut u64) {
+        let mut h = Vec::new();
+        for method in [HessianCondensing::Forward, HessianCondensing::Backward] {
+            let mut c = Condensed::new(&qp.dims);
+            c.force_hessian = Some(method);
+            c.build(qp);
+            assert_eq!(c.hessian, method);
+            check_condensed_with(qp, &c, s);
+            h.push(c.h);
+        }
+        // Both ways give one Hessian, to rounding.
+        let scale = h[0].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (a, b) in h[0].iter().zip(&h[1]) {
+            assert!((a - b).abs() <= 1e-12 * scale, "{a} vs {b}");
+        }
+    }
+
+    fn check_condensed_with(qp: &OcpQp, c: &Condensed, s: &mut u64) {
         let (nn, nx, nu) = (qp.dims.n, qp.dims.nx, qp.dims.nu);
-        let mut c = Condensed::new(&qp.dims);
-        c.build(qp);
         let n = nn * nu;
         let h = DMatrix::from_column_slice(n, n, &c.h);
         let f = DVector::from_column_slice(&c.f);

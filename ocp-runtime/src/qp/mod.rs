@@ -29,12 +29,15 @@
 //!   along an MPC trajectory, where the interior point needs 10 or more iterations.
 //! - [`Fallback`]: one solver, and a second for the QPs the first stops on (the dual
 //!   active set backed by the interior point).
+//! - [`RealTimeQp`]: the one of the two structured solvers that [`SolverChoice::for_dims`]
+//!   picks for the dimensions, by a cost model of each one's worst step.
 //! - `ClarabelQp` (module `clarabel`, cargo feature `clarabel`, on by default): the same
 //!   QP as one sparse conic problem for Clarabel, set up once and updated in place; the
 //!   reference and a fallback.
 //!
 //! [`kkt_residuals`] checks any candidate solution independently of the solver.
 
+mod choice;
 #[cfg(feature = "clarabel")]
 pub mod clarabel;
 pub(crate) mod condensing;
@@ -44,6 +47,7 @@ mod fallback;
 pub mod residuals;
 pub mod riccati_ipm;
 
+pub use choice::{CostEstimate, RealTimeQp, SolverChoice};
 #[cfg(feature = "clarabel")]
 pub use clarabel::{ClarabelQp, ClarabelSettings};
 pub use data::{OcpQp, QpDims, QpError, QpInfo, QpSolution, QpStatus, SettingError, SolverError};

@@ -157,6 +157,9 @@ pub enum ContactForcesArg {
 /// The QP backend of the SQP-RTI.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum Backend {
+    /// The structured solver ocp-runtime's rule picks for the QP's dimensions: the dual
+    /// active set (backed by the Riccati IPM) up to N = 40, the Riccati IPM beyond.
+    Auto,
     /// The structured Riccati interior-point solver.
     Riccati,
     /// The dual active-set solver on the condensed QP, warm-started by working set, with the

@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm};
+use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm, SolverChoice};
 use tray_transport::controller::{
     ContactForces, ContactRates, ControllerSettings, Formulation, JointVector, ParameterMode,
     PathMode, SafetySettings, TraySystem, Weights,
@@ -38,7 +38,7 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub no_nonsliding: bool,
     /// QP backend of the SQP-RTI.
-    #[arg(long, value_enum, default_value = "dual-active-set")]
+    #[arg(long, value_enum, default_value = "auto")]
     pub qp: Backend,
     /// Which OCP the MPC solves [default: paper; reduced with --contact-forces null-space].
     #[arg(long, value_enum)]
@@ -246,10 +246,18 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             b.set_position(i as u64);
         }
     };
+    // The backend as run (for `auto`, the rule's pick for these dimensions).
+    let chosen = std::cell::Cell::new(None);
+    let pick = |qp: &ocp_runtime::qp::OcpQp| {
+        let s = tray_transport::controller::rti_qp_solver(qp)?;
+        chosen.set(Some(s.choice()));
+        Ok::<_, String>(s)
+    };
     let result = match args.qp {
         Backend::Riccati => run_with(&system, &nominal, &q0, &controller, &sim, progress, |qp| {
             RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
         })?,
+        Backend::Auto => run_with(&system, &nominal, &q0, &controller, &sim, progress, pick)?,
         Backend::DualActiveSet => run_with(
             &system,
             &nominal,
@@ -257,7 +265,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
             &controller,
             &sim,
             progress,
-            tray_transport::controller::rti_qp_solver,
+            tray_transport::controller::dual_active_set_qp_solver,
         )?,
         Backend::Clarabel => run_with(&system, &nominal, &q0, &controller, &sim, progress, |qp| {
             ClarabelQp::new(&qp.dims, ClarabelSettings::default())
@@ -278,6 +286,13 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
     }
     log.flush()?;
     result.summary.write_json(out.join("summary.json"))?;
+    let backend = match (args.qp, chosen.get()) {
+        (Backend::Auto, Some(SolverChoice::RiccatiIpm)) => "Riccati IPM (the rule's choice)",
+        (Backend::Auto, _) => "dual active set + Riccati IPM fallback (the rule's choice)",
+        (Backend::Riccati, _) => "Riccati IPM",
+        (Backend::DualActiveSet, _) => "dual active set + Riccati IPM fallback",
+        (Backend::Clarabel, _) => "Clarabel",
+    };
     let what = run_description(args, &controller);
     let title = format!(
         "{}, {:.2} s nominal, speed x{}, {what}",
@@ -294,7 +309,7 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         &speed_series(&result, &controller),
         out.join("speed"),
     )?;
-    print_summary(kind.name(), &what, args, &result.summary, &result);
+    print_summary(kind.name(), &what, backend, args, &result.summary, &result);
     println!(
         "output in {} (log.csv, summary.json, tracking, path and speed figures as .png and .svg)",
         out.display()
@@ -363,7 +378,14 @@ fn speed_series(r: &RunResult, c: &ControllerSettings) -> Vec<ProfileSeries> {
     ]
 }
 
-fn print_summary(name: String, what: &str, args: &SimulateArgs, s: &Summary, r: &RunResult) {
+fn print_summary(
+    name: String,
+    what: &str,
+    backend: &str,
+    args: &SimulateArgs,
+    s: &Summary,
+    r: &RunResult,
+) {
     let o = &s.outcome;
     let secs = |t: Option<f64>| t.map_or("-".to_string(), |t| format!("{t:.3} s"));
     let headline = if o.completed {
@@ -413,8 +435,8 @@ fn print_summary(name: String, what: &str, args: &SimulateArgs, s: &Summary, r: 
         100.0 * b.slack
     );
     println!(
-        "  solver: {} failures, {} fallbacks; step {:.0} us mean, {:.0} us p99; {:.1} QP iterations a step",
-        o.solver_failures, o.qp_fallbacks, s.solve_time_us.mean, s.solve_time_us.p99, s.qp_iterations_mean
+        "  solver: {backend}, N = {}; {} failures, {} fallbacks; step {:.0} us mean, {:.0} us p99; {:.1} QP iterations a step",
+        args.horizon, o.solver_failures, o.qp_fallbacks, s.solve_time_us.mean, s.solve_time_us.p99, s.qp_iterations_mean
     );
     println!(
         "  safety net: {}{}; F/T dropouts: {}",

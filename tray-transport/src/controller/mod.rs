@@ -26,7 +26,7 @@ pub use params::ParameterBuilder;
 pub use reference::PathReference;
 pub use safety::{SafetyMonitors, SafetyNet, SafetySettings, SafetyState, SafetyTriggers};
 pub use settings::{
-    rti_qp_solver, ContactForces, ContactRates, ControllerSettings, Formulation, ParameterMode,
-    PathMode, SettingsError, TrayQpSolver, Weights,
+    dual_active_set_qp_solver, rti_qp_solver, ContactForces, ContactRates, ControllerSettings,
+    Formulation, ParameterMode, PathMode, SettingsError, TrayQpSolver, Weights,
 };
 pub use system::{JointMatrix, JointVector, SystemError, SystemState, TraySystem, NQ};

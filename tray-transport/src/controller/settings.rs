@@ -361,21 +361,23 @@ impl ControllerSettings {
     }
 }
 
-/// The tray MPC's QP solver: the dual active set in its real-time settings
-/// ([`DasSettings::real_time`](ocp_runtime::qp::DasSettings::real_time)), backed by the
-/// Riccati IPM ([`IpmSettings::real_time`](ocp_runtime::qp::IpmSettings::real_time)) for
-/// the solves it stops on (its cap, a numerical failure). The CLI's default backend.
-pub type TrayQpSolver =
-    ocp_runtime::qp::Fallback<ocp_runtime::qp::DualActiveSet, ocp_runtime::qp::RiccatiIpm>;
+/// The tray MPC's QP solver: the structured solver `ocp_runtime`'s rule picks for the
+/// QP's dimensions ([`SolverChoice::for_dims`](ocp_runtime::qp::SolverChoice::for_dims)): for
+/// the tray's 40 (24) states and 8 inputs the dual active set in its real-time settings,
+/// backed by the Riccati IPM for the solves it stops on, up to N = 40; the Riccati IPM alone
+/// at longer horizons. The CLI's default backend.
+pub type TrayQpSolver = ocp_runtime::qp::RealTimeQp;
 
-/// Builds [`TrayQpSolver`] for `qp`'s dimensions (the error names the solver that refused).
+/// Builds [`TrayQpSolver`] for `qp`'s dimensions (the error names the setting refused).
 pub fn rti_qp_solver(qp: &ocp_runtime::qp::OcpQp) -> Result<TrayQpSolver, String> {
-    let das =
-        ocp_runtime::qp::DualActiveSet::new(&qp.dims, ocp_runtime::qp::DasSettings::real_time())
-            .map_err(|e| format!("dual active set: {e}"))?;
-    let ipm = ocp_runtime::qp::RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
-        .map_err(|e| format!("Riccati IPM: {e}"))?;
-    Ok(ocp_runtime::qp::Fallback::new(&qp.dims, das, ipm))
+    ocp_runtime::qp::RealTimeQp::new(&qp.dims).map_err(|e| format!("real-time QP solver: {e}"))
+}
+
+/// The dual active set backed by the Riccati IPM (both in their real-time settings) whatever
+/// the horizon: [`rti_qp_solver`]'s choice at the tray's usual horizons, forced.
+pub fn dual_active_set_qp_solver(qp: &ocp_runtime::qp::OcpQp) -> Result<TrayQpSolver, String> {
+    ocp_runtime::qp::RealTimeQp::with_choice(&qp.dims, ocp_runtime::qp::SolverChoice::DualActiveSet)
+        .map_err(|e| format!("dual active set: {e}"))
 }
 
 #[cfg(test)]
