@@ -204,19 +204,21 @@ fn random_tray_shaped() -> OcpQp {
     qp
 }
 
-/// With `QP_BENCH_PROFILE=A` (or `B`): only the warm-started riccati sequence of that
-/// tray QP, `PASSES` times, then exit (a short run for `valgrind --tool=callgrind`).
+/// With `QP_BENCH_PROFILE=A` (or `B`, or `A-cold`, `B-cold`): only the warm-started (or
+/// cold) riccati sequence of that tray QP, `PASSES` times, then exit (a short run for
+/// `valgrind --tool=callgrind` or `perf`).
 fn profile_only() -> bool {
     let Ok(which) = std::env::var("QP_BENCH_PROFILE") else {
         return false;
     };
-    let t = tray::load(&format!("qp_tray_{which}.json"));
+    let (case, warm) = match which.strip_suffix("-cold") {
+        Some(case) => (case.to_string(), false),
+        None => (which, true),
+    };
+    let t = tray::load(&format!("qp_tray_{case}.json"));
     let mut ipm = RiccatiIpm::new(&t.qp.dims, IpmSettings::default()).expect("valid dims");
-    report(
-        &format!("{which} riccati warm"),
-        sequence_stats(&mut ipm, &t, true, PASSES),
-        t.x0seq.len(),
-    );
+    let label = format!("{case} riccati {}", if warm { "warm" } else { "cold" });
+    report(&label, sequence_stats(&mut ipm, &t, warm, PASSES), t.x0seq.len());
     true
 }
 

@@ -144,7 +144,25 @@ fn plan_writes_its_outputs() {
         "{json}"
     );
     assert!(t("minimum_norm") <= t("controller"), "{json}");
+    // The tilting bound (30 deg by default) relaxes the cone, and the arm still limits it.
+    assert!(
+        t("arm_limits") <= t("tilt_bound") && t("tilt_bound") < t("cone"),
+        "{json}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_tilt_bound_out_of_range_is_refused_with_its_value() {
+    let (ok, _, err) = run(&["plan", "--trajectory", "rectangle", "--max-tilt", "95"]);
+    assert!(!ok);
+    assert!(
+        err.contains("tilt bound must be in [0, 90) degrees, got 95"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let (ok, _, err) = run(&["plan", "--max-tilt=-3"]);
+    assert!(!ok && err.contains("--max-tilt"), "{err}");
 }
 
 #[test]

@@ -186,4 +186,23 @@ fn a_straight_line_takes_the_bang_bang_time_of_the_friction_limit() {
         a_eff > 0.4 * 0.2 * g && a_eff < 0.5 * 0.2 * g,
         "minimum-norm: effective acceleration {a_eff} m/s^2"
     );
+    // The tilting bound: the force within theta + atan(mu) of the normal, so the line's
+    // bang-bang acceleration is g tan(theta + atan mu); at theta = 0 the circular cone's
+    // force condition, which along a pyramid edge is the pyramid's.
+    for theta_deg in [0.0_f64, 10.0] {
+        let tilt = planned(
+            &system,
+            &path,
+            ContactCondition::Tilting {
+                max_tilt: theta_deg.to_radians(),
+            },
+        );
+        let a = g * (theta_deg.to_radians() + 0.2_f64.atan()).tan();
+        let t = 2.0 * (l / a).sqrt();
+        assert!(
+            (tilt.duration() - t).abs() < 0.01 * t,
+            "tilt {theta_deg} deg: T {} vs 2 sqrt(L / (g tan(theta + atan mu))) = {t}",
+            tilt.duration()
+        );
+    }
 }

@@ -23,6 +23,12 @@ use super::args::PathArgs;
 pub struct PlanArgs {
     #[command(flatten)]
     pub path: PathArgs,
+    /// The tilt of the tray (deg) for the tilting bound: the time the path would take if
+    /// the tray could tilt up to this far towards the gravito-inertial force (an upper
+    /// bound on the speed: the force part of the object wrench only, the level path's
+    /// joint limits), in [0, 90).
+    #[arg(long, default_value_t = 30.0, value_parser = super::args::non_negative)]
+    pub max_tilt: f64,
 }
 
 /// One planned case.
@@ -64,16 +70,30 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), Box<dyn std::error::Error>> {
             ContactCondition::MinimumNorm { margin: 0.0 },
         ),
         ("cone", ContactCondition::ConeExists),
+        (
+            "tilt_bound",
+            ContactCondition::Tilting {
+                max_tilt: args.max_tilt.to_radians(),
+            },
+        ),
     ] {
         let rows = condition.rows(&contacts)?;
         let profile = plan(&path, &physical, rows.as_ref(), &planner)?;
-        cases.push(Case {
-            name,
-            what: format!(
+        let what = match condition {
+            ContactCondition::Tilting { .. } => format!(
+                "tilt up to {} deg, a bound (force within the tilt + atan mu, level joint limits), URDF velocity and torque limits, mu = {}",
+                args.max_tilt,
+                system.cuboid().friction_coefficient()
+            ),
+            _ => format!(
                 "{}, URDF velocity and torque limits, mu = {}",
                 condition.name(),
                 system.cuboid().friction_coefficient()
             ),
+        };
+        cases.push(Case {
+            name,
+            what,
             profile,
         });
     }
@@ -154,7 +174,7 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), Box<dyn std::error::Error>> {
                 .copied()
                 .zip(c.profile.speeds())
                 .collect(),
-            color: [7, 0, 1, 3][i % 4],
+            color: [7, 0, 1, 4, 3][i % 5],
             dashed: false,
         })
         .collect();

@@ -31,6 +31,12 @@ pub enum ConeError {
         /// Rows available.
         max: usize,
     },
+    /// A tilt bound outside [0, 90) degrees ([`super::ContactCondition::Tilting`]).
+    #[error("the tray's tilt bound must be in [0, 90) degrees, got {degrees}")]
+    TiltOutOfRange {
+        /// The tilt given (deg).
+        degrees: f64,
+    },
     /// More generators than the enumeration's bit sets hold.
     #[error("{count} edge wrenches; at most 128 are supported (k n_c <= 128)")]
     TooManyGenerators {

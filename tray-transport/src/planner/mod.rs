@@ -44,7 +44,22 @@ pub enum ContactCondition {
     /// The object wrench is a non-negative combination of the pyramids' edges
     /// (F_o in the contact wrench cone, [`WrenchCone`]): what the pyramids allow.
     ConeExists,
+    /// An upper bound on what tilting the tray allows: the force part f of F_o (the
+    /// gravito-inertial force the tray must apply) within `max_tilt + atan(mu)` of the
+    /// level tray's normal, i.e. inside the circular friction cone of a tray tilted by up to
+    /// `max_tilt` (rad) towards f. A relaxation: it ignores the torque part (tipping,
+    /// torsion), the rotation the tilt itself adds to the object's motion and the joint
+    /// limits of the tilted configurations (the planner's joint rows stay those of the
+    /// level path); the cone is replaced by the 32-sided pyramid circumscribing it. With
+    /// `max_tilt = 0` it is the circular cone's force condition for the level tray.
+    Tilting {
+        /// The largest tilt of the tray (rad), in [0, pi/2).
+        max_tilt: f64,
+    },
 }
+
+/// Faces of the circumscribed pyramid of [`ContactCondition::Tilting`].
+const TILT_FACES: usize = 32;
 
 impl ContactCondition {
     /// The rows w . F_o >= bound of this condition for `contacts`.
@@ -59,6 +74,29 @@ impl ContactCondition {
                 Some(ContactRows {
                     rows: (0..NL).map(|r| p.row(r).transpose()).collect(),
                     bounds: vec![margin; NL],
+                })
+            }
+            Self::Tilting { max_tilt } => {
+                if !(0.0..std::f64::consts::FRAC_PI_2).contains(&max_tilt) {
+                    return Err(ConeError::TiltOutOfRange {
+                        degrees: max_tilt.to_degrees(),
+                    });
+                }
+                // Half-angle of the cone the force may lie in, below 90 degrees.
+                let half = (max_tilt + contacts.friction_coefficient().atan())
+                    .min(89.0_f64.to_radians());
+                let t = half.tan();
+                // (cos phi, sin phi) . f_xy <= t f_z for every face: every f in the cone
+                // satisfies it (the polygon's apothem is the cone's radius).
+                let rows = (0..TILT_FACES)
+                    .map(|j| {
+                        let phi = 2.0 * std::f64::consts::PI * j as f64 / TILT_FACES as f64;
+                        Vector6::new(-phi.cos(), -phi.sin(), t, 0.0, 0.0, 0.0)
+                    })
+                    .collect();
+                Some(ContactRows {
+                    rows,
+                    bounds: vec![0.0; TILT_FACES],
                 })
             }
             Self::ConeExists => {
@@ -82,6 +120,7 @@ impl ContactCondition {
             Self::None => "arm limits only",
             Self::MinimumNorm { .. } => "minimum-norm Lambda >= 0",
             Self::ConeExists => "some Lambda >= 0 exists",
+            Self::Tilting { .. } => "tilt bound: the force within max tilt + atan mu of the normal",
         }
     }
 }
