@@ -121,8 +121,8 @@ def table(title, cases, out, only):
 
 def planner(out, only):
     print("\n### Time-optimal planner (`tray-transport plan`)\n")
-    print("| path | nominal [s] | arm limits only | minimum-norm Lambda >= 0 | some Lambda >= 0 exists | the controller's constraints |")
-    print("|---|---|---|---|---|---|")
+    print("| path | nominal [s] | arm limits only | minimum-norm Lambda >= 0 | some Lambda >= 0 exists | tilting up to 30 deg (bound) | the controller's constraints |")
+    print("|---|---|---|---|---|---|---|")
     for name, path in [("rectangle", "rectangle"), ("lemniscate", "lemniscate"), ("zigzag", ZIGZAG)]:
         if only and only not in name:
             continue
@@ -135,7 +135,7 @@ def planner(out, only):
         t = {k: v["t_min_s"] for k, v in j["t_min"].items()}
         print(
             f"| {name} | {j['nominal_duration_s']:.2f} | {t['arm_limits']:.3f} | {t['minimum_norm']:.3f} "
-            f"| {t['cone']:.3f} | {t['controller']:.3f} |"
+            f"| {t['cone']:.3f} | {t['tilt_bound']:.3f} | {t['controller']:.3f} |"
         )
 
 

@@ -218,7 +218,11 @@ fn profile_only() -> bool {
     let t = tray::load(&format!("qp_tray_{case}.json"));
     let mut ipm = RiccatiIpm::new(&t.qp.dims, IpmSettings::default()).expect("valid dims");
     let label = format!("{case} riccati {}", if warm { "warm" } else { "cold" });
-    report(&label, sequence_stats(&mut ipm, &t, warm, PASSES), t.x0seq.len());
+    report(
+        &label,
+        sequence_stats(&mut ipm, &t, warm, PASSES),
+        t.x0seq.len(),
+    );
     true
 }
 

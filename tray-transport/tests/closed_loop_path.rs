@@ -62,6 +62,39 @@ fn lemniscate_at_three_times_the_speed_finishes_near_the_optimum() {
     infeasible_speed_finishes_near_the_time_optimum(TrajectoryKind::Lemniscate);
 }
 
+/// A horizon of 40 ms (N = 5) sees less of the braking than the default 80 ms, yet every
+/// path ends at its end at rest: the predicted path speed near S is bounded by the envelope
+/// before the end, not at plans that have already arrived (which alternated with plans
+/// stopping short, 4 ms of path time before S, for ever).
+#[test]
+fn a_short_horizon_still_reaches_the_end_of_every_path() {
+    for kind in [
+        TrajectoryKind::Rectangle,
+        TrajectoryKind::Lemniscate,
+        zigzag(),
+    ] {
+        let (_, r) = simulate(
+            kind.clone(),
+            2.0,
+            ControllerSettings {
+                horizon: 5,
+                ..ControllerSettings::default()
+            },
+            SimulationSettings::default(),
+        );
+        assert_no_slip(&r);
+        let o = &r.summary.outcome;
+        assert!(o.completed, "{kind:?}: {o:?}");
+        assert!(o.planner_ratio.unwrap() < 1.2, "{kind:?}: {o:?}");
+        // The 40 ms horizon tracks more loosely (up to 29 mm from the path at corners, the
+        // safety net slowing it): the arm is within 2 mm of the end pose and settling.
+        assert!(
+            o.end_position_error_mm < 2.0 && o.end_joint_speed < 0.05,
+            "{kind:?}: {o:?}"
+        );
+    }
+}
+
 #[test]
 fn sharp_corners_are_slowed_down_for() {
     let (system, r) = simulate(

@@ -805,6 +805,13 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// the path state may not run ahead of what the constraints let the arm stop from,
     /// which a horizon shorter than the braking distance does not see. Nothing while s is
     /// pinned to time. Allocation-free.
+    ///
+    /// The envelope is read at most at the planner's last grid point before S: it is 0 at S,
+    /// and a plan that arrived at S would otherwise, shifted, forbid any speed at the stage
+    /// before, so that the next plan stops short and the one after arrives again; with a
+    /// short horizon (N = 5) that cycle held the path state 4 ms of path time before the
+    /// end for ever. The end itself is the soft bound s <= S and the reference speed, which
+    /// goes to 0 at S.
     fn bound_path_speed(&mut self) -> Result<(), MpcError> {
         if self.pinned {
             return Ok(());
@@ -825,7 +832,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 (&b.lb, &b.ub)
             };
             self.ub_stage.copy_from_slice(ub);
-            self.ub_stage[sd] = ub[sd].min(self.reference.speed_limit(self.s_bar[k]));
+            let at = self.s_bar[k].min(self.reference.last_grid_point());
+            self.ub_stage[sd] = ub[sd].min(self.reference.speed_limit(at));
             with_sqp!(&mut self.sqp, s => s.set_state_bounds(k, lb, &self.ub_stage))?;
         }
         Ok(())

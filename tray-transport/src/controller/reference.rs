@@ -92,6 +92,12 @@ impl PathReference {
         self.contact
     }
 
+    /// The planner's grid point before the end (S for a grid of one segment).
+    pub fn last_grid_point(&self) -> f64 {
+        let g = self.profile.grid();
+        g[g.len().saturating_sub(2)]
+    }
+
     /// Path length S.
     pub fn length(&self) -> f64 {
         self.path.length()

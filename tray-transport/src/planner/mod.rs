@@ -83,8 +83,8 @@ impl ContactCondition {
                     });
                 }
                 // Half-angle of the cone the force may lie in, below 90 degrees.
-                let half = (max_tilt + contacts.friction_coefficient().atan())
-                    .min(89.0_f64.to_radians());
+                let half =
+                    (max_tilt + contacts.friction_coefficient().atan()).min(89.0_f64.to_radians());
                 let t = half.tan();
                 // (cos phi, sin phi) . f_xy <= t f_z for every face: every f in the cone
                 // satisfies it (the polygon's apothem is the cone's radius).
