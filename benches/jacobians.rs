@@ -57,6 +57,55 @@ fn central_differences<M: OcpModel>(
     }
 }
 
+/// The slice-based evaluations of model `M` at `(x, u, p)` in group `g`: the dense
+/// Jacobians through `OcpModel` (every entry written once) and central differences of its
+/// generated f.
+fn bench_slices<M: OcpModel>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    m: &M,
+    x: &[f64],
+    u: &[f64],
+    p: &[f64],
+) {
+    let (nx, nu) = (M::NX, M::NU);
+    let (mut f, mut jx, mut ju) = (vec![0.0; nx], vec![0.0; nx * nx], vec![0.0; nx * nu]);
+    g.bench_function(
+        "generated via OcpModel slices (every entry written once)",
+        |b| {
+            b.iter(|| {
+                m.dynamics_jacobian(
+                    black_box(x),
+                    black_box(u),
+                    black_box(p),
+                    &mut f,
+                    &mut jx,
+                    &mut ju,
+                );
+                black_box((&f, &jx, &ju));
+            })
+        },
+    );
+    let (mut xs, mut us, mut work) = (x.to_vec(), u.to_vec(), vec![0.0; 2 * nx]);
+    let name = format!(
+        "central finite differences ({} evaluations of f)",
+        2 * (nx + nu)
+    );
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            central_differences(
+                m,
+                &mut xs,
+                &mut us,
+                black_box(p),
+                &mut work,
+                &mut jx,
+                &mut ju,
+            );
+            black_box((&jx, &ju));
+        })
+    });
+}
+
 fn bench_arm37(c: &mut Criterion) {
     let mut rng = ChaCha8Rng::seed_from_u64(37);
     let p37 = arm37::Params {
@@ -75,38 +124,8 @@ fn bench_arm37(c: &mut Criterion) {
     g.bench_function("generated value + dense jac_x, jac_u", |b| {
         b.iter(|| arm37::dynamics_jacobian(black_box(&x), black_box(&u), black_box(&p)))
     });
-    let (mut f, mut jx, mut ju) = ([0.0; 37], [0.0; 37 * 37], [0.0; 37 * 7]);
-    g.bench_function(
-        "generated via OcpModel slices (every entry written once)",
-        |b| {
-            b.iter(|| {
-                arm37::Model.dynamics_jacobian(
-                    black_box(&x),
-                    black_box(&u),
-                    black_box(&p),
-                    &mut f,
-                    &mut jx,
-                    &mut ju,
-                );
-                black_box((&f, &jx, &ju));
-            })
-        },
-    );
-    let (mut xs, mut us, mut work) = (x, u, [0.0; 74]);
-    g.bench_function("central finite differences (88 evaluations of f)", |b| {
-        b.iter(|| {
-            central_differences(
-                &arm37::Model,
-                &mut xs,
-                &mut us,
-                black_box(&p),
-                &mut work,
-                &mut jx,
-                &mut ju,
-            );
-            black_box((&jx, &ju));
-        })
-    });
+    bench_slices(&mut g, &arm37::Model, &x, &u, &p);
+    let mut f = [0.0; 37];
     let (xsv, usv) = (arm37::State::from_array(&x), arm37::Input::from_array(&u));
     g.bench_function("plain-Rust f (the user's dynamics)", |b| {
         b.iter(|| arm37::dynamics(black_box(&xsv), black_box(&usv), black_box(&p37)))
@@ -135,38 +154,7 @@ fn bench_arm21(c: &mut Criterion) {
     g.bench_function("generated value + dense jac_x, jac_u", |b| {
         b.iter(|| arm21::dynamics_jacobian(black_box(&x), black_box(&u), black_box(&p)))
     });
-    let (mut f, mut jx, mut ju) = ([0.0; 21], [0.0; 21 * 21], [0.0; 21 * 7]);
-    g.bench_function(
-        "generated via OcpModel slices (every entry written once)",
-        |b| {
-            b.iter(|| {
-                arm21::Model.dynamics_jacobian(
-                    black_box(&x),
-                    black_box(&u),
-                    black_box(&p),
-                    &mut f,
-                    &mut jx,
-                    &mut ju,
-                );
-                black_box((&f, &jx, &ju));
-            })
-        },
-    );
-    let (mut xs, mut us, mut work) = (x, u, [0.0; 42]);
-    g.bench_function("central finite differences (56 evaluations of f)", |b| {
-        b.iter(|| {
-            central_differences(
-                &arm21::Model,
-                &mut xs,
-                &mut us,
-                black_box(&p),
-                &mut work,
-                &mut jx,
-                &mut ju,
-            );
-            black_box((&jx, &ju));
-        })
-    });
+    bench_slices(&mut g, &arm21::Model, &x, &u, &p);
     let (xsv, usv) = (arm21::State::from_array(&x), arm21::Input::from_array(&u));
     g.bench_function("plain-Rust f (the user's dynamics)", |b| {
         b.iter(|| arm21::dynamics(black_box(&xsv), black_box(&usv), black_box(&p21)))

@@ -425,31 +425,29 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
                 let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
                 #value_body
             }
-            #allow
-            #[doc = #mode_doc]
-            fn #jac_core(
-                x: &[f64], u: &[f64], p: &[f64],
-                out: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64],
-            ) {
-                #conv
-                let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
-                let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
-                let jac_u: &mut [f64; #n * #nu] = jac_u.try_into().expect("jac_u must have length rows * NU");
-                #jac_body
-            }
-            #allow
-            #[doc = "Generated code: the value and every entry of the dense Jacobians, each written once."]
-            fn #dense_core(
-                x: &[f64], u: &[f64], p: &[f64],
-                out: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64],
-            ) {
-                #conv
-                let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
-                let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
-                let jac_u: &mut [f64; #n * #nu] = jac_u.try_into().expect("jac_u must have length rows * NU");
-                #dense_body
-            }
         });
+        // The two Jacobian cores: the structural non-zeros, and every entry in order.
+        let dense_doc =
+            "Generated code: the value and every entry of the dense Jacobians, each written once.";
+        for (name, doc, body) in [
+            (&jac_core, mode_doc.as_str(), &jac_body),
+            (&dense_core, dense_doc, &dense_body),
+        ] {
+            items.extend(quote! {
+                #allow
+                #[doc = #doc]
+                fn #name(
+                    x: &[f64], u: &[f64], p: &[f64],
+                    out: &mut [f64], jac_x: &mut [f64], jac_u: &mut [f64],
+                ) {
+                    #conv
+                    let u: &[f64; #nu] = u.try_into().expect("u must have length NU");
+                    let jac_x: &mut [f64; #n * #nx] = jac_x.try_into().expect("jac_x must have length rows * NX");
+                    let jac_u: &mut [f64; #n * #nu] = jac_u.try_into().expect("jac_u must have length rows * NU");
+                    #body
+                }
+            });
+        }
         let declared = l.is_some() || role != Role::Constraints;
         if declared {
             let public = names.public();
