@@ -378,6 +378,14 @@ fn csv_errors_name_file_line_column_and_problem() {
     assert!(e.contains("missing column `y`"), "{e}");
     let e = csv_err("t,x,y,z,speed\n0,0,0,0,1\n");
     assert!(e.contains("column 5 `speed`"), "{e}");
+    // The header is the first line that is not a comment; a file without one names that line.
+    let e = csv_err("# a circle\n\n0,0,0,0\n1,0,1,0\n");
+    assert!(
+        e.contains("path.csv:3") && e.contains("`0`") && e.contains("is the header"),
+        "{e}"
+    );
+    let e = csv_err("# two\n# comments\nt,x,z\n0,0,0\n1,0,0\n");
+    assert!(e.contains("path.csv:3: missing column `y`"), "{e}");
     let e = csv_err("t,x,y,z,qw,qx,qy\n0,0,0,0,1,0,0\n");
     assert!(e.contains("`qz` is missing"), "{e}");
     let e = csv_err("t,x,y,z\n0,0,0,0\n1,0,0\n");

@@ -214,28 +214,36 @@ pub enum TrajectoryError {
         message: String,
     },
     /// A required column is missing from the header.
-    #[error("{source_name}:1: missing column `{column}` (header must name t, x, y, z and optionally qw, qx, qy, qz)")]
+    #[error("{source_name}:{line}: missing column `{column}` (header must name t, x, y, z and optionally qw, qx, qy, qz)")]
     MissingColumn {
         /// File path (or the name given to the reader).
         source_name: String,
+        /// 1-based line number of the header (the first line that is not a comment).
+        line: u64,
         /// The missing column's name.
         column: &'static str,
     },
     /// The header names a column that is not known.
-    #[error("{source_name}:1: column {index} `{column}` is not one of t, x, y, z, qw, qx, qy, qz")]
+    #[error("{source_name}:{line}: column {index} `{column}` is not one of t, x, y, z, qw, qx, qy, qz (the first line that is not a `#` comment is the header)")]
     UnknownColumn {
         /// File path (or the name given to the reader).
         source_name: String,
+        /// 1-based line number of the header.
+        line: u64,
         /// 1-based column index.
         index: usize,
         /// The header text.
         column: String,
     },
     /// Only part of the quaternion columns are present.
-    #[error("{source_name}:1: orientation needs all of qw, qx, qy, qz; `{column}` is missing")]
+    #[error(
+        "{source_name}:{line}: orientation needs all of qw, qx, qy, qz; `{column}` is missing"
+    )]
     PartialOrientation {
         /// File path (or the name given to the reader).
         source_name: String,
+        /// 1-based line number of the header.
+        line: u64,
         /// The first missing quaternion column.
         column: &'static str,
     },

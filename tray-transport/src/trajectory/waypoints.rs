@@ -101,13 +101,32 @@ impl WaypointTrajectory {
     }
 
     /// Reads waypoint CSV text from any reader; `source_name` is used in error messages.
-    pub fn from_csv_reader(reader: impl Read, source_name: &str) -> Result<Self, TrajectoryError> {
+    pub fn from_csv_reader(
+        mut reader: impl Read,
+        source_name: &str,
+    ) -> Result<Self, TrajectoryError> {
         let name = || source_name.to_string();
+        // Read whole (waypoint files are small), so that the header's line, the first one
+        // that is neither blank nor a `#` comment, can be named in errors.
+        let mut text = Vec::new();
+        reader
+            .read_to_end(&mut text)
+            .map_err(|error| TrajectoryError::Io {
+                source_name: name(),
+                error,
+            })?;
+        let header_line = text
+            .split(|&b| b == b'\n')
+            .position(|l| {
+                let l = l.trim_ascii();
+                !l.is_empty() && !l.starts_with(b"#")
+            })
+            .map_or(1, |i| i as u64 + 1);
         let mut rdr = csv::ReaderBuilder::new()
             .comment(Some(b'#'))
             .trim(csv::Trim::All)
             .has_headers(true)
-            .from_reader(reader);
+            .from_reader(text.as_slice());
         let header = rdr
             .headers()
             .map_err(|e| csv_error(e, source_name))?
@@ -121,6 +140,7 @@ impl WaypointTrajectory {
                 .position(|c| *c == lower)
                 .ok_or_else(|| TrajectoryError::UnknownColumn {
                     source_name: name(),
+                    line: header_line,
                     index: index + 1,
                     column: field.to_string(),
                 })?;
@@ -130,6 +150,7 @@ impl WaypointTrajectory {
             if columns[k].is_none() {
                 return Err(TrajectoryError::MissingColumn {
                     source_name: name(),
+                    line: header_line,
                     column: c,
                 });
             }
@@ -139,6 +160,7 @@ impl WaypointTrajectory {
             if let Some(k) = columns[4..].iter().position(Option::is_none) {
                 return Err(TrajectoryError::PartialOrientation {
                     source_name: name(),
+                    line: header_line,
                     column: QUATERNION_COLUMNS[k],
                 });
             }
