@@ -95,6 +95,62 @@ fn a_short_horizon_still_reaches_the_end_of_every_path() {
     }
 }
 
+/// A CSV path is followed from its first waypoint, whatever the object: the arm starts
+/// where the object's centre of mass is there. (A path shifted away from the shipped start,
+/// or a taller object, whose centre of mass sits higher above the tray, used to start the
+/// run off the path and fire the safety net at once.)
+#[test]
+fn a_csv_path_starts_at_its_first_waypoint() {
+    use tray_transport::sim::Scenario;
+    let dir = std::env::temp_dir().join(format!("tray-csv-start-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let shifted = dir.join("shifted.csv");
+    let mut text = String::from("t, x, y, z\n");
+    for i in 0..=20 {
+        let t = 0.1 * i as f64;
+        let u = t / 2.0;
+        let smooth = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
+        text += &format!("{t}, {}, {}, 0.90\n", 0.62, -0.05 + 0.1 * smooth);
+    }
+    std::fs::write(&shifted, text).unwrap();
+    let size = nalgebra::Vector3::new(0.04, 0.04, 0.25);
+    let tall = tray_transport::object::Cuboid::new(
+        size,
+        0.236,
+        tray_transport::object::Cuboid::solid_inertia(&size, 0.236),
+        0.2,
+    )
+    .unwrap();
+    for (object, kind) in [
+        (
+            tray_transport::object::Cuboid::paper(),
+            TrajectoryKind::Csv(shifted.clone()),
+        ),
+        (tall, zigzag()),
+    ] {
+        let system = tray_transport::controller::TraySystem::iiwa14(object).unwrap();
+        let scenario = Scenario::new(&system, &kind).unwrap();
+        let at = system.object_pose(&mut system.workspace(), &scenario.q_start);
+        let first = tray_transport::trajectory::Trajectory::sample(&scenario.nominal, 0.0);
+        assert!(
+            (at.translation.vector - first.position).norm() < 1e-7,
+            "{kind:?}: the object starts at {:?}, the path at {:?}",
+            at.translation.vector,
+            first.position
+        );
+        assert!(at.rotation.angle_to(&first.orientation) < 1e-7, "{kind:?}");
+    }
+    let (_, r) = simulate(
+        TrajectoryKind::Csv(shifted),
+        2.0,
+        ControllerSettings::default(),
+        SimulationSettings::default(),
+    );
+    assert_no_slip(&r);
+    assert_on_path_and_completed(&r);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn sharp_corners_are_slowed_down_for() {
     let (system, r) = simulate(

@@ -19,9 +19,11 @@
 //!   (0.560, 0, 0.907) m; a 0.66 m x 0.33 m figure-eight ([`LEMNISCATE_WIDTH`]), 5.5 s, in
 //!   the vertical y-z plane facing the robot (plane normal x), centred at the start pose;
 //! - a CSV of timed waypoints (absolute world positions, see
-//!   [`crate::trajectory::WaypointTrajectory`]) from [`crate::ik::START_CONFIGURATION`];
-//!   its first waypoint should be that start pose (the orientation defaults to the
-//!   identity, which is the start orientation).
+//!   [`crate::trajectory::WaypointTrajectory`]): the arm starts where the object is at the
+//!   first waypoint, in its orientation there (the identity, tray level, unless the file
+//!   gives quaternions), the IK started from [`crate::ik::START_CONFIGURATION`]. (The
+//!   shipped zigzag starts at the rectangle's start pose for the paper's object; a taller
+//!   object has its centre of mass higher above the tray, and the arm starts lower.)
 //!
 //! Any of them is time-scaled by a speed factor.
 
@@ -31,8 +33,10 @@ use nalgebra::{Isometry3, Point3, Vector3};
 
 use crate::controller::system::{JointVector, TraySystem};
 use crate::ik::{
-    level_configuration, level_start_configuration, IkError, LEMNISCATE_START_CONFIGURATION,
+    level_configuration, level_start_configuration, solve_pose, IkError, IkSettings,
+    LEMNISCATE_START_CONFIGURATION,
 };
+use crate::trajectory::Trajectory;
 use crate::trajectory::{
     DesiredTrajectory, Lemniscate, LemniscateParams, Rectangle, RectangleParams, TimeScaled,
     TrajectoryError, WaypointTrajectory,
@@ -105,14 +109,33 @@ impl TrajectoryKind {
 pub fn start_configuration(
     system: &TraySystem,
     kind: &TrajectoryKind,
-) -> Result<JointVector, IkError> {
-    match kind {
+) -> Result<JointVector, ScenarioError> {
+    Ok(match kind {
         TrajectoryKind::Lemniscate => level_configuration(
             system,
             &JointVector::from_column_slice(&LEMNISCATE_START_CONFIGURATION),
-        ),
-        TrajectoryKind::Rectangle | TrajectoryKind::Csv(_) => level_start_configuration(system),
-    }
+        )?,
+        TrajectoryKind::Rectangle => level_start_configuration(system)?,
+        TrajectoryKind::Csv(path) => {
+            let waypoints = WaypointTrajectory::from_csv_path(path)?;
+            let first = waypoints.sample(0.0);
+            let target = Isometry3::from_parts(first.position.into(), first.orientation);
+            let guess = level_start_configuration(system)?;
+            let settings = IkSettings::default();
+            let mut ws = system.workspace();
+            let (q, error, iterations) =
+                solve_pose(system, &mut ws, &target, &guess, None, &settings);
+            if error > 1e-8 {
+                return Err(IkError::NotConverged {
+                    time: 0.0,
+                    error,
+                    iterations,
+                }
+                .into());
+            }
+            q
+        }
+    })
 }
 
 /// The trajectory of `kind` starting at the object pose `start` (the object's pose in
