@@ -2,7 +2,8 @@
 //! against full steps, on two OCPs declared with `#[ocp(hessians)]`:
 //!
 //! - a planar quadrotor flying past a circular obstacle (N = 30, RK4, thrust bounds, the
-//!   obstacle as a path constraint, least-squares cost);
+//!   obstacle as a path constraint, least-squares cost), from four guesses: at the start
+//!   hovering or falling, and a path past the obstacle below or above it (two local optima);
 //! - a cart-pole swing-up with a general, nonconvex stage cost `1 + cos theta + ...`
 //!   (N = 40, RK4, force bounds).
 //!
@@ -27,6 +28,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, settings) in configurations(200) {
         let r = quadrotor_solve(settings, Start::Cold)?;
         println!("  {name:<34} {r}");
+    }
+    for (side, what) in [(-0.6, "below"), (0.6, "above")] {
+        println!("  guess: a path {what} the obstacle (y = {side} sin(pi t / T), hover thrust):");
+        for (name, settings) in configurations(200) {
+            let r = quadrotor_solve(settings, Start::Around(side))?;
+            println!("  {name:<34} {r}");
+        }
     }
     println!("cart-pole swing-up, general cost (N = 40), guess: the pole turning up to pi");
     for (name, settings) in configurations(300) {
@@ -138,6 +146,10 @@ enum Start {
     Hover,
     /// Every state at the start position, thrusts zero (a falling, not a hovering, guess).
     Cold,
+    /// A path past the obstacle on one side, `y = side sin(pi t / T)` from the start to the
+    /// target with the velocities that path has, hover thrust: the usual guess for an
+    /// obstacle (which side is the user's choice; each leads to its own local optimum).
+    Around(f64),
 }
 
 fn quadrotor_solve(
@@ -175,10 +187,19 @@ fn quadrotor_solve(
     sqp.set_path_bounds_all(&[0.0], &[f64::INFINITY])?;
     let hover = params.mass * 9.81 / 2.0;
     let (x_guess, u_guess) = match start {
-        Start::Hover => (x0, [hover, hover]),
+        Start::Hover | Start::Around(_) => (x0, [hover, hover]),
         Start::Cold => (x0, [0.0, 0.0]),
     };
     sqp.initialize(&x_guess, &u_guess)?;
+    if let Start::Around(side) = start {
+        let duration = N as f64 * 0.1;
+        for k in 0..=N {
+            let a = k as f64 / N as f64;
+            let (s, c) = (std::f64::consts::PI * a).sin_cos();
+            let v = [4.0 / duration, side * std::f64::consts::PI * c / duration];
+            sqp.set_state_guess(k, &[-2.0 + 4.0 * a, side * s, 0.0, v[0], v[1], 0.0])?;
+        }
+    }
     solve(&mut sqp, &x0)
 }
 

@@ -89,6 +89,60 @@ where
     )
 }
 
+/// A guess along a path past the obstacle on one side (`y = side sin(pi t / T)` with its
+/// velocities, hover thrust): the usual way to start an obstacle OCP.
+fn guess_around(sqp: &mut Quad, side: f64) {
+    let duration = 30.0 * 0.1;
+    for k in 0..=30 {
+        let a = k as f64 / 30.0;
+        let (s, c) = (PI * a).sin_cos();
+        let v = [4.0 / duration, side * PI * c / duration];
+        sqp.set_state_guess(k, &[-2.0 + 4.0 * a, side * s, 0.0, v[0], v[1], 0.0])
+            .unwrap();
+    }
+}
+
+/// From a path guess on either side of the obstacle the exact Hessian converges in at most
+/// 10 iterations, to the optimum Gauss-Newton reaches from the same guess (each side its
+/// own local optimum: above the obstacle 629.9, below 663.8).
+#[test]
+fn from_a_path_guess_the_exact_hessian_converges_in_ten_iterations() {
+    let mut optima = Vec::new();
+    for side in [-0.6, 0.6] {
+        let mut gn = quadrotor_solver(settings(
+            Hessian::GaussNewton,
+            Globalization::MeritBacktracking,
+            400,
+        ));
+        guess_around(&mut gn, side);
+        let (gn_status, gn_it, gn_cost, _) = solve(&mut gn, &QUAD_X0);
+        assert_eq!(gn_status, SqpStatus::Solved, "side {side}: GN {gn_it}");
+        // The cap above 10: the KKT test that ends a solve follows the last step.
+        let mut exact = quadrotor_solver(SqpSettings {
+            step_tolerance: 0.0,
+            ..SqpSettings::exact_newton(20, KKT_TOL)
+        });
+        guess_around(&mut exact, side);
+        let (status, it, cost, kkt) = solve(&mut exact, &QUAD_X0);
+        assert_eq!(
+            status,
+            SqpStatus::Solved,
+            "side {side}: exact {it} iterations"
+        );
+        assert!(
+            it <= 10 && kkt <= KKT_TOL,
+            "side {side}: {it} iterations, KKT {kkt:e}"
+        );
+        assert!(
+            (cost - gn_cost).abs() <= 1e-9 * gn_cost,
+            "side {side}: optima differ: {cost} vs {gn_cost}"
+        );
+        optima.push(cost);
+    }
+    // Two different local optima, the one above the obstacle the better.
+    assert!(optima[1] < optima[0] - 10.0, "{optima:?}");
+}
+
 #[test]
 fn exact_hessian_reaches_the_gauss_newton_optimum_in_a_fraction_of_the_iterations() {
     let mut gn = quadrotor_solver(settings(

@@ -5,11 +5,14 @@ example does (N = 30, RK4 with 2 substeps of 0.05 s, the least-squares cost
 1/2 sum_k |y_k|_W^2 + 1/2 |y_N|_WN^2, thrusts in [0, 6], the obstacle row at stages 1..N-1
 (the stage-0 row reads only the fixed x0 and is dropped, as the SQP drops it)), solved by
 IPOPT (CasADi 3.8, exact Hessian, default options, tol 1e-8) from the example's two initial
-guesses. Prints iterations and the optimal objective, to set beside the SQP's counts.
+guesses (at x0 with hover or zero thrust; a path past the obstacle below or above it).
+Prints iterations and the optimal objective, to set beside the SQP's counts.
 
     python3 -m venv tools/.venv && tools/.venv/bin/pip install casadi
     tools/.venv/bin/python tools/ipopt_iterations.py
 """
+
+import math
 
 import casadi as ca
 
@@ -43,7 +46,7 @@ def rk4(x, u):
     return x
 
 
-def solve(thrust_guess):
+def solve(thrust_guess, side=None):
     opti = ca.Opti()
     X = opti.variable(6, N + 1)
     U = opti.variable(2, N)
@@ -61,6 +64,13 @@ def solve(thrust_guess):
     opti.subject_to(X[:, 0] == ca.DM(X0))
     opti.minimize(cost)
     opti.set_initial(X, ca.repmat(ca.DM(X0), 1, N + 1))
+    if side is not None:
+        # A path past the obstacle on one side, with its velocities (as the example).
+        T = N * H
+        for k in range(N + 1):
+            a = k / N
+            opti.set_initial(X[:, k], [-2.0 + 4.0 * a, side * math.sin(math.pi * a), 0.0,
+                                       4.0 / T, side * math.pi * math.cos(math.pi * a) / T, 0.0])
     opti.set_initial(U, thrust_guess)
     opti.solver("ipopt", {"print_time": False}, {"tol": 1e-8, "print_level": 0})
     sol = opti.solve()
@@ -68,6 +78,11 @@ def solve(thrust_guess):
 
 
 if __name__ == "__main__":
-    for name, guess in [("hover thrust", HOVER), ("thrusts zero", 0.0)]:
-        it, obj = solve(guess)
+    for name, guess, side in [
+        ("hover thrust", HOVER, None),
+        ("thrusts zero", 0.0, None),
+        ("a path below the obstacle", HOVER, -0.6),
+        ("a path above the obstacle", HOVER, 0.6),
+    ]:
+        it, obj = solve(guess, side)
         print(f"IPOPT, guess {name}: {it} iterations, objective {obj:.10e}")
