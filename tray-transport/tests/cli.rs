@@ -152,6 +152,37 @@ fn plan_writes_its_outputs() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// More pyramid edges relax the cone condition (8 edges contain the paper's 4), and an
+/// unsupported count is refused with the flag and the allowed values named.
+#[test]
+fn more_pyramid_edges_plan_faster_and_odd_counts_are_refused() {
+    let dir = std::env::temp_dir().join(format!("tray-plan-edges-{}", std::process::id()));
+    let (ok, out, err) = run(&[
+        "plan",
+        "--trajectory",
+        "rectangle",
+        "--cone-edges",
+        "8",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("8-edge pyramids (108 faces)"), "{out}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let t = |k: &str| json["t_min"][k]["t_min_s"].as_f64().unwrap();
+    assert!(
+        t("arm_limits") < t("cone_k") && t("cone_k") < t("cone"),
+        "{json}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+    let (ok, _, err) = run(&["plan", "--cone-edges", "5"]);
+    assert!(
+        !ok && err.contains("--cone-edges") && err.contains("use 4, 6, 8, 12 or 16"),
+        "{err}"
+    );
+}
+
 #[test]
 fn a_tilt_bound_out_of_range_is_refused_with_its_value() {
     let (ok, _, err) = run(&["plan", "--trajectory", "rectangle", "--max-tilt", "95"]);

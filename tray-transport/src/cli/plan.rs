@@ -29,6 +29,37 @@ pub struct PlanArgs {
     /// joint limits), in [0, 90).
     #[arg(long, default_value_t = 30.0, value_parser = super::args::non_negative)]
     pub max_tilt: f64,
+    /// Edges of each friction pyramid for one more case of the cone condition ("some
+    /// Lambda >= 0 exists" with k-edge pyramids, inscribed in the true cones): 4 (the
+    /// paper's, no extra case), 6, 8, 12 or 16.
+    #[arg(long, default_value_t = 4, value_parser = cone_edges)]
+    pub cone_edges: usize,
+}
+
+/// `--cone-edges`: one of the pyramid sizes the planner is built for.
+fn cone_edges(s: &str) -> Result<usize, String> {
+    let k: usize = s.parse().map_err(|_| format!("`{s}` is not a count"))?;
+    if [4, 6, 8, 12, 16].contains(&k) {
+        Ok(k)
+    } else {
+        Err(format!("{k} edges: use 4, 6, 8, 12 or 16"))
+    }
+}
+
+/// The cone condition's rows for `k`-edge pyramids on `cuboid`'s contacts.
+fn cone_rows(
+    cuboid: &tray_transport::object::Cuboid,
+    k: usize,
+) -> Result<Option<tray_transport::planner::ContactRows>, Box<dyn std::error::Error>> {
+    let cone = ContactCondition::ConeExists;
+    Ok(match k {
+        4 => cone.rows(&ContactModel::<4, 16>::new(cuboid)?)?,
+        6 => cone.rows(&ContactModel::<6, 24>::new(cuboid)?)?,
+        8 => cone.rows(&ContactModel::<8, 32>::new(cuboid)?)?,
+        12 => cone.rows(&ContactModel::<12, 48>::new(cuboid)?)?,
+        16 => cone.rows(&ContactModel::<16, 64>::new(cuboid)?)?,
+        _ => return Err(format!("{k} edges: use 4, 6, 8, 12 or 16").into()),
+    })
 }
 
 /// One planned case.
@@ -94,6 +125,20 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), Box<dyn std::error::Error>> {
         cases.push(Case {
             name,
             what,
+            profile,
+        });
+    }
+    if args.cone_edges != 4 {
+        let k = args.cone_edges;
+        let rows = cone_rows(system.cuboid(), k)?;
+        let faces = rows.as_ref().map_or(0, |r| r.rows.len());
+        let profile = plan(&path, &physical, rows.as_ref(), &planner)?;
+        cases.push(Case {
+            name: "cone_k",
+            what: format!(
+                "some Lambda >= 0 exists, {k}-edge pyramids ({faces} faces), URDF velocity and torque limits, mu = {}",
+                system.cuboid().friction_coefficient()
+            ),
             profile,
         });
     }
@@ -174,7 +219,7 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), Box<dyn std::error::Error>> {
                 .copied()
                 .zip(c.profile.speeds())
                 .collect(),
-            color: [7, 0, 1, 4, 3][i % 5],
+            color: [7, 0, 1, 4, 3, 5][i % 6],
             dashed: false,
         })
         .collect();
