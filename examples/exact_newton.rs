@@ -14,8 +14,9 @@ use std::f64::consts::PI;
 
 use ocp_runtime::qp::{IpmSettings, QpSolver, RiccatiIpm};
 use ocp_runtime::{
-    DiscreteDynamics, Erk, Globalization, Hessian, OcpModel, SqpRti, SqpSettings, SqpStatus,
+    DiscreteDynamics, Globalization, Hessian, OcpModel, SqpRti, SqpSettings, SqpStatus,
 };
+use ocp_toolkit::models::problems::{cartpole_swing_up, quadrotor_obstacle};
 use ocp_toolkit::models::{cartpole_energy, quadrotor};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -156,83 +157,41 @@ fn quadrotor_solve(
     settings: SqpSettings,
     start: Start,
 ) -> Result<Outcome, Box<dyn std::error::Error>> {
-    const N: usize = 30;
-    let params = quadrotor::Params {
-        mass: 0.5,
-        target: [2.0, 0.0],
-        obstacle: [0.0, 0.05],
-        radius: 0.5,
-    };
-    let x0 = quadrotor::State {
-        p: [-2.0, 0.0],
-        theta: 0.0,
-        v: [0.0, 0.0],
-        omega: 0.0,
-    }
-    .to_array();
+    use quadrotor_obstacle as problem;
     let mut sqp = SqpRti::new(
         quadrotor::Model,
-        Erk::rk4(0.1, 2)?,
-        N,
+        problem::integrator()?,
+        problem::N,
         &[],
         settings,
         |qp| RiccatiIpm::new(&qp.dims, tight_ipm()),
     )?;
-    sqp.set_params_all(&params.to_array())?;
-    sqp.set_reference_all(&[0.0; 8])?;
-    sqp.set_terminal_reference(&[0.0; 6])?;
-    sqp.set_weight_diag_all(&[10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1])?;
-    sqp.set_terminal_weight_diag(&[100.0; 6])?;
-    sqp.set_input_bounds_all(&[0.0, 0.0], &[6.0, 6.0])?;
-    sqp.set_path_bounds_all(&[0.0], &[f64::INFINITY])?;
-    let hover = params.mass * 9.81 / 2.0;
-    let (x_guess, u_guess) = match start {
-        Start::Hover | Start::Around(_) => (x0, [hover, hover]),
-        Start::Cold => (x0, [0.0, 0.0]),
+    let thrust = match start {
+        Start::Hover | Start::Around(_) => problem::hover_thrust(),
+        Start::Cold => 0.0,
     };
-    sqp.initialize(&x_guess, &u_guess)?;
+    problem::configure(&mut sqp, thrust)?;
     if let Start::Around(side) = start {
-        let duration = N as f64 * 0.1;
-        for k in 0..=N {
-            let a = k as f64 / N as f64;
-            let (s, c) = (std::f64::consts::PI * a).sin_cos();
-            let v = [4.0 / duration, side * std::f64::consts::PI * c / duration];
-            sqp.set_state_guess(k, &[-2.0 + 4.0 * a, side * s, 0.0, v[0], v[1], 0.0])?;
+        for k in 0..=problem::N {
+            sqp.set_state_guess(k, &problem::path_guess(k, side))?;
         }
     }
-    solve(&mut sqp, &x0)
+    solve(&mut sqp, &problem::X0)
 }
 
 fn cartpole_solve(
     settings: SqpSettings,
     guess_turn: f64,
 ) -> Result<Outcome, Box<dyn std::error::Error>> {
-    const N: usize = 40;
-    let params = cartpole_energy::Params {
-        m_cart: 1.0,
-        m_pole: 0.1,
-        l: 0.8,
-        g: 9.81,
-        w_up: 10.0,
-        w_p: 1.0,
-        w_v: 0.1,
-        w_f: 1e-3,
-    };
+    use cartpole_swing_up as problem;
     let mut sqp = SqpRti::new(
         cartpole_energy::Model,
-        Erk::rk4(0.05, 2)?,
-        N,
+        problem::integrator()?,
+        problem::N,
         &[],
         settings,
         |qp| RiccatiIpm::new(&qp.dims, tight_ipm()),
     )?;
-    sqp.set_params_all(&params.to_array())?;
-    sqp.set_input_bounds_all(&[-40.0], &[40.0])?;
-    // Hanging down at rest; the guess rotates the pole up linearly.
-    let x0 = [0.0, 0.0, 0.0, 0.0];
-    sqp.initialize(&x0, &[0.0])?;
-    for k in 0..=N {
-        sqp.set_state_guess(k, &[0.0, guess_turn * k as f64 / N as f64, 0.0, 0.0])?;
-    }
-    solve(&mut sqp, &x0)
+    problem::configure(&mut sqp, guess_turn)?;
+    solve(&mut sqp, &problem::X0)
 }

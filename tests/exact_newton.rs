@@ -9,6 +9,7 @@ use std::f64::consts::PI;
 
 use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
 use ocp_runtime::{Erk, Error, Globalization, Hessian, SqpRti, SqpSettings, SqpStatus};
+use ocp_toolkit::models::problems::{cartpole_swing_up, quadrotor_obstacle};
 use ocp_toolkit::models::{cartpole, cartpole_energy, quadrotor};
 
 /// QP solves far below the SQP's KKT tolerance, so the SQP's complementarity measures
@@ -38,36 +39,21 @@ fn settings(hessian: Hessian, globalization: Globalization, max_iterations: usiz
 
 type Quad = SqpRti<quadrotor::Model, Erk<quadrotor::Model>, RiccatiIpm>;
 
-const QUAD_X0: [f64; 6] = [-2.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+const QUAD_X0: [f64; 6] = quadrotor_obstacle::X0;
 
-/// The planar quadrotor of `examples/exact_newton.rs`: from (-2, 0) to (2, 0) past a disc
-/// of radius 0.5 almost on the straight line, thrusts in [0, 6], N = 30, RK4 x 2.
+/// The planar quadrotor of `examples/exact_newton.rs` ([`quadrotor_obstacle`]), initialised
+/// hovering at the start.
 fn quadrotor_solver(settings: SqpSettings) -> Quad {
-    let params = quadrotor::Params {
-        mass: 0.5,
-        target: [2.0, 0.0],
-        obstacle: [0.0, 0.05],
-        radius: 0.5,
-    };
     let mut sqp = SqpRti::new(
         quadrotor::Model,
-        Erk::rk4(0.1, 2).unwrap(),
-        30,
+        quadrotor_obstacle::integrator().unwrap(),
+        quadrotor_obstacle::N,
         &[],
         settings,
         |qp| RiccatiIpm::new(&qp.dims, tight_ipm()),
     )
     .unwrap();
-    sqp.set_params_all(&params.to_array()).unwrap();
-    sqp.set_reference_all(&[0.0; 8]).unwrap();
-    sqp.set_terminal_reference(&[0.0; 6]).unwrap();
-    sqp.set_weight_diag_all(&[10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 0.1, 0.1])
-        .unwrap();
-    sqp.set_terminal_weight_diag(&[100.0; 6]).unwrap();
-    sqp.set_input_bounds_all(&[0.0, 0.0], &[6.0, 6.0]).unwrap();
-    sqp.set_path_bounds_all(&[0.0], &[f64::INFINITY]).unwrap();
-    let hover = params.mass * 9.81 / 2.0;
-    sqp.initialize(&QUAD_X0, &[hover, hover]).unwrap();
+    quadrotor_obstacle::configure(&mut sqp, quadrotor_obstacle::hover_thrust()).unwrap();
     sqp
 }
 
@@ -89,15 +75,10 @@ where
     )
 }
 
-/// A guess along a path past the obstacle on one side (`y = side sin(pi t / T)` with its
-/// velocities, hover thrust): the usual way to start an obstacle OCP.
+/// The example's guess along a path past the obstacle on one side.
 fn guess_around(sqp: &mut Quad, side: f64) {
-    let duration = 30.0 * 0.1;
-    for k in 0..=30 {
-        let a = k as f64 / 30.0;
-        let (s, c) = (PI * a).sin_cos();
-        let v = [4.0 / duration, side * PI * c / duration];
-        sqp.set_state_guess(k, &[-2.0 + 4.0 * a, side * s, 0.0, v[0], v[1], 0.0])
+    for k in 0..=quadrotor_obstacle::N {
+        sqp.set_state_guess(k, &quadrotor_obstacle::path_guess(k, side))
             .unwrap();
     }
 }
@@ -214,36 +195,19 @@ fn near_the_optimum_the_exact_newton_step_converges_quadratically() {
 
 type Cart = SqpRti<cartpole_energy::Model, Erk<cartpole_energy::Model>, RiccatiIpm>;
 
-/// The swing-up of `examples/exact_newton.rs` (general cost 1 + cos theta + ...), with the
-/// pole guessed turning from down to `turn` along the horizon.
+/// The swing-up of `examples/exact_newton.rs` ([`cartpole_swing_up`]: general cost
+/// 1 + cos theta + ...), with the pole guessed turning from down to `turn` along the horizon.
 fn cartpole_solver(settings: SqpSettings, turn: f64) -> Cart {
-    const N: usize = 40;
-    let params = cartpole_energy::Params {
-        m_cart: 1.0,
-        m_pole: 0.1,
-        l: 0.8,
-        g: 9.81,
-        w_up: 10.0,
-        w_p: 1.0,
-        w_v: 0.1,
-        w_f: 1e-3,
-    };
     let mut sqp = SqpRti::new(
         cartpole_energy::Model,
-        Erk::rk4(0.05, 2).unwrap(),
-        N,
+        cartpole_swing_up::integrator().unwrap(),
+        cartpole_swing_up::N,
         &[],
         settings,
         |qp| RiccatiIpm::new(&qp.dims, tight_ipm()),
     )
     .unwrap();
-    sqp.set_params_all(&params.to_array()).unwrap();
-    sqp.set_input_bounds_all(&[-40.0], &[40.0]).unwrap();
-    sqp.initialize(&[0.0; 4], &[0.0]).unwrap();
-    for k in 0..=N {
-        sqp.set_state_guess(k, &[0.0, turn * k as f64 / N as f64, 0.0, 0.0])
-            .unwrap();
-    }
+    cartpole_swing_up::configure(&mut sqp, turn).unwrap();
     sqp
 }
 

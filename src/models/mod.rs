@@ -9,3 +9,4 @@ include!("unicycle.rs");
 include!("arm.rs");
 include!("arm14.rs");
 include!("quadrotor.rs");
+pub mod problems;
