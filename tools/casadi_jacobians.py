@@ -57,20 +57,25 @@ def arm_dynamics(tau, qd, minv, c, n):
     return [sum(minv[i][j] * h[j] for j in range(7)) for i in range(7)]
 
 
-def path_errors(tau, q, qd, lam, path, j_tilt, r):
+def path_errors(tau, q, qd, lam, path, j_tilt, r, task=None, tilt_ref=(0.0, 0.0)):
+    """The path errors; with `task` (the reduced model's metric T) the q and q-dot rows
+    are T (q - q*) and T (q-dot - q-dot*), and the tilt rows J_tilt (q - q*) - t*."""
     ds = path[0] - r["s_bar"]
     sd, sdd = path[1], path[2]
+    eq = [q[i] - r["q_ref"][i] - r["dq_ref"][i] * ds for i in range(7)]
+    eqd = [qd[i] - (r["dq_ref"][i] + r["ddq_ref"][i] * ds) * sd for i in range(7)]
     e = []
     for i in range(7):
         e.append(tau[i] - (r["tau_a"][i] * sdd + r["tau_b"][i] * sd * sd + r["tau_c"][i] + r["tau_d"][i] * sd))
-    for i in range(7):
-        e.append(q[i] - r["q_ref"][i] - r["dq_ref"][i] * ds)
-    for i in range(7):
-        e.append(qd[i] - (r["dq_ref"][i] + r["ddq_ref"][i] * ds) * sd)
+    if task is None:
+        e += eq + eqd
+    else:
+        e += [sum(task[i][j] * eq[j] for j in range(7)) for i in range(7)]
+        e += [sum(task[i][j] * eqd[j] for j in range(7)) for i in range(7)]
     for i in range(16):
         e.append(lam[i] - (r["lambda_a"][i] * sdd + r["lambda_b"][i] * sd * sd + r["lambda_c"][i]))
     for k in range(2):
-        e.append(sum(j_tilt[k][j] * e[7 + j] for j in range(7)))
+        e.append(sum(j_tilt[k][j] * eq[j] for j in range(7)) - tilt_ref[k])
     e.append(sd - r["speed_ref"])
     e.append(sdd)
     return e
@@ -101,7 +106,7 @@ def paper():
 
 
 def reduced():
-    x, u, p = ca.SX.sym("x", 24), ca.SX.sym("u", 8), ca.SX.sym("p", 1340)
+    x, u, p = ca.SX.sym("x", 24), ca.SX.sym("u", 8), ca.SX.sym("p", 1623)
     xs, us, f = Flat(x), Flat(u), Flat(p)
     tau, q, qd, path = xs.vec(7), xs.vec(7), xs.vec(7), xs.vec(3)
     tau_dot, jerk = us.vec(7), us.scalar()
@@ -109,20 +114,23 @@ def reduced():
     l_tau, l_q, l_qd = f.mat(16, 7), f.mat(16, 7), f.mat(16, 7)
     l_0, offset = f.vec(16), f.vec(16)
     j_tilt = f.mat(2, 7)
-    h_x, h_u, h_0 = f.mat(26, 21), f.mat(26, 7), f.vec(26)
+    task = f.mat(7, 7)
+    # The general rows: 26 contact rows, then 8 tilt-limit rows.
+    h_x, h_u, h_0 = f.mat(34, 21), f.mat(34, 7), f.vec(34)
     r = reference_block(f)
-    assert f.i == 1340
+    tilt_ref = f.vec(2)
+    assert f.i == 1623
     qdd = arm_dynamics(tau, qd, minv, c, n)
     lam = [
         l_0[i] + offset[i] + sum(l_tau[i][j] * tau[j] + l_q[i][j] * q[j] + l_qd[i][j] * qd[j] for j in range(7))
         for i in range(16)
     ]
     fx = ca.vertcat(*tau_dot, *qd, *qdd, path[1], path[2], jerk)
-    y = ca.vertcat(*stage_residual(path_errors(tau, q, qd, lam, path, j_tilt, r), tau_dot, jerk))
+    y = ca.vertcat(*stage_residual(path_errors(tau, q, qd, lam, path, j_tilt, r, task, tilt_ref), tau_dot, jerk))
     h = ca.vertcat(
         *[
             h_0[i] + sum(h_x[i][j] * tau[j] + h_x[i][7 + j] * q[j] + h_x[i][14 + j] * qd[j] + h_u[i][j] * tau_dot[j] for j in range(7))
-            for i in range(26)
+            for i in range(34)
         ]
     )
     return x, u, p, fx, y, h

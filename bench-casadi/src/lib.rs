@@ -62,7 +62,7 @@ casadi_functions! {
     ReducedResidual => reduced_residual_jac, reduced_residual_jac_work, reduced_residual_jac_sparsity_out,
         "Its stage residual (49 rows).";
     ReducedConstraints => reduced_constraints_jac, reduced_constraints_jac_work, reduced_constraints_jac_sparsity_out,
-        "Its contact rows (26).";
+        "Its general rows (26 contact rows, 8 tilt-limit rows).";
     PaperDynamicsSparse => paper_dynamics_jac_sparse, paper_dynamics_jac_sparse_work, paper_dynamics_jac_sparse_sparsity_out,
         "`PaperDynamics` with CasADi's sparse Jacobians (non-zeros only).";
     PaperResidualSparse => paper_residual_jac_sparse, paper_residual_jac_sparse_work, paper_residual_jac_sparse_sparsity_out,
@@ -146,7 +146,7 @@ pub fn cases() -> [Case; 5] {
                 tray_reduced::Model.dynamics_jacobian_nonzeros(x, u, p, v, a, b)
             },
             nx: 24,
-            np: 1340,
+            np: 1623,
             rows: 24,
         },
         Case {
@@ -158,11 +158,11 @@ pub fn cases() -> [Case; 5] {
                 tray_reduced::Model.stage_residual_jacobian_nonzeros(x, u, p, v, a, b)
             },
             nx: 24,
-            np: 1340,
+            np: 1623,
             rows: 49,
         },
         Case {
-            name: "reduced contact rows (26 x 32)",
+            name: "reduced general rows (34 x 32)",
             dense: Function::ReducedConstraints,
             sparse: Function::ReducedConstraintsSparse,
             ours: |x, u, p, v, a, b| tray_reduced::Model.constraints_jacobian(x, u, p, v, a, b),
@@ -170,8 +170,8 @@ pub fn cases() -> [Case; 5] {
                 tray_reduced::Model.constraints_jacobian_nonzeros(x, u, p, v, a, b)
             },
             nx: 24,
-            np: 1340,
-            rows: 26,
+            np: 1623,
+            rows: 34,
         },
     ]
 }

@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm, SolverChoice};
 use tray_transport::controller::{
     ContactForces, ContactRates, ControllerSettings, Formulation, JointVector, ParameterMode,
-    PathMode, SafetySettings, TraySystem, Weights,
+    PathMode, SafetySettings, TrayOrientation, TraySystem, Weights,
 };
 use tray_transport::report::{
     plot_path, plot_profile, plot_tracking, LogWriter, PlotConfig, ProfileSeries, Summary,
@@ -47,6 +47,14 @@ pub struct SimulateArgs {
     /// any force distribution the friction pyramids allow.
     #[arg(long, value_enum, default_value = "minimum-norm")]
     pub contact_forces: ContactForcesArg,
+    /// Let the tray tilt into the motion, up to this many degrees from level (the reduced
+    /// OCP; its planner envelope assumes --planned-tilt).
+    #[arg(long, value_parser = positive)]
+    pub tilt: Option<f64>,
+    /// The tilt (degrees) the planner's braking envelope assumes with --tilt [default: half
+    /// of --tilt].
+    #[arg(long, requires = "tilt", value_parser = non_negative)]
+    pub planned_tilt: Option<f64>,
     /// Re-evaluate the matrices of (2)/(8) at every stage along the prediction.
     #[arg(long)]
     pub stage_varying: bool,
@@ -95,7 +103,7 @@ pub struct SimulateArgs {
     /// Override the weight on tau-dot.
     #[arg(long, value_parser = non_negative)]
     pub w_u: Option<f64>,
-    /// Override the weight on the tray's tilt error.
+    /// Override the weight on the tray's tilt error (with --tilt: its preference for level).
     #[arg(long, value_parser = non_negative)]
     pub w_tilt: Option<f64>,
     /// Override the weight on the path speed error.
@@ -170,11 +178,30 @@ impl SimulateArgs {
                 ContactRates::Derived
             },
             friction_factor: self.path.friction_factor,
-            formulation: match (self.formulation, self.contact_forces) {
-                (Some(FormulationArg::Paper), _) => Formulation::Paper,
-                (Some(FormulationArg::Reduced), _) => Formulation::Reduced,
-                (None, ContactForcesArg::MinimumNorm) => Formulation::Paper,
-                (None, ContactForcesArg::NullSpace) => Formulation::Reduced,
+            formulation: match (self.formulation, self.contact_forces, self.tilt) {
+                (Some(FormulationArg::Paper), _, _) => Formulation::Paper,
+                (Some(FormulationArg::Reduced), _, _) => Formulation::Reduced,
+                (None, ContactForcesArg::MinimumNorm, None) => Formulation::Paper,
+                (None, ContactForcesArg::NullSpace, _) | (None, _, Some(_)) => Formulation::Reduced,
+            },
+            orientation: match self.tilt {
+                None => TrayOrientation::Level,
+                Some(deg) => {
+                    let mut t = TrayOrientation::tilting(deg.to_radians());
+                    if let TrayOrientation::Tilting(ts) = &mut t {
+                        if let Some(p) = self.planned_tilt {
+                            ts.planned_tilt = p.to_radians();
+                        }
+                        // While tilting these weights are the tilt setting's own.
+                        if let Some(w) = self.w_tilt {
+                            ts.preference = w;
+                        }
+                        if let Some(w) = self.w_speed {
+                            ts.path_speed = w;
+                        }
+                    }
+                    t
+                }
             },
             contact_forces: match self.contact_forces {
                 ContactForcesArg::MinimumNorm => ContactForces::MinimumNorm,
@@ -339,6 +366,13 @@ fn run_description(args: &SimulateArgs, c: &ControllerSettings) -> String {
     }
     if c.non_sliding && c.contact_forces == ContactForces::NullSpace {
         parts.push("contact forces free in the null space".into());
+    }
+    if let TrayOrientation::Tilting(t) = &c.orientation {
+        parts.push(format!(
+            "tray tilting up to {:.0} deg (envelope planned at {:.0} deg)",
+            t.max_tilt.to_degrees(),
+            t.planned_tilt.to_degrees()
+        ));
     }
     parts.join(", ")
 }

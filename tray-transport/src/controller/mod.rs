@@ -27,6 +27,7 @@ pub use reference::PathReference;
 pub use safety::{SafetyMonitors, SafetyNet, SafetySettings, SafetyState, SafetyTriggers};
 pub use settings::{
     dual_active_set_qp_solver, rti_qp_solver, ContactForces, ContactRates, ControllerSettings,
-    Formulation, ParameterMode, PathMode, SettingsError, TrayQpSolver, Weights,
+    Formulation, ParameterMode, PathMode, SettingsError, TiltSettings, TrayOrientation,
+    TrayQpSolver, Weights,
 };
 pub use system::{JointMatrix, JointVector, SystemError, SystemState, TraySystem, NQ};

@@ -20,7 +20,9 @@ use super::ocp_reduced::{self, tray_reduced};
 use super::params::ParameterBuilder;
 use super::reference::PathReference;
 use super::safety::{SafetyMonitors, SafetyNet, SafetyState, SafetyTriggers};
-use super::settings::{ControllerSettings, Formulation, ParameterMode, PathMode, SettingsError};
+use super::settings::{
+    ControllerSettings, Formulation, ParameterMode, PathMode, SettingsError, TrayOrientation,
+};
 use super::system::{JointVector, SystemError, TraySystem, NQ};
 use crate::robot::Workspace;
 
@@ -109,6 +111,10 @@ struct NextStage {
     erk: Erk<ReducedModel>,
     /// The contact rows R (the contact model's constraint on Lambda).
     rows: ocp_reduced::ContactRowMap,
+    /// Whether the tray may tilt (the tilt-limit rows are written; zero rows otherwise).
+    tilting: bool,
+    /// The tilt-limit rows linearised at each stage's parameters (N + 1).
+    tilt_rows: Vec<ocp_reduced::TiltRows>,
     /// c_d = F(0, 0) (NX).
     c_d: [f64; ocp_reduced::NX],
     /// A_d (NX x NX, row-major).
@@ -132,7 +138,13 @@ impl NextStage {
             &mut self.a_d,
             &mut self.b_d,
         );
-        ocp_reduced::write_next_stage_rows(&l, &c, &self.rows, &self.a_d, &self.b_d, &self.c_d, pk);
+        let tilt = self.tilting.then_some(&self.tilt_rows[next]);
+        let stage = ocp_reduced::StageMap {
+            a_d: &self.a_d,
+            b_d: &self.b_d,
+            c_d: &self.c_d,
+        };
+        ocp_reduced::write_next_stage_rows(&l, &c, &self.rows, tilt, stage, pk);
     }
 }
 
@@ -329,9 +341,13 @@ impl StageWeights {
         for i in 0..N_LAMBDA {
             wd[row::LAMBDA + i] = w.lambda;
         }
-        wd[row::TILT] = w.tilt;
-        wd[row::TILT + 1] = w.tilt;
-        wd[row::SPEED] = w.path_speed;
+        let (tilt, path_speed) = match &settings.orientation {
+            TrayOrientation::Level => (w.tilt, w.path_speed),
+            TrayOrientation::Tilting(t) => (t.preference, t.path_speed),
+        };
+        wd[row::TILT] = tilt;
+        wd[row::TILT + 1] = tilt;
+        wd[row::SPEED] = path_speed;
         wd[row::SPEED + 1] = w.path_acceleration;
         wd[row::PATH_JERK] = w.path_jerk;
         let mut wn = [0.0; NYN];
@@ -477,6 +493,20 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 ));
             }
         }
+        // The tilt limit's rows follow the contact rows (soft, after them on every stage).
+        let tilt_limit = match &settings.orientation {
+            TrayOrientation::Level => None,
+            TrayOrientation::Tilting(t) => {
+                for j in 0..ocp_reduced::NT {
+                    soft.push(SoftConstraint::new(
+                        ConstraintRow::Path(ocp_reduced::NC + j),
+                        t.slack_l1,
+                        t.slack_l2,
+                    ));
+                }
+                Some(ocp_reduced::TiltLimit::new(t.max_tilt))
+            }
+        };
         for i in [path, path + 1] {
             soft.push(SoftConstraint::new(
                 ConstraintRow::State(i),
@@ -525,11 +555,19 @@ impl<QS: QpSolver> TrayMpc<QS> {
                     make_qp,
                 )?;
                 configure!(sqp);
-                let uh = [f64::INFINITY; ocp_reduced::NC];
-                sqp.set_path_bounds_all(contact_rows.lower(), &uh)?;
+                let uh = [f64::INFINITY; ocp_reduced::NH];
+                let mut lh = [f64::NEG_INFINITY; ocp_reduced::NH];
+                lh[..ocp_reduced::NC].copy_from_slice(contact_rows.lower());
+                if let Some(t) = &tilt_limit {
+                    lh[ocp_reduced::NC..].fill(t.lower());
+                }
+                sqp.set_path_bounds_all(&lh, &uh)?;
+                let level = ocp_reduced::TiltRows::new(&[0.0, 0.0, 1.0], &[[0.0; 7]; 3], &[0.0; 7]);
                 let next = Box::new(NextStage {
                     erk: Erk::rk4(settings.dt, erk_steps)?,
                     rows: contact_rows,
+                    tilting: tilt_limit.is_some(),
+                    tilt_rows: vec![level; n + 1],
                     c_d: [0.0; ocp_reduced::NX],
                     a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
                     b_d: [0.0; ocp_reduced::NX * ocp_reduced::NU],
@@ -784,6 +822,14 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 self.params.fill_reduced(&st, q, base);
                 let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
                 pk[off..off + N_LAMBDA].copy_from_slice(&self.lambda_offset);
+                if let Some(ns) = self.next_stage.as_mut().filter(|ns| ns.tilting) {
+                    let normal = st.frame.placement.rotation * Vector3::z();
+                    let j = &st.frame.jacobian;
+                    let angular = std::array::from_fn(|r| std::array::from_fn(|c| j[(3 + r, c)]));
+                    let qa = std::array::from_fn(|i| q[i]);
+                    ns.tilt_rows[k] =
+                        ocp_reduced::TiltRows::new(&[normal.x, normal.y, normal.z], &angular, &qa);
+                }
             }
         }
         Ok(st)
@@ -797,6 +843,29 @@ impl<QS: QpSolver> TrayMpc<QS> {
         }
         (self.settings.commanded_speed * self.safety.speed_factor())
             .min(self.reference.speed_limit(s))
+    }
+
+    /// While tilting, the alignment and the reference motion at stage `k`'s s-bar that its
+    /// tilt reference leans into, and the longest tilt vector it may ask for:
+    /// (alignment, s-dot_ref, s-ddot_ref, sin(max tilt) cos(pi/8)) with s-dot_ref =
+    /// `speed` and s-ddot_ref = s-dot_ref d s-dot_ref / ds by a central difference of the
+    /// speed reference over half a control interval of path (the MPC's own s-ddot would make
+    /// the preference a brake on the path acceleration while the tilt catches up). `None`
+    /// on a level tray.
+    fn reference_lean(&self, k: usize, speed: f64) -> Option<(f64, f64, f64, f64)> {
+        let TrayOrientation::Tilting(t) = &self.settings.orientation else {
+            return None;
+        };
+        let h = 0.5 * self.settings.dt * speed.max(1e-3);
+        let (s, len) = (self.s_bar[k], self.reference.length());
+        let (lo, hi) = ((s - h).max(0.0), (s + h).min(len));
+        let slope = if hi > lo {
+            (self.speed_ref(hi) - self.speed_ref(lo)) / (hi - lo)
+        } else {
+            0.0
+        };
+        let max_norm = -ocp_reduced::TiltLimit::new(t.max_tilt).lower();
+        Some((t.alignment, speed, speed * slope, max_norm))
     }
 
     /// Bounds the path speed of stages 1..=N by the planner's braking envelope at their
@@ -921,6 +990,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let normal = pose.rotation * Vector3::z();
         let normal_ref = reference_pose.rotation * Vector3::z();
         let tilt = normal.dot(&normal_ref).clamp(-1.0, 1.0).acos();
+        // The safety net watches the tilt beyond what the controller may use.
+        let tilt_excess = (tilt - self.settings.orientation.max_tilt()).max(0.0);
         if self.pinned && self.safety.state() != SafetyState::Nominal {
             self.unpin()?;
         }
@@ -971,8 +1042,16 @@ impl<QS: QpSolver> TrayMpc<QS> {
         // The path reference of every stage.
         for k in 0..=n {
             let speed = self.speed_ref(self.s_bar[k]);
+            let lean = self.reference_lean(k, speed);
             let block = &mut self.p[k * np + reference_at..(k + 1) * np];
             self.reference.write_block(self.s_bar[k], speed, block);
+            if let Some((alignment, sd, sdd, max_norm)) = lean {
+                let at = ocp_reduced::param_offsets::TILT_REFERENCE - reference_at;
+                let t = self
+                    .reference
+                    .tilt_reference(self.s_bar[k], sd, sdd, alignment, max_norm);
+                block[at..at + 2].copy_from_slice(&t);
+            }
         }
         let speed_ref = self.p[reference_at + super::ocp::reference_offsets::SPEED];
         with_sqp!(&mut self.sqp, s => {
@@ -996,7 +1075,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let monitors = SafetyMonitors {
             slack,
             tracking_error,
-            tilt,
+            tilt: tilt_excess,
             qp_failed: !status.is_success(),
             dropout: ft_dropout,
             path_speed: self.path_state[1],

@@ -97,6 +97,11 @@ pub mod tray_reduced {
     /// or the faces of the contact wrench cone (26 for four contacts with four-edge
     /// pyramids), unused rows zero.
     pub const NC: usize = 26;
+    /// Number of tilt-limit rows: the faces of an octagon on the tray normal's tilt
+    /// vector (zero rows on a level tray).
+    pub const NT: usize = 8;
+    /// Number of general rows: the contact rows, then the tilt-limit rows.
+    pub const NG: usize = NC + NT;
 
     /// State x = (tau, q, q-dot) and the path state.
     #[derive(Debug, Clone, Copy, PartialEq)]
@@ -142,13 +147,17 @@ pub mod tray_reduced {
         pub lambda_offset: [f64; 16],
         /// J_tilt (2 x 7): the world x and y rows of the object frame's angular Jacobian.
         pub j_tilt: [[f64; 7]; 2],
-        /// H_x = R L' A_d (NC x 21): the contact rows R Lambda of the next stage,
-        /// d R Lambda(x_{k+1}) / d x_k.
-        pub h_x: [[f64; 21]; NC],
-        /// H_u = R L' B_d (NC x 7): d R Lambda(x_{k+1}) / d u_k.
-        pub h_u: [[f64; 7]; NC],
-        /// h_0 = R (L' c_d + l_0' + d) (NC), N.
-        pub h_0: [f64; NC],
+        /// T (7 x 7): the metric of the joint-space tracking errors, rows
+        /// T (q - q*) and T (q-dot - q-dot*): the identity on a level tray; with tilting,
+        /// the Cholesky factor of a task-space metric that leaves the tilt nearly free.
+        pub task: [[f64; 7]; 7],
+        /// H_x (NG x 21): the contact rows R Lambda of the next stage,
+        /// d R Lambda(x_{k+1}) / d x_k = R L' A_d, then the tilt-limit rows.
+        pub h_x: [[f64; 21]; NG],
+        /// H_u (NG x 7): d R Lambda(x_{k+1}) / d u_k = R L' B_d, then the tilt-limit rows.
+        pub h_u: [[f64; 7]; NG],
+        /// h_0 (NG): R (L' c_d + l_0' + d) (N), then the tilt-limit rows.
+        pub h_0: [f64; NG],
         /// The path reference's linearisation point s-bar (the reference block starts here,
         /// laid out as in [`super::super::ocp::reference_offsets`]).
         pub s_bar: f64,
@@ -174,6 +183,10 @@ pub mod tray_reduced {
         pub lambda_c: [f64; 16],
         /// The path speed to track, s-dot_ref.
         pub speed_ref: f64,
+        /// The tilt reference t* (world x, y of the tilt vector, see [`super::TiltRows`]):
+        /// the tilt that leans the tray into the gravito-inertial force of the reference
+        /// motion at s-bar; zero on a level tray.
+        pub tilt_ref: [f64; 2],
     }
 
     /// Lambda(x) = L_tau tau + L_q q + L_qd q-dot + l_0 + d.
@@ -215,20 +228,33 @@ pub mod tray_reduced {
         }
     }
 
-    /// The errors to the path reference (tau - tau*, q - q*, q-dot - q-dot*,
-    /// Lambda(x) - Lambda*, J_tilt (q - q*), s-dot - s-dot_ref, s-ddot), as in the paper's
-    /// module.
+    /// The errors to the path reference (tau - tau*, T (q - q*), T (q-dot - q-dot*),
+    /// Lambda(x) - Lambda*, J_tilt (q - q*) - t*, s-dot - s-dot_ref, s-ddot), as in the
+    /// paper's module with the metric T and the tilt reference t* (the identity and zero
+    /// on a level tray).
     fn path_errors(x: &State, p: &Params) -> [f64; 41] {
         let lambda = contact_coefficients(x, p);
         let ds = x.path[0] - p.s_bar;
         let sd = x.path[1];
         let sdd = x.path[2];
+        let mut eq = [0.0; 7];
+        let mut eqd = [0.0; 7];
+        for i in 0..7 {
+            eq[i] = x.q[i] - p.q_ref[i] - p.dq_ref[i] * ds;
+            eqd[i] = x.qd[i] - (p.dq_ref[i] + p.ddq_ref[i] * ds) * sd;
+        }
         let mut e = [0.0; 41];
         for i in 0..7 {
             e[i] =
                 x.tau[i] - (p.tau_a[i] * sdd + p.tau_b[i] * sd * sd + p.tau_c[i] + p.tau_d[i] * sd);
-            e[7 + i] = x.q[i] - p.q_ref[i] - p.dq_ref[i] * ds;
-            e[14 + i] = x.qd[i] - (p.dq_ref[i] + p.ddq_ref[i] * ds) * sd;
+            let mut tq = 0.0;
+            let mut tqd = 0.0;
+            for j in 0..7 {
+                tq += p.task[i][j] * eq[j];
+                tqd += p.task[i][j] * eqd[j];
+            }
+            e[7 + i] = tq;
+            e[14 + i] = tqd;
         }
         for i in 0..16 {
             e[21 + i] = lambda[i] - (p.lambda_a[i] * sdd + p.lambda_b[i] * sd * sd + p.lambda_c[i]);
@@ -236,9 +262,9 @@ pub mod tray_reduced {
         for k in 0..2 {
             let mut t = 0.0;
             for j in 0..7 {
-                t += p.j_tilt[k][j] * e[7 + j];
+                t += p.j_tilt[k][j] * eq[j];
             }
-            e[37 + k] = t;
+            e[37 + k] = t - p.tilt_ref[k];
         }
         e[39] = sd - p.speed_ref;
         e[40] = sdd;
@@ -267,12 +293,13 @@ pub mod tray_reduced {
         path_errors(x, p)
     }
 
-    /// h(x_k, u_k) = R Lambda(x_{k+1}) = H_x x_k + H_u u_k + h_0: the non-sliding
-    /// constraint on the next stage of the discretised prediction, NC general rows,
-    /// h >= margin (R selects the contact model's rows, see [`super::ContactRowMap`]).
-    pub fn constraints(x: &State, u: &Input, p: &Params) -> [f64; NC] {
-        let mut h = [0.0; NC];
-        for i in 0..NC {
+    /// h(x_k, u_k) = H_x x_k + H_u u_k + h_0, NG general rows on the next stage of the
+    /// discretised prediction: the non-sliding constraint R Lambda(x_{k+1}) >= margin
+    /// (NC rows, R selects the contact model's rows, see [`super::ContactRowMap`]), then
+    /// the tray's tilt limit (NT rows, see [`super::TiltLimit`]).
+    pub fn constraints(x: &State, u: &Input, p: &Params) -> [f64; NG] {
+        let mut h = [0.0; NG];
+        for i in 0..NG {
             let mut s = p.h_0[i];
             for j in 0..7 {
                 s += p.h_x[i][j] * x.tau[j]
@@ -296,10 +323,13 @@ pub const PATH: usize = 21;
 pub const NU: usize = tray_reduced::NU;
 /// Number of arm inputs (tau-dot): 7.
 pub const NU_ARM: usize = 7;
-/// Number of parameters NP = 1340.
+/// Number of parameters NP = 1623.
 pub const NP: usize = tray_reduced::NP;
-/// Number of path constraints NH = NC = 26 (the contact rows R Lambda(x_{k+1})).
+/// Number of path constraints NH = NC + NT = 34 (the contact rows R Lambda(x_{k+1}), then
+/// the tilt-limit rows).
 pub const NH: usize = tray_reduced::NH;
+/// Number of tilt-limit rows (8).
+pub const NT: usize = tray_reduced::NT;
 /// Number of contact rows (26).
 pub const NC: usize = tray_reduced::NC;
 
@@ -323,14 +353,18 @@ pub mod param_offsets {
     pub const LAMBDA_OFFSET: usize = 457;
     /// J_tilt.
     pub const J_TILT: usize = 473;
-    /// H_x (NC x 21).
-    pub const H_X: usize = 487;
-    /// H_u (NC x 7).
-    pub const H_U: usize = 1033;
-    /// h_0.
-    pub const H_0: usize = 1215;
+    /// The tracking metric T (7 x 7).
+    pub const TASK: usize = 487;
+    /// H_x (NH x 21).
+    pub const H_X: usize = 536;
+    /// H_u (NH x 7).
+    pub const H_U: usize = 1250;
+    /// h_0 (NH).
+    pub const H_0: usize = 1488;
     /// The path reference block (laid out as [`super::super::ocp::reference_offsets`]).
-    pub const REFERENCE: usize = 1241;
+    pub const REFERENCE: usize = 1522;
+    /// The tilt reference t* (2), after the path reference block.
+    pub const TILT_REFERENCE: usize = 1621;
 }
 
 /// Number of contact force coefficients (16).
@@ -453,32 +487,150 @@ impl ContactRowMap {
 /// Writes the next-stage constraint rows into `out` (NP): with the stage's discretised
 /// dynamics x_{k+1} = A_d x_k + B_d u_k + c_d (`a_d` NX x NX, `b_d` NX x NU row-major, `c_d`
 /// NX, of the full model; their arm blocks are read), the next stage's map Lambda = L' x + l'
-/// and the contact rows R, H_x = R L' A_d, H_u = R L' B_d, h_0 = R (L' c_d + l').
+/// and the contact rows R, H_x = R L' A_d, H_u = R L' B_d, h_0 = R (L' c_d + l'); then the
+/// tilt-limit rows of `tilt` at the next stage (zero rows for `None`, a level tray).
 /// Allocation-free.
 pub fn write_next_stage_rows(
     l: &[[f64; NX_ARM]; NL],
     c: &[f64; NL],
     rows: &ContactRowMap,
-    a_d: &[f64],
-    b_d: &[f64],
-    c_d: &[f64],
+    tilt: Option<&TiltRows>,
+    stage: StageMap<'_>,
     out: &mut [f64],
 ) {
     use param_offsets as off;
+    let StageMap { a_d, b_d, c_d } = stage;
     let (l, c) = rows.compose(l, c);
     let used = rows.used();
     // Unused rows are zero: no products for them (10 of 26 with the minimum-norm rows).
     out[off::H_X + used * NX_ARM..off::H_X + NC * NX_ARM].fill(0.0);
     out[off::H_U + used * NU_ARM..off::H_U + NC * NU_ARM].fill(0.0);
     out[off::H_0 + used..off::H_0 + NC].fill(0.0);
-    for i in 0..used {
+    let write = |i: usize, row: &[f64; NX_ARM], constant: f64, out: &mut [f64]| {
         for j in 0..NX_ARM {
-            out[off::H_X + i * NX_ARM + j] = (0..NX_ARM).map(|m| l[i][m] * a_d[m * NX + j]).sum();
+            out[off::H_X + i * NX_ARM + j] = (0..NX_ARM).map(|m| row[m] * a_d[m * NX + j]).sum();
         }
         for j in 0..NU_ARM {
-            out[off::H_U + i * NU_ARM + j] = (0..NX_ARM).map(|m| l[i][m] * b_d[m * NU + j]).sum();
+            out[off::H_U + i * NU_ARM + j] = (0..NX_ARM).map(|m| row[m] * b_d[m * NU + j]).sum();
         }
-        out[off::H_0 + i] = c[i] + (0..NX_ARM).map(|m| l[i][m] * c_d[m]).sum::<f64>();
+        out[off::H_0 + i] = constant + (0..NX_ARM).map(|m| row[m] * c_d[m]).sum::<f64>();
+    };
+    for i in 0..used {
+        write(i, &l[i], c[i], out);
+    }
+    match tilt {
+        Some(t) => {
+            for j in 0..NT {
+                let (row, constant) = t.row(j);
+                write(NC + j, &row, constant, out);
+            }
+        }
+        None => {
+            out[off::H_X + NC * NX_ARM..off::H_X + NH * NX_ARM].fill(0.0);
+            out[off::H_U + NC * NU_ARM..off::H_U + NH * NU_ARM].fill(0.0);
+            out[off::H_0 + NC..off::H_0 + NH].fill(0.0);
+        }
+    }
+}
+
+/// A stage's discretised dynamics x_{k+1} = A_d x_k + B_d u_k + c_d (row-major, of the
+/// full model: `a_d` NX x NX, `b_d` NX x NU, `c_d` NX).
+#[derive(Debug, Clone, Copy)]
+pub struct StageMap<'a> {
+    /// A_d.
+    pub a_d: &'a [f64],
+    /// B_d.
+    pub b_d: &'a [f64],
+    /// c_d.
+    pub c_d: &'a [f64],
+}
+
+/// The tray's tilt limit as NT linear rows on the arm state.
+///
+/// The tilt vector of the tray is t(q) = n_0 x n(q), with n the tray normal and n_0 the
+/// level normal (world z): |t| = sin(tilt), its direction the tilt axis. The limit
+/// tilt <= theta is kept by the regular octagon inscribed in the disc |t| <= sin(theta):
+/// d_j . t <= sin(theta) cos(pi / 8) for the eight unit directions d_j, so no direction
+/// passes theta and none is held below theta cos(pi / 8) (28 deg of 30). Each row is
+/// linearised at a configuration q_0 with t's Jacobian J_t = n_z J_w,xy - n_xy J_w,z
+/// (from n-dot = omega x n): t(q) = t(q_0) + J_t (q - q_0) to first order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TiltRows {
+    /// J_t (2 x 7), the world x and y rows.
+    jacobian: [[f64; 7]; 2],
+    /// t(q_0) - J_t q_0.
+    offset: [f64; 2],
+}
+
+/// Directions of the tilt-limit octagon's faces, as angles (rad).
+fn tilt_face(j: usize) -> (f64, f64) {
+    let phi = std::f64::consts::PI * j as f64 / 4.0;
+    (phi.cos(), phi.sin())
+}
+
+impl TiltRows {
+    /// The rows linearised at a configuration with tray normal `normal` (world), the
+    /// angular rows `angular` (3 x 7, world) of its frame Jacobian, and joint position `q`.
+    pub fn new(normal: &[f64; 3], angular: &[[f64; 7]; 3], q: &[f64; 7]) -> Self {
+        let t = [-normal[1], normal[0]];
+        let mut jacobian = [[0.0; 7]; 2];
+        for j in 0..7 {
+            // t = (-n_y, n_x); t-dot = n_z omega_xy - n_xy omega_z.
+            jacobian[0][j] = normal[2] * angular[0][j] - normal[0] * angular[2][j];
+            jacobian[1][j] = normal[2] * angular[1][j] - normal[1] * angular[2][j];
+        }
+        let offset =
+            std::array::from_fn(|r| t[r] - (0..7).map(|j| jacobian[r][j] * q[j]).sum::<f64>());
+        Self { jacobian, offset }
+    }
+
+    /// The linearised tilt vector t(q) (world x, y) at joint position `q`.
+    pub fn tilt_vector(&self, q: &[f64; 7]) -> [f64; 2] {
+        std::array::from_fn(|r| {
+            self.offset[r] + (0..7).map(|j| self.jacobian[r][j] * q[j]).sum::<f64>()
+        })
+    }
+
+    /// Row `j` as (coefficients on the arm state, constant): -d_j . t(q), to be kept
+    /// `>= -sin(theta) cos(pi / 8)` ([`TiltLimit::lower`]).
+    fn row(&self, j: usize) -> ([f64; NX_ARM], f64) {
+        let (c, s) = tilt_face(j);
+        let mut row = [0.0; NX_ARM];
+        for (i, r) in row[7..14].iter_mut().enumerate() {
+            *r = -(c * self.jacobian[0][i] + s * self.jacobian[1][i]);
+        }
+        (row, -(c * self.offset[0] + s * self.offset[1]))
+    }
+}
+
+/// The bound of the tilt-limit rows for a largest tilt.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TiltLimit {
+    max_tilt: f64,
+}
+
+impl TiltLimit {
+    /// The limit `max_tilt` (rad, in (0, pi/2)).
+    pub fn new(max_tilt: f64) -> Self {
+        Self { max_tilt }
+    }
+
+    /// The largest tilt (rad).
+    pub fn max_tilt(&self) -> f64 {
+        self.max_tilt
+    }
+
+    /// The lower bound of every tilt-limit row: -sin(theta) cos(pi / 8).
+    pub fn lower(&self) -> f64 {
+        -self.max_tilt.sin() * (std::f64::consts::PI / 8.0).cos()
+    }
+
+    /// Whether the linearised tilt vector `t` is within the octagon (to `tol`).
+    pub fn contains(&self, t: &[f64; 2], tol: f64) -> bool {
+        (0..NT).all(|j| {
+            let (c, s) = tilt_face(j);
+            -(c * t[0] + s * t[1]) >= self.lower() - tol
+        })
     }
 }
 
@@ -489,28 +641,30 @@ mod tests {
 
     #[test]
     fn dimensions_and_layout() {
-        assert_eq!((NX, NU, NP, NH), (24, 8, 1340, 26));
+        assert_eq!((NX, NU, NP, NH), (24, 8, 1623, 34));
         assert_eq!(
             param_offsets::REFERENCE + super::super::ocp::reference_offsets::LEN,
-            NP
+            param_offsets::TILT_REFERENCE
         );
+        assert_eq!(param_offsets::TILT_REFERENCE + 2, NP);
         assert_eq!(
             (tray_reduced::NY, tray_reduced::NYN),
             (super::super::ocp::NY, super::super::ocp::NYN)
         );
-        assert_eq!(param_offsets::J_TILT + 14, param_offsets::H_X);
+        assert_eq!(param_offsets::J_TILT + 14, param_offsets::TASK);
+        assert_eq!(param_offsets::TASK + 49, param_offsets::H_X);
         assert_eq!(param_offsets::LAMBDA_OFFSET + 16, param_offsets::J_TILT);
-        assert_eq!(param_offsets::H_X + NC * 21, param_offsets::H_U);
-        assert_eq!(param_offsets::H_U + NC * 7, param_offsets::H_0);
-        assert_eq!(param_offsets::H_0 + NC, param_offsets::REFERENCE);
+        assert_eq!(param_offsets::H_X + NH * 21, param_offsets::H_U);
+        assert_eq!(param_offsets::H_U + NH * 7, param_offsets::H_0);
+        assert_eq!(param_offsets::H_0 + NH, param_offsets::REFERENCE);
         // Lambda(x_{k+1}) depends on the arm input through B_d: dense rows over the arm.
         assert_eq!(
             <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_U.nnz(),
-            NC * 7
+            NH * 7
         );
         assert_eq!(
             <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_X.nnz(),
-            NC * 21
+            NH * 21
         );
     }
 

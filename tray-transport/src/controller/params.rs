@@ -10,7 +10,7 @@
 use nalgebra::{SMatrix, Vector3};
 
 use super::ocp::{param_offsets as off, N_LAMBDA};
-use super::settings::{ContactRates, ControllerSettings};
+use super::settings::{ContactRates, ControllerSettings, TrayOrientation};
 use super::system::{JointVector, SystemError, SystemState, TraySystem, NQ};
 use crate::object::{ContactModel, PaperContactModel};
 
@@ -22,6 +22,7 @@ pub struct ParameterBuilder {
     contacts: PaperContactModel,
     rates: ContactRates,
     damping: JointVector,
+    orientation: TrayOrientation,
 }
 
 impl ParameterBuilder {
@@ -40,6 +41,7 @@ impl ParameterBuilder {
             contacts,
             rates: settings.contact_rates,
             damping,
+            orientation: settings.orientation,
         })
     }
 
@@ -150,6 +152,43 @@ impl ParameterBuilder {
         for r in 0..2 {
             for j in 0..NQ {
                 out[roff::J_TILT + r * NQ + j] = state.frame.jacobian[(3 + r, j)];
+            }
+        }
+        let t = self.tracking_metric(state);
+        for i in 0..NQ {
+            for j in 0..NQ {
+                out[roff::TASK + i * NQ + j] = t[(i, j)];
+            }
+        }
+    }
+
+    /// The metric T of the reduced OCP's joint-space tracking rows T (q - q*) and
+    /// T (q-dot - q-dot*): the identity on a level tray; while tilting, the upper Cholesky
+    /// factor of J_p' J_p / l^2 + j_z' j_z + n n' + eps I (see
+    /// [`super::settings::TiltSettings`]; n the unit vector of the object frame Jacobian's
+    /// null space, the arm's self-motion, weighted as a joint), so that |T e|^2 weighs the
+    /// object's position, the tray's yaw and the self-motion and leaves the tilt nearly
+    /// free. Allocation-free.
+    pub fn tracking_metric(&self, state: &SystemState) -> SMatrix<f64, NQ, NQ> {
+        match &self.orientation {
+            TrayOrientation::Level => SMatrix::identity(),
+            TrayOrientation::Tilting(t) => {
+                let j = &state.frame.jacobian;
+                let jp = j.fixed_rows::<3>(0);
+                let jz = j.fixed_rows::<1>(5);
+                let jtj = j.transpose() * j;
+                let eig = jtj.symmetric_eigen();
+                let (imin, _) = eig.eigenvalues.argmin();
+                let n = eig.eigenvectors.column(imin);
+                let m = jp.transpose() * jp / (t.task_length * t.task_length)
+                    + jz.transpose() * jz
+                    + n * n.transpose()
+                    + SMatrix::<f64, NQ, NQ>::identity() * t.joint_weight;
+                // Positive definite by construction (eps > 0, validated).
+                match m.cholesky() {
+                    Some(c) => c.l().transpose(),
+                    None => SMatrix::identity(),
+                }
             }
         }
     }

@@ -17,7 +17,7 @@ use nalgebra::SMatrix;
 
 use super::ocp::{reference_offsets as off, LAMBDA, NX_ARM, N_LAMBDA, Q, QD, TAU};
 use super::params::ParameterBuilder;
-use super::settings::{ContactForces, ControllerSettings};
+use super::settings::{ContactForces, ControllerSettings, TrayOrientation};
 use super::system::{TraySystem, NQ};
 use crate::path::TrayPath;
 use crate::planner::{
@@ -42,7 +42,8 @@ impl PathReference {
     /// `velocity_limit_fraction` of the URDF's, the URDF's torques (less the damping
     /// allowance), when `non_sliding` the controller's contact model (Lambda >=
     /// `lambda_margin` on the minimum-norm distribution, or the object wrench in the
-    /// contact wrench cone for [`ContactForces::NullSpace`]), s-dot <= `max_path_speed`.
+    /// contact wrench cone for [`ContactForces::NullSpace`]; with a tilting tray the
+    /// tilting bound at its `planned_tilt`), s-dot <= `max_path_speed`.
     pub fn new(
         system: &TraySystem,
         path: TrayPath,
@@ -55,12 +56,19 @@ impl PathReference {
             torque: chain.effort_limits(),
             damping: chain.damping(),
         };
-        let contact = match (settings.non_sliding, settings.contact_forces) {
-            (false, _) => ContactCondition::None,
-            (true, ContactForces::MinimumNorm) => ContactCondition::MinimumNorm {
+        let contact = match (
+            settings.non_sliding,
+            settings.contact_forces,
+            settings.orientation,
+        ) {
+            (false, _, _) => ContactCondition::None,
+            (true, _, TrayOrientation::Tilting(t)) => ContactCondition::Tilting {
+                max_tilt: t.planned_tilt,
+            },
+            (true, ContactForces::MinimumNorm, _) => ContactCondition::MinimumNorm {
                 margin: settings.lambda_margin,
             },
-            (true, ContactForces::NullSpace) => ContactCondition::ConeExists,
+            (true, ContactForces::NullSpace, _) => ContactCondition::ConeExists,
         };
         let rows = contact.rows(params.contacts())?;
         let planner = PlannerSettings {
@@ -151,6 +159,39 @@ impl PathReference {
             out[off::LAMBDA_C + i] = lc[i];
         }
         out[off::SPEED] = speed_ref;
+    }
+
+    /// The tilt reference t* of a stage at `s_bar` for the path speed `sd` and acceleration
+    /// `sdd` of the reference motion: the tilt vector (world x, y; see
+    /// [`super::ocp_reduced::TiltRows`]) t* = alignment (-f_y, f_x) / f_z0 rotated to world
+    /// axes, with f = A_f sdd + B_f sd^2 + C_f the force the tray applies to the object (the
+    /// force part of the reference's object wrench, in {O} of the level reference) and f_z0
+    /// its static normal force m g: with `alignment` 1 the tray normal along f to first
+    /// order (the gravito-inertial force along the normal, no friction needed), 0 level.
+    /// Scaled down to `max_norm` when longer. Allocation-free.
+    pub fn tilt_reference(
+        &self,
+        s_bar: f64,
+        sd: f64,
+        sdd: f64,
+        alignment: f64,
+        max_norm: f64,
+    ) -> [f64; 2] {
+        let d = self.path.dynamics().sample(s_bar);
+        let fz = d.wrench_c[2];
+        if fz <= 0.0 {
+            return [0.0; 2];
+        }
+        let f = d.wrench(sd, sdd);
+        let r = self.path.geometry().pose(s_bar).rotation;
+        let t = r * nalgebra::Vector3::new(-f[1], f[0], 0.0) * (alignment / fz);
+        let norm = t.x.hypot(t.y);
+        let scale = if norm > max_norm {
+            max_norm / norm
+        } else {
+            1.0
+        };
+        [t.x * scale, t.y * scale]
     }
 
     /// The reference extended state x* = (tau*, q*, q-dot*, Lambda*) at path state

@@ -26,7 +26,8 @@ pub struct SafetySettings {
     /// The object farther than this from its reference point on the path (m) fires
     /// `Tracking`. Default 0.03.
     pub tracking_bound: f64,
-    /// The tray normal tilted from the reference's by more than this (rad) fires `Tilt`.
+    /// The tray normal tilted from the reference's by more than this (rad) beyond the tilt
+    /// the controller may use (none on a level tray, `max_tilt` when tilting) fires `Tilt`.
     /// Default 20 degrees.
     pub tilt_limit: f64,
     /// This many consecutive failed QPs fire `QpFailures`. Default 3.
@@ -143,7 +144,8 @@ pub struct SafetyMonitors {
     pub slack: f64,
     /// Distance of the object from its reference point on the path (m).
     pub tracking_error: f64,
-    /// Angle between the tray normal and the reference's (rad).
+    /// Angle between the tray normal and the reference's beyond the controller's own tilt
+    /// limit (rad; the whole angle on a level tray).
     pub tilt: f64,
     /// Whether the latest QP failed.
     pub qp_failed: bool,

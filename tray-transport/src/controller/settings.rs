@@ -56,6 +56,103 @@ pub enum ContactForces {
     NullSpace,
 }
 
+/// How the MPC treats the tray's orientation.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum TrayOrientation {
+    /// The paper's: the tray follows the level reference's joint path, its tilt error
+    /// J_tilt (q - q*) weighted with `weights.tilt`. Default.
+    #[default]
+    Level,
+    /// The tray may tilt into the motion within a limit: the tracking errors become
+    /// task-space ones (the object's position and the tray's yaw, [`TiltSettings`]), the tilt
+    /// is a weighted preference for level, kept within `max_tilt` by soft rows, and the
+    /// planner's envelope is the tilting bound at `planned_tilt`. Needs
+    /// [`Formulation::Reduced`] (the tilt limit is general rows).
+    Tilting(TiltSettings),
+}
+
+impl TrayOrientation {
+    /// Tilting with the default [`TiltSettings`] and the largest tilt `max_tilt` (rad).
+    pub fn tilting(max_tilt: f64) -> Self {
+        Self::Tilting(TiltSettings {
+            max_tilt,
+            planned_tilt: TiltSettings::default().planned_fraction * max_tilt,
+            ..TiltSettings::default()
+        })
+    }
+
+    /// The largest tilt the controller may use (0 on a level tray).
+    pub fn max_tilt(&self) -> f64 {
+        match self {
+            Self::Level => 0.0,
+            Self::Tilting(t) => t.max_tilt,
+        }
+    }
+}
+
+/// Settings of [`TrayOrientation::Tilting`].
+///
+/// The joint-space tracking rows T (q - q*) and T (q-dot - q-dot*) of the OCP get the metric
+/// T' T = J_p' J_p / l^2 + j_z' j_z + n n' + eps I, with J_p the object frame's linear
+/// Jacobian (world), j_z its angular row about the level normal, n the unit null vector of
+/// its 6 x 7 Jacobian (the arm's self-motion) and l = `task_length`: a position error of l
+/// costs what a joint error of 1 rad costs on a level tray, the yaw and the self-motion
+/// as a joint, and the two tilt directions only `eps` = `joint_weight`. The tilt rows J_tilt (q - q*) - t* carry `preference` instead of
+/// `weights.tilt`: a pull towards the tilt reference t* (`alignment` of the lean that puts
+/// the gravito-inertial force of the reference motion along the normal; level at rest).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TiltSettings {
+    /// The largest tilt of the tray from level (rad), in (0, pi/2). Default 30 deg.
+    pub max_tilt: f64,
+    /// The tilt the planner's braking envelope assumes (rad), at most `max_tilt`
+    /// ([`crate::planner::ContactCondition::Tilting`], with the object's tipping angle):
+    /// the envelope is an upper bound on what tilting allows, so the controller's margin
+    /// is planning with less tilt than it may use. Default 0.5 `max_tilt`.
+    pub planned_tilt: f64,
+    /// `planned_tilt` as a fraction of `max_tilt` for [`TrayOrientation::tilting`].
+    /// Default 0.5.
+    pub planned_fraction: f64,
+    /// Weight on the tilt error J_tilt (q - q*) - t* while tilting (1 / rad^2), t* the tilt
+    /// reference. Default 300.
+    pub preference: f64,
+    /// The path speed weight while tilting, in place of `weights.path_speed`. Default 30:
+    /// the speed reference is what the tilt reference leans into, so the plan follows it
+    /// more closely than on a level tray.
+    pub path_speed: f64,
+    /// How far the tilt reference t* leans the tray into the reference motion, in [0, 1]:
+    /// 1 puts the normal along the gravito-inertial force the object needs (no friction
+    /// needed to first order, as in an "upright" controller), 0 asks for level. At rest
+    /// t* is level whatever the value. Default 1.
+    pub alignment: f64,
+    /// The length l of the task-space metric (m). Default 0.5.
+    pub task_length: f64,
+    /// eps: the joint-space part of the metric (what holds the tilt directions besides the
+    /// preference). Default 1e-2.
+    pub joint_weight: f64,
+    /// L1 penalty of the soft tilt-limit rows. Default 1e4.
+    pub slack_l1: f64,
+    /// L2 penalty of the soft tilt-limit rows. Default 1e6.
+    pub slack_l2: f64,
+}
+
+impl Default for TiltSettings {
+    fn default() -> Self {
+        let max_tilt = 30f64.to_radians();
+        Self {
+            max_tilt,
+            planned_tilt: 0.5 * max_tilt,
+            planned_fraction: 0.5,
+            preference: 300.0,
+            path_speed: 30.0,
+            alignment: 1.0,
+            task_length: 0.5,
+            joint_weight: 1e-2,
+            slack_l1: 1e4,
+            slack_l2: 1e6,
+        }
+    }
+}
+
 /// Which A, B, C of eq. (8) drive Lambda in the prediction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ContactRates {
@@ -168,6 +265,8 @@ pub struct ControllerSettings {
     /// The contact model of the non-sliding constraint (and of the planner's speed cap).
     /// Default [`ContactForces::MinimumNorm`], the paper's.
     pub contact_forces: ContactForces,
+    /// Level tray (default, the paper's) or tilting into the motion.
+    pub orientation: TrayOrientation,
     /// Path following (default) or the paper's fixed-time tracking.
     pub path_mode: PathMode,
     /// The commanded speed factor f: the path speed s-dot asked for (1 is the nominal
@@ -215,6 +314,7 @@ impl Default for ControllerSettings {
             velocity_bound_first_stage: 2,
             formulation: Formulation::Paper,
             contact_forces: ContactForces::MinimumNorm,
+            orientation: TrayOrientation::Level,
             path_mode: PathMode::Following,
             commanded_speed: 1.0,
             planner_speed_fraction: 0.95,
@@ -282,6 +382,54 @@ impl ControllerSettings {
                 reason: "NullSpace needs formulation = Reduced (its contact rows are the \
                          reduced OCP's general constraints)",
             });
+        }
+        if let TrayOrientation::Tilting(t) = &self.orientation {
+            if self.formulation != Formulation::Reduced {
+                return Err(SettingsError {
+                    name: "orientation",
+                    value: f64::NAN,
+                    reason: "Tilting needs formulation = Reduced (its tilt limit is the \
+                             reduced OCP's general rows)",
+                });
+            }
+            if !(t.max_tilt > 0.0 && t.max_tilt < std::f64::consts::FRAC_PI_2) {
+                return Err(SettingsError {
+                    name: "orientation.max_tilt",
+                    value: t.max_tilt,
+                    reason: "must be in (0, pi/2) rad",
+                });
+            }
+            if !(t.planned_tilt >= 0.0 && t.planned_tilt <= t.max_tilt) {
+                return Err(SettingsError {
+                    name: "orientation.planned_tilt",
+                    value: t.planned_tilt,
+                    reason: "must be in [0, max_tilt]",
+                });
+            }
+            for (name, v) in [
+                ("orientation.preference", t.preference),
+                ("orientation.path_speed", t.path_speed),
+                ("orientation.joint_weight", t.joint_weight),
+                ("orientation.slack_l1", t.slack_l1),
+                ("orientation.slack_l2", t.slack_l2),
+            ] {
+                nonneg(name, v)?;
+            }
+            positive("orientation.task_length", t.task_length)?;
+            if !(0.0..=1.0).contains(&t.alignment) {
+                return Err(SettingsError {
+                    name: "orientation.alignment",
+                    value: t.alignment,
+                    reason: "must be in [0, 1]",
+                });
+            }
+            if t.joint_weight <= 0.0 {
+                return Err(SettingsError {
+                    name: "orientation.joint_weight",
+                    value: t.joint_weight,
+                    reason: "must be positive (the metric must be positive definite)",
+                });
+            }
         }
         positive("horizon", self.horizon as f64)?;
         positive("dt", self.dt)?;

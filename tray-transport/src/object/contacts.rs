@@ -112,6 +112,52 @@ impl<const K: usize, const NL: usize> ContactModel<K, NL> {
         self.mu
     }
 
+    /// The tipping angle: how far the gravito-inertial force on the object (through its
+    /// centre of mass, the origin of {O}) may lean from the contact normal before it points
+    /// outside the support polygon, the smallest over the polygon's edges of
+    /// atan(distance of the centre's projection from the edge / its height above the
+    /// contact plane). 0 when the centre is not above the polygon's interior. With the
+    /// angle atan(mu) of the friction cones, min(atan mu, tipping angle) is the angle within
+    /// which a force along the lean keeps the object upright and in place.
+    pub fn tipping_angle(&self) -> f64 {
+        let height = -self.points.iter().map(|p| p.z).sum::<f64>() / NUM_CONTACTS as f64;
+        // The convex hull of the contact points' (x, y), counter-clockwise (monotone chain).
+        let mut pts: Vec<(f64, f64)> = self.points.iter().map(|p| (p.x, p.y)).collect();
+        pts.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+        let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+            (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+        };
+        let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * pts.len());
+        for pass in 0..2 {
+            let start = hull.len();
+            let ordered: Vec<(f64, f64)> = if pass == 0 {
+                pts.clone()
+            } else {
+                pts.iter().rev().copied().collect()
+            };
+            for p in ordered {
+                while hull.len() >= start + 2
+                    && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+                {
+                    hull.pop();
+                }
+                hull.push(p);
+            }
+            hull.pop();
+        }
+        if hull.len() < 3 || height <= 0.0 {
+            return 0.0;
+        }
+        let mut distance = f64::INFINITY;
+        for i in 0..hull.len() {
+            let (a, b) = (hull[i], hull[(i + 1) % hull.len()]);
+            let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+            // Signed distance of the origin inside the edge (counter-clockwise hull).
+            distance = distance.min(cross(a, b, (0.0, 0.0)) / len);
+        }
+        distance.max(0.0).atan2(height)
+    }
+
     /// F-hat_c of eq. (4): block diagonal, 12 x NL, column (K i + j) is the unit edge
     /// f-hat_{c_i, j} of contact i in {O}.
     pub fn friction_cone_edges(&self) -> &SMatrix<f64, NUM_FORCE_COMPONENTS, NL> {

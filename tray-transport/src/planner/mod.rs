@@ -45,13 +45,16 @@ pub enum ContactCondition {
     /// (F_o in the contact wrench cone, [`WrenchCone`]): what the pyramids allow.
     ConeExists,
     /// An upper bound on what tilting the tray allows: the force part f of F_o (the
-    /// gravito-inertial force the tray must apply) within `max_tilt + atan(mu)` of the
-    /// level tray's normal, i.e. inside the circular friction cone of a tray tilted by up to
-    /// `max_tilt` (rad) towards f. A relaxation: it ignores the torque part (tipping,
-    /// torsion), the rotation the tilt itself adds to the object's motion and the joint
-    /// limits of the tilted configurations (the planner's joint rows stay those of the
-    /// level path); the cone is replaced by the 32-sided pyramid circumscribing it. With
-    /// `max_tilt = 0` it is the circular cone's force condition for the level tray.
+    /// gravito-inertial force the tray must apply) within `max_tilt + alpha` of the
+    /// level tray's normal, alpha = min(atan mu, the object's tipping angle)
+    /// ([`ContactModel::tipping_angle`]), i.e. inside the cone within which a tray tilted
+    /// by up to `max_tilt` (rad) towards f keeps the object from sliding and from tipping
+    /// over. A relaxation: it ignores the rest of the torque part (torsion, the moments of
+    /// the object's angular acceleration), the rotation the tilt itself adds to the
+    /// object's motion and the joint limits of the tilted configurations (the planner's
+    /// joint rows stay those of the level path); the cone is replaced by the 32-sided
+    /// pyramid circumscribing it. With `max_tilt = 0` it is the circular cone's force
+    /// condition for the level tray (and the tipping condition of a force without torque).
     Tilting {
         /// The largest tilt of the tray (rad), in [0, pi/2).
         max_tilt: f64,
@@ -83,8 +86,11 @@ impl ContactCondition {
                     });
                 }
                 // Half-angle of the cone the force may lie in, below 90 degrees.
-                let half =
-                    (max_tilt + contacts.friction_coefficient().atan()).min(89.0_f64.to_radians());
+                let alpha = contacts
+                    .friction_coefficient()
+                    .atan()
+                    .min(contacts.tipping_angle());
+                let half = (max_tilt + alpha).min(89.0_f64.to_radians());
                 let t = half.tan();
                 // (cos phi, sin phi) . f_xy <= t f_z for every face: every f in the cone
                 // satisfies it (the polygon's apothem is the cone's radius).
@@ -120,7 +126,9 @@ impl ContactCondition {
             Self::None => "arm limits only",
             Self::MinimumNorm { .. } => "minimum-norm Lambda >= 0",
             Self::ConeExists => "some Lambda >= 0 exists",
-            Self::Tilting { .. } => "tilt bound: the force within max tilt + atan mu of the normal",
+            Self::Tilting { .. } => {
+                "tilt bound: the force within max tilt + min(atan mu, tipping angle) of the normal"
+            }
         }
     }
 }

@@ -1,0 +1,150 @@
+//! The tray tilting into the motion (`TrayOrientation::Tilting`): the tilt-limit rows are
+//! the linearised tilt of the real kinematics, the tipping angle bounds the planner's
+//! tilting condition, and in closed loop a tilting tray finishes the rectangle sooner than
+//! the level tray's time-optimal bound allows, the object held and the tray level again at
+//! the end.
+
+mod common;
+
+use common::{assert_joint_limits, assert_no_slip, simulate};
+use nalgebra::Vector3;
+use tray_transport::controller::ocp_reduced::{TiltLimit, TiltRows};
+use tray_transport::controller::{
+    ContactForces, ControllerSettings, Formulation, JointVector, TrayOrientation, TraySystem,
+};
+use tray_transport::object::{Cuboid, PaperContactModel};
+use tray_transport::sim::{SimulationSettings, TrajectoryKind};
+
+/// The tilt vector t = e_z x n of the object frame at `q`.
+fn tilt_vector(system: &TraySystem, q: &JointVector) -> [f64; 2] {
+    let mut ws = system.workspace();
+    let st = system.evaluate(&mut ws, q, &JointVector::zeros()).unwrap();
+    let n = st.frame.placement.rotation * Vector3::z();
+    [-n.y, n.x]
+}
+
+fn rows_at(system: &TraySystem, q: &JointVector) -> TiltRows {
+    let mut ws = system.workspace();
+    let st = system.evaluate(&mut ws, q, &JointVector::zeros()).unwrap();
+    let n = st.frame.placement.rotation * Vector3::z();
+    let j = &st.frame.jacobian;
+    let angular = std::array::from_fn(|r| std::array::from_fn(|c| j[(3 + r, c)]));
+    TiltRows::new(&[n.x, n.y, n.z], &angular, &std::array::from_fn(|i| q[i]))
+}
+
+#[test]
+fn tilt_rows_are_the_linearised_tilt_of_the_kinematics() {
+    let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+    let start = JointVector::from_column_slice(&tray_transport::ik::START_CONFIGURATION);
+    // A level configuration and one tilted by turning the wrist.
+    let tilted = start + JointVector::from_fn(|i, _| if i == 5 { 0.35 } else { 0.0 });
+    for q0 in [start, tilted] {
+        let rows = rows_at(&system, &q0);
+        let t0 = tilt_vector(&system, &q0);
+        let at = rows.tilt_vector(&std::array::from_fn(|i| q0[i]));
+        assert!((at[0] - t0[0]).abs() < 1e-12 && (at[1] - t0[1]).abs() < 1e-12);
+        for j in 0..7 {
+            let h = 1e-6;
+            let mut qp = q0;
+            qp[j] += h;
+            let mut qm = q0;
+            qm[j] -= h;
+            let (tp, tm) = (tilt_vector(&system, &qp), tilt_vector(&system, &qm));
+            let lin_p = rows.tilt_vector(&std::array::from_fn(|i| qp[i]));
+            let lin_m = rows.tilt_vector(&std::array::from_fn(|i| qm[i]));
+            for r in 0..2 {
+                let fd = (tp[r] - tm[r]) / (2.0 * h);
+                let lin = (lin_p[r] - lin_m[r]) / (2.0 * h);
+                assert!((fd - lin).abs() < 1e-6, "joint {j} row {r}: {fd} vs {lin}");
+            }
+        }
+    }
+    assert!(tilt_vector(&system, &tilted)[0].hypot(tilt_vector(&system, &tilted)[1]) > 0.1);
+
+    // The octagon: no direction passes the limit, none is held below cos(pi/8) of it.
+    let limit = TiltLimit::new(30f64.to_radians());
+    let r = 30f64.to_radians().sin();
+    for k in 0..64 {
+        let phi = k as f64 * std::f64::consts::TAU / 64.0;
+        let (c, s) = (phi.cos(), phi.sin());
+        assert!(!limit.contains(&[1.001 * r * c, 1.001 * r * s], 0.0));
+        let inner = r * (std::f64::consts::PI / 8.0).cos();
+        assert!(limit.contains(&[0.999 * inner * c, 0.999 * inner * s], 0.0));
+    }
+}
+
+#[test]
+fn the_tipping_angle_is_the_support_over_the_height() {
+    let paper = Cuboid::paper();
+    let c = PaperContactModel::new(&paper).unwrap();
+    // 60 x 60 x 70 mm: 30 mm to the edge, 35 mm high.
+    assert!((c.tipping_angle() - (0.030f64).atan2(0.035)).abs() < 1e-12);
+    let size = Vector3::new(0.040, 0.060, 0.250);
+    let tall = Cuboid::new(size, 0.236, Cuboid::solid_inertia(&size, 0.236), 0.2).unwrap();
+    let c = PaperContactModel::new(&tall).unwrap();
+    assert!((c.tipping_angle() - (0.020f64).atan2(0.125)).abs() < 1e-12);
+}
+
+#[test]
+fn tilting_needs_the_reduced_ocp_and_a_limit_below_90_degrees() {
+    let paper = ControllerSettings {
+        orientation: TrayOrientation::tilting(0.5),
+        ..ControllerSettings::default()
+    };
+    assert_eq!(paper.validate().unwrap_err().name, "orientation");
+    let flat = ControllerSettings {
+        formulation: Formulation::Reduced,
+        orientation: TrayOrientation::tilting(1.7),
+        ..ControllerSettings::default()
+    };
+    assert_eq!(flat.validate().unwrap_err().name, "orientation.max_tilt");
+}
+
+/// Rectangle at x3: faster than the level tray's T_min with the same pyramids (the object
+/// wrench in the contact wrench cone), the tray tilted by several degrees, never past its
+/// limit, no slip, on the path, and level again when the path ends.
+#[test]
+fn a_tilting_tray_beats_the_level_trays_time_optimum() {
+    let level = ControllerSettings {
+        formulation: Formulation::Reduced,
+        contact_forces: ContactForces::NullSpace,
+        ..ControllerSettings::default()
+    };
+    let max_tilt = 30f64.to_radians();
+    let tilting = ControllerSettings {
+        orientation: TrayOrientation::tilting(max_tilt),
+        ..level
+    };
+    let (system, r) = simulate(
+        TrajectoryKind::Rectangle,
+        3.0,
+        tilting,
+        SimulationSettings::default(),
+    );
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    let o = &r.summary.outcome;
+    assert!(o.completed && !o.object_fell_off, "{o:?}");
+    assert_eq!(o.solver_failures, 0);
+    let t = o.completion_time_s.unwrap();
+    let s = &r.summary;
+    assert!(s.path_deviation_max_mm < 20.0, "{s:?}");
+    assert!(
+        s.tilt_max_deg > 5.0 && s.tilt_max_deg < max_tilt.to_degrees(),
+        "{s:?}"
+    );
+    let end = r.rows.last().unwrap();
+    assert!(end.tilt < 5f64.to_radians(), "tilt at the end {}", end.tilt);
+
+    let (_, l) = simulate(
+        TrajectoryKind::Rectangle,
+        3.0,
+        level,
+        SimulationSettings::default(),
+    );
+    let t_level = l.summary.outcome.planner_t_min_s.unwrap();
+    assert!(
+        t < t_level,
+        "{t} s against the level tray's T_min {t_level} s"
+    );
+}
