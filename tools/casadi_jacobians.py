@@ -57,9 +57,10 @@ def arm_dynamics(tau, qd, minv, c, n):
     return [sum(minv[i][j] * h[j] for j in range(7)) for i in range(7)]
 
 
-def path_errors(tau, q, qd, lam, path, j_tilt, r, task=None, tilt_ref=(0.0, 0.0)):
-    """The path errors; with `task` (the reduced model's metric T) the q and q-dot rows
-    are T (q - q*) and T (q-dot - q-dot*), and the tilt rows J_tilt (q - q*) - t*."""
+def path_errors(tau, q, qd, lam, path, j_tilt, r, task=None, task_rate=None, tilt_ref=(0.0, 0.0)):
+    """The path errors; with `task`, `task_rate` (the reduced model's metrics T, T_v) the q
+    and q-dot rows are T (q - q*) and T_v (q-dot - q-dot*), and the tilt rows
+    J_tilt (q - q*) - t*."""
     ds = path[0] - r["s_bar"]
     sd, sdd = path[1], path[2]
     eq = [q[i] - r["q_ref"][i] - r["dq_ref"][i] * ds for i in range(7)]
@@ -71,7 +72,7 @@ def path_errors(tau, q, qd, lam, path, j_tilt, r, task=None, tilt_ref=(0.0, 0.0)
         e += eq + eqd
     else:
         e += [sum(task[i][j] * eq[j] for j in range(7)) for i in range(7)]
-        e += [sum(task[i][j] * eqd[j] for j in range(7)) for i in range(7)]
+        e += [sum(task_rate[i][j] * eqd[j] for j in range(7)) for i in range(7)]
     for i in range(16):
         e.append(lam[i] - (r["lambda_a"][i] * sdd + r["lambda_b"][i] * sd * sd + r["lambda_c"][i]))
     for k in range(2):
@@ -106,7 +107,7 @@ def paper():
 
 
 def reduced():
-    x, u, p = ca.SX.sym("x", 24), ca.SX.sym("u", 8), ca.SX.sym("p", 1623)
+    x, u, p = ca.SX.sym("x", 24), ca.SX.sym("u", 8), ca.SX.sym("p", 1672)
     xs, us, f = Flat(x), Flat(u), Flat(p)
     tau, q, qd, path = xs.vec(7), xs.vec(7), xs.vec(7), xs.vec(3)
     tau_dot, jerk = us.vec(7), us.scalar()
@@ -114,19 +115,19 @@ def reduced():
     l_tau, l_q, l_qd = f.mat(16, 7), f.mat(16, 7), f.mat(16, 7)
     l_0, offset = f.vec(16), f.vec(16)
     j_tilt = f.mat(2, 7)
-    task = f.mat(7, 7)
+    task, task_rate = f.mat(7, 7), f.mat(7, 7)
     # The general rows: 26 contact rows, then 8 tilt-limit rows.
     h_x, h_u, h_0 = f.mat(34, 21), f.mat(34, 7), f.vec(34)
     r = reference_block(f)
     tilt_ref = f.vec(2)
-    assert f.i == 1623
+    assert f.i == 1672
     qdd = arm_dynamics(tau, qd, minv, c, n)
     lam = [
         l_0[i] + offset[i] + sum(l_tau[i][j] * tau[j] + l_q[i][j] * q[j] + l_qd[i][j] * qd[j] for j in range(7))
         for i in range(16)
     ]
     fx = ca.vertcat(*tau_dot, *qd, *qdd, path[1], path[2], jerk)
-    y = ca.vertcat(*stage_residual(path_errors(tau, q, qd, lam, path, j_tilt, r, task, tilt_ref), tau_dot, jerk))
+    y = ca.vertcat(*stage_residual(path_errors(tau, q, qd, lam, path, j_tilt, r, task, task_rate, tilt_ref), tau_dot, jerk))
     h = ca.vertcat(
         *[
             h_0[i] + sum(h_x[i][j] * tau[j] + h_x[i][7 + j] * q[j] + h_x[i][14 + j] * qd[j] + h_u[i][j] * tau_dot[j] for j in range(7))

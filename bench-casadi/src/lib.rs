@@ -146,7 +146,7 @@ pub fn cases() -> [Case; 5] {
                 tray_reduced::Model.dynamics_jacobian_nonzeros(x, u, p, v, a, b)
             },
             nx: 24,
-            np: 1623,
+            np: 1672,
             rows: 24,
         },
         Case {
@@ -158,7 +158,7 @@ pub fn cases() -> [Case; 5] {
                 tray_reduced::Model.stage_residual_jacobian_nonzeros(x, u, p, v, a, b)
             },
             nx: 24,
-            np: 1623,
+            np: 1672,
             rows: 49,
         },
         Case {
@@ -170,7 +170,7 @@ pub fn cases() -> [Case; 5] {
                 tray_reduced::Model.constraints_jacobian_nonzeros(x, u, p, v, a, b)
             },
             nx: 24,
-            np: 1623,
+            np: 1672,
             rows: 34,
         },
     ]

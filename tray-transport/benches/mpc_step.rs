@@ -33,7 +33,7 @@ use ocp_runtime::qp::{
 use tray_transport::controller::ocp::{LAMBDA, NX_ARM, Q, QD, TAU};
 use tray_transport::controller::{
     rti_qp_solver, ContactForces, ControllerSettings, Formulation, JointVector, PathMode, TrayMpc,
-    TraySystem,
+    TrayOrientation, TraySystem,
 };
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -237,6 +237,16 @@ fn step_table(fx: &Fixture, default: &RunResult) {
     row(
         "dual active set (+ Riccati IPM fallback)",
         "Reduced, null-space contact forces",
+        &r,
+    );
+    let tilting = ControllerSettings {
+        orientation: TrayOrientation::tilting(30f64.to_radians()),
+        ..null_space
+    };
+    let r = fx.run(&tilting, rti_qp_solver);
+    row(
+        "dual active set (+ Riccati IPM fallback)",
+        "Reduced, null-space contact forces, tray tilting up to 30 deg",
         &r,
     );
     for formulation in [Formulation::Paper, Formulation::Reduced] {

@@ -53,6 +53,10 @@ const BAD_SIMULATE: &[(&str, &str, &str)] = &[
     ("--pd-lookahead", "-1", "invalid value"),
     ("--max-time", "0", "not > 0"),
     ("--max-time", "-2", "not > 0"),
+    ("--tilt", "0", "not in (0, 90) degrees"),
+    ("--tilt", "95", "not in (0, 90) degrees"),
+    ("--tilt", "x", "not a number"),
+    ("--planned-tilt", "-1", "not in [0, 90) degrees"),
 ];
 
 #[test]
@@ -260,5 +264,53 @@ fn null_space_contact_forces_need_the_reduced_ocp() {
         err.contains("contact_forces") && err.contains("Reduced") && !err.contains("NaN"),
         "{err}"
     );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--tilt` runs the reduced OCP with the tray tilting (the summary says so), and
+/// `--planned-tilt` needs `--tilt` and may not exceed it (the ranges of both are in
+/// `BAD_SIMULATE`).
+#[test]
+fn a_tilting_tray_is_said_and_bad_tilts_are_refused() {
+    let dir = std::env::temp_dir().join(format!("tray_cli_tilt_{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (ok, out, err) = run(&[
+        "simulate",
+        "--trajectory",
+        "rectangle",
+        "--speed",
+        "3",
+        "--tilt",
+        "30",
+        "--max-time",
+        "0.6",
+        "--out",
+        d,
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("reduced OCP")
+            && out.contains(
+                "tray tilting up to 30 deg (envelope planned at the object's lean angle)"
+            )
+            && out.contains("object: held"),
+        "{out}"
+    );
+    let (ok, _, err) = run(&[
+        "simulate",
+        "--tilt",
+        "20",
+        "--planned-tilt",
+        "25",
+        "--out",
+        d,
+    ]);
+    assert!(
+        !ok && err.contains("--planned-tilt 25 is above --tilt 20"),
+        "{err}"
+    );
+    let (ok, _, err) = run(&["simulate", "--planned-tilt", "10", "--out", d]);
+    assert!(!ok && err.contains("--tilt"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,14 +2,15 @@
 //! (2)/(8), the path reference, SQP-RTI with the Riccati IPM or the default dual active set
 //! backed by it, the safety net) along the rectangle at the commanded speed 2 (the planner's
 //! cap binds), held and stage-varying parameters, paper and reduced formulation, path
-//! following and fixed-time tracking, with an F/T dropout, counted by a global allocator with
+//! following and fixed-time tracking, a tilting tray, with an F/T dropout, counted by a global allocator with
 //! a thread-local counter.
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
 use ocp_runtime::qp::{QpSolver, RiccatiIpm};
 use tray_transport::controller::ocp::LAMBDA;
 use tray_transport::controller::{
-    ControllerSettings, Formulation, ParameterMode, PathMode, TrayMpc, TraySystem,
+    ContactForces, ControllerSettings, Formulation, ParameterMode, PathMode, TrayMpc,
+    TrayOrientation, TraySystem,
 };
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -19,21 +20,25 @@ use tray_transport::sim::{desired_trajectory, TrajectoryKind};
 static GLOBAL: CountingAllocator = CountingAllocator;
 
 fn steps_allocate_nothing(mode: ParameterMode, formulation: Formulation, path: PathMode) {
-    steps_allocate_nothing_with(mode, formulation, path, |qp| {
+    let settings = ControllerSettings {
+        parameter_mode: mode,
+        formulation,
+        path_mode: path,
+        commanded_speed: 2.0,
+        ..ControllerSettings::default()
+    };
+    steps_allocate_nothing_in(settings);
+}
+
+fn steps_allocate_nothing_in(settings: ControllerSettings) {
+    steps_allocate_nothing_with(settings, |qp| {
         RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())
     });
-    steps_allocate_nothing_with(
-        mode,
-        formulation,
-        path,
-        tray_transport::controller::rti_qp_solver,
-    );
+    steps_allocate_nothing_with(settings, tray_transport::controller::rti_qp_solver);
 }
 
 fn steps_allocate_nothing_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
-    mode: ParameterMode,
-    formulation: Formulation,
-    path_mode: PathMode,
+    settings: ControllerSettings,
     make_qp: impl FnOnce(&ocp_runtime::qp::OcpQp) -> Result<QS, E>,
 ) {
     let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
@@ -41,13 +46,6 @@ fn steps_allocate_nothing_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
     let mut ws = system.workspace();
     let start = system.object_pose(&mut ws, &q0);
     let traj = desired_trajectory(&TrajectoryKind::Rectangle, &start, 1.0).unwrap();
-    let settings = ControllerSettings {
-        parameter_mode: mode,
-        formulation,
-        path_mode,
-        commanded_speed: 2.0,
-        ..ControllerSettings::default()
-    };
     let mut mpc = TrayMpc::along(&system, &traj, &q0, settings, make_qp).unwrap();
     let x0 = mpc.reference().arm_state(0.0, 0.0, 0.0);
     mpc.initialize(&x0, 0.0).unwrap();
@@ -113,4 +111,20 @@ fn reduced_stage_varying_steps_allocate_nothing() {
         Formulation::Reduced,
         PathMode::Following,
     );
+}
+
+/// The tilting tray: the tracking metrics (an eigen-decomposition and two Cholesky factors
+/// of 7 x 7 matrices), the tilt rows and reference, the lean-angle limit's bounds.
+#[test]
+fn tilting_tray_steps_allocate_nothing() {
+    for mode in [ParameterMode::HeldOverHorizon, ParameterMode::StageVarying] {
+        steps_allocate_nothing_in(ControllerSettings {
+            parameter_mode: mode,
+            formulation: Formulation::Reduced,
+            contact_forces: ContactForces::NullSpace,
+            orientation: TrayOrientation::tilting(30f64.to_radians()),
+            commanded_speed: 2.0,
+            ..ControllerSettings::default()
+        });
+    }
 }

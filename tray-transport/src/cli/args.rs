@@ -31,6 +31,26 @@ pub fn object_size(s: &str) -> Result<[f64; 3], String> {
     Ok(out)
 }
 
+/// A tilt limit in degrees, in (0, 90).
+pub fn tilt_degrees(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v > 0.0 && v < 90.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not in (0, 90) degrees"))
+    }
+}
+
+/// A planned tilt in degrees, in [0, 90).
+pub fn planned_tilt_degrees(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if (0.0..90.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not in [0, 90) degrees"))
+    }
+}
+
 /// A finite number >= 0.
 pub fn non_negative(s: &str) -> Result<f64, String> {
     let v = number(s)?;

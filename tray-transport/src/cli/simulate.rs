@@ -19,8 +19,8 @@ use tray_transport::sim::{
 use tray_transport::trajectory::Trajectory;
 
 use super::args::{
-    count, fraction, non_negative, positive, Backend, ContactForcesArg, FormulationArg, Mode,
-    PathArgs,
+    count, fraction, non_negative, planned_tilt_degrees, positive, tilt_degrees, Backend,
+    ContactForcesArg, FormulationArg, Mode, PathArgs,
 };
 
 /// Simulate the closed loop along a path and write log.csv, summary.json and figures.
@@ -49,11 +49,11 @@ pub struct SimulateArgs {
     pub contact_forces: ContactForcesArg,
     /// Let the tray tilt into the motion, up to this many degrees from level (the reduced
     /// OCP; its planner envelope assumes --planned-tilt).
-    #[arg(long, value_parser = positive)]
+    #[arg(long, value_parser = tilt_degrees)]
     pub tilt: Option<f64>,
-    /// The tilt (degrees) the planner's braking envelope assumes with --tilt [default: half
-    /// of --tilt].
-    #[arg(long, requires = "tilt", value_parser = non_negative)]
+    /// The tilt (degrees) the planner's braking envelope assumes with --tilt [default: the
+    /// object's lean angle, min(atan mu, tipping angle), at most --tilt].
+    #[arg(long, requires = "tilt", value_parser = planned_tilt_degrees)]
     pub planned_tilt: Option<f64>,
     /// Re-evaluate the matrices of (2)/(8) at every stage along the prediction.
     #[arg(long)]
@@ -190,7 +190,7 @@ impl SimulateArgs {
                     let mut t = TrayOrientation::tilting(deg.to_radians());
                     if let TrayOrientation::Tilting(ts) = &mut t {
                         if let Some(p) = self.planned_tilt {
-                            ts.planned_tilt = p.to_radians();
+                            ts.planned_tilt = Some(p.to_radians());
                         }
                         // While tilting these weights are the tilt setting's own.
                         if let Some(w) = self.w_tilt {
@@ -198,6 +198,9 @@ impl SimulateArgs {
                         }
                         if let Some(w) = self.w_speed {
                             ts.path_speed = w;
+                        }
+                        if let Some(f) = self.planner_fraction {
+                            ts.speed_fraction = f;
                         }
                     }
                     t
@@ -257,6 +260,14 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         nominal,
     } = Scenario::new(&system, kind)?;
     let controller = args.controller();
+    if let (Some(t), Some(p)) = (args.tilt, args.planned_tilt) {
+        if p > t {
+            return Err(format!(
+                "--planned-tilt {p} is above --tilt {t}: the envelope may assume at most the tilt the controller may use"
+            )
+            .into());
+        }
+    }
     controller.validate()?;
     let sim = args.simulation();
     let bar = std::io::stderr().is_terminal().then(|| {
@@ -369,9 +380,12 @@ fn run_description(args: &SimulateArgs, c: &ControllerSettings) -> String {
     }
     if let TrayOrientation::Tilting(t) = &c.orientation {
         parts.push(format!(
-            "tray tilting up to {:.0} deg (envelope planned at {:.0} deg)",
+            "tray tilting up to {:.0} deg (envelope planned at {})",
             t.max_tilt.to_degrees(),
-            t.planned_tilt.to_degrees()
+            match t.planned_tilt {
+                Some(p) => format!("{:.1} deg", p.to_degrees()),
+                None => "the object's lean angle".into(),
+            }
         ));
     }
     parts.join(", ")
@@ -382,7 +396,7 @@ fn run_description(args: &SimulateArgs, c: &ControllerSettings) -> String {
 fn speed_series(r: &RunResult, c: &ControllerSettings) -> Vec<ProfileSeries> {
     let p = &r.profile;
     let grid = p.grid();
-    let beta = c.planner_speed_fraction;
+    let beta = c.speed_fraction();
     let k = p.controllable_speeds();
     vec![
         ProfileSeries {

@@ -115,6 +115,10 @@ struct NextStage {
     tilting: bool,
     /// The tilt-limit rows linearised at each stage's parameters (N + 1).
     tilt_rows: Vec<ocp_reduced::TiltRows>,
+    /// Lower bounds of the general rows with the tilt limit at `max_tilt` (`[0]`) and at
+    /// the object's lean angle (`[1]`, while the safety net acts), and whether `[1]` is set.
+    tilt_bounds: [[f64; ocp_reduced::NH]; 2],
+    lean_limited: bool,
     /// c_d = F(0, 0) (NX).
     c_d: [f64; ocp_reduced::NX],
     /// A_d (NX x NX, row-major).
@@ -558,8 +562,11 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 let uh = [f64::INFINITY; ocp_reduced::NH];
                 let mut lh = [f64::NEG_INFINITY; ocp_reduced::NH];
                 lh[..ocp_reduced::NC].copy_from_slice(contact_rows.lower());
+                let mut lh_lean = lh;
                 if let Some(t) = &tilt_limit {
                     lh[ocp_reduced::NC..].fill(t.lower());
+                    let lean = params.contacts().lean_angle().min(t.max_tilt());
+                    lh_lean[ocp_reduced::NC..].fill(ocp_reduced::TiltLimit::new(lean).lower());
                 }
                 sqp.set_path_bounds_all(&lh, &uh)?;
                 let level = ocp_reduced::TiltRows::new(&[0.0, 0.0, 1.0], &[[0.0; 7]; 3], &[0.0; 7]);
@@ -568,6 +575,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
                     rows: contact_rows,
                     tilting: tilt_limit.is_some(),
                     tilt_rows: vec![level; n + 1],
+                    tilt_bounds: [lh, lh_lean],
+                    lean_limited: false,
                     c_d: [0.0; ocp_reduced::NX],
                     a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
                     b_d: [0.0; ocp_reduced::NX * ocp_reduced::NU],
@@ -908,6 +917,27 @@ impl<QS: QpSolver> TrayMpc<QS> {
         Ok(())
     }
 
+    /// While the safety net acts (not nominal), a tilting tray's limit is the object's lean
+    /// angle alpha = min(atan mu, tipping angle), at which it stays in place at rest: the net
+    /// slows the path down, and a tray tilted past alpha at low speed holds the object only
+    /// by accelerating, which drove a tall object's arm off the path until it fell. Back to
+    /// `max_tilt` when the net returns to nominal. Nothing on a level tray. Allocation-free.
+    fn limit_tilt_while_the_net_acts(&mut self) -> Result<(), MpcError> {
+        let acting = self.safety.state() != SafetyState::Nominal;
+        let Some(ns) = self.next_stage.as_mut().filter(|ns| ns.tilting) else {
+            return Ok(());
+        };
+        if ns.lean_limited != acting {
+            ns.lean_limited = acting;
+            let lh = &ns.tilt_bounds[usize::from(acting)];
+            let uh = [f64::INFINITY; ocp_reduced::NH];
+            if let Solver::Reduced(s) = &mut self.sqp {
+                s.set_path_bounds_all(lh, &uh)?;
+            }
+        }
+        Ok(())
+    }
+
     /// Releases the path coordinate from the clock (fixed-time mode after a safety
     /// trigger): the path jerk becomes free and 0 <= s-dot <= max is enforced.
     fn unpin(&mut self) -> Result<(), MpcError> {
@@ -1039,6 +1069,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
             }
         }
         self.bound_path_speed()?;
+        self.limit_tilt_while_the_net_acts()?;
         // The path reference of every stage.
         for k in 0..=n {
             let speed = self.speed_ref(self.s_bar[k]);

@@ -151,6 +151,10 @@ pub mod tray_reduced {
         /// T (q - q*) and T (q-dot - q-dot*): the identity on a level tray; with tilting,
         /// the Cholesky factor of a task-space metric that leaves the tilt nearly free.
         pub task: [[f64; 7]; 7],
+        /// T_v (7 x 7): the metric of the joint velocity errors, rows
+        /// T_v (q-dot - q-dot*): the identity on a level tray; with tilting, the same
+        /// task-space metric with its own weight on the tilt rates (their damping).
+        pub task_rate: [[f64; 7]; 7],
         /// H_x (NG x 21): the contact rows R Lambda of the next stage,
         /// d R Lambda(x_{k+1}) / d x_k = R L' A_d, then the tilt-limit rows.
         pub h_x: [[f64; 21]; NG],
@@ -228,7 +232,7 @@ pub mod tray_reduced {
         }
     }
 
-    /// The errors to the path reference (tau - tau*, T (q - q*), T (q-dot - q-dot*),
+    /// The errors to the path reference (tau - tau*, T (q - q*), T_v (q-dot - q-dot*),
     /// Lambda(x) - Lambda*, J_tilt (q - q*) - t*, s-dot - s-dot_ref, s-ddot), as in the
     /// paper's module with the metric T and the tilt reference t* (the identity and zero
     /// on a level tray).
@@ -251,7 +255,7 @@ pub mod tray_reduced {
             let mut tqd = 0.0;
             for j in 0..7 {
                 tq += p.task[i][j] * eq[j];
-                tqd += p.task[i][j] * eqd[j];
+                tqd += p.task_rate[i][j] * eqd[j];
             }
             e[7 + i] = tq;
             e[14 + i] = tqd;
@@ -323,7 +327,7 @@ pub const PATH: usize = 21;
 pub const NU: usize = tray_reduced::NU;
 /// Number of arm inputs (tau-dot): 7.
 pub const NU_ARM: usize = 7;
-/// Number of parameters NP = 1623.
+/// Number of parameters NP = 1672.
 pub const NP: usize = tray_reduced::NP;
 /// Number of path constraints NH = NC + NT = 34 (the contact rows R Lambda(x_{k+1}), then
 /// the tilt-limit rows).
@@ -355,16 +359,18 @@ pub mod param_offsets {
     pub const J_TILT: usize = 473;
     /// The tracking metric T (7 x 7).
     pub const TASK: usize = 487;
+    /// The velocity tracking metric T_v (7 x 7).
+    pub const TASK_RATE: usize = 536;
     /// H_x (NH x 21).
-    pub const H_X: usize = 536;
+    pub const H_X: usize = 585;
     /// H_u (NH x 7).
-    pub const H_U: usize = 1250;
+    pub const H_U: usize = 1299;
     /// h_0 (NH).
-    pub const H_0: usize = 1488;
+    pub const H_0: usize = 1537;
     /// The path reference block (laid out as [`super::super::ocp::reference_offsets`]).
-    pub const REFERENCE: usize = 1522;
+    pub const REFERENCE: usize = 1571;
     /// The tilt reference t* (2), after the path reference block.
-    pub const TILT_REFERENCE: usize = 1621;
+    pub const TILT_REFERENCE: usize = 1670;
 }
 
 /// Number of contact force coefficients (16).
@@ -641,7 +647,7 @@ mod tests {
 
     #[test]
     fn dimensions_and_layout() {
-        assert_eq!((NX, NU, NP, NH), (24, 8, 1623, 34));
+        assert_eq!((NX, NU, NP, NH), (24, 8, 1672, 34));
         assert_eq!(
             param_offsets::REFERENCE + super::super::ocp::reference_offsets::LEN,
             param_offsets::TILT_REFERENCE
@@ -652,7 +658,8 @@ mod tests {
             (super::super::ocp::NY, super::super::ocp::NYN)
         );
         assert_eq!(param_offsets::J_TILT + 14, param_offsets::TASK);
-        assert_eq!(param_offsets::TASK + 49, param_offsets::H_X);
+        assert_eq!(param_offsets::TASK + 49, param_offsets::TASK_RATE);
+        assert_eq!(param_offsets::TASK_RATE + 49, param_offsets::H_X);
         assert_eq!(param_offsets::LAMBDA_OFFSET + 16, param_offsets::J_TILT);
         assert_eq!(param_offsets::H_X + NH * 21, param_offsets::H_U);
         assert_eq!(param_offsets::H_U + NH * 7, param_offsets::H_0);

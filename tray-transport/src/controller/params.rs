@@ -154,24 +154,29 @@ impl ParameterBuilder {
                 out[roff::J_TILT + r * NQ + j] = state.frame.jacobian[(3 + r, j)];
             }
         }
-        let t = self.tracking_metric(state);
+        let (t, tv) = self.tracking_metrics(state);
         for i in 0..NQ {
             for j in 0..NQ {
                 out[roff::TASK + i * NQ + j] = t[(i, j)];
+                out[roff::TASK_RATE + i * NQ + j] = tv[(i, j)];
             }
         }
     }
 
-    /// The metric T of the reduced OCP's joint-space tracking rows T (q - q*) and
-    /// T (q-dot - q-dot*): the identity on a level tray; while tilting, the upper Cholesky
-    /// factor of J_p' J_p / l^2 + j_z' j_z + n n' + eps I (see
-    /// [`super::settings::TiltSettings`]; n the unit vector of the object frame Jacobian's
-    /// null space, the arm's self-motion, weighted as a joint), so that |T e|^2 weighs the
-    /// object's position, the tray's yaw and the self-motion and leaves the tilt nearly
-    /// free. Allocation-free.
-    pub fn tracking_metric(&self, state: &SystemState) -> SMatrix<f64, NQ, NQ> {
+    /// The metrics (T, T_v) of the reduced OCP's joint-space tracking rows T (q - q*) and
+    /// T_v (q-dot - q-dot*): identities on a level tray; while tilting, the upper Cholesky
+    /// factors of J_p' J_p / l^2 + j_z' j_z + n n' + eps I with eps = `joint_weight` for T
+    /// and `rate_weight` for T_v (see [`super::settings::TiltSettings`]; n the unit vector of
+    /// the object frame Jacobian's null space, the arm's self-motion, weighted as a joint),
+    /// so that |T e|^2 weighs the object's position, the tray's yaw and the self-motion and
+    /// leaves the tilt nearly free, and |T_v e-dot|^2 damps the tilt rates as well.
+    /// Allocation-free.
+    pub fn tracking_metrics(
+        &self,
+        state: &SystemState,
+    ) -> (SMatrix<f64, NQ, NQ>, SMatrix<f64, NQ, NQ>) {
         match &self.orientation {
-            TrayOrientation::Level => SMatrix::identity(),
+            TrayOrientation::Level => (SMatrix::identity(), SMatrix::identity()),
             TrayOrientation::Tilting(t) => {
                 let j = &state.frame.jacobian;
                 let jp = j.fixed_rows::<3>(0);
@@ -180,15 +185,16 @@ impl ParameterBuilder {
                 let eig = jtj.symmetric_eigen();
                 let (imin, _) = eig.eigenvalues.argmin();
                 let n = eig.eigenvectors.column(imin);
-                let m = jp.transpose() * jp / (t.task_length * t.task_length)
+                let task = jp.transpose() * jp / (t.task_length * t.task_length)
                     + jz.transpose() * jz
-                    + n * n.transpose()
-                    + SMatrix::<f64, NQ, NQ>::identity() * t.joint_weight;
+                    + n * n.transpose();
                 // Positive definite by construction (eps > 0, validated).
-                match m.cholesky() {
-                    Some(c) => c.l().transpose(),
-                    None => SMatrix::identity(),
-                }
+                let factor =
+                    |eps: f64| match (task + SMatrix::<f64, NQ, NQ>::identity() * eps).cholesky() {
+                        Some(c) => c.l().transpose(),
+                        None => SMatrix::identity(),
+                    };
+                (factor(t.joint_weight), factor(t.rate_weight))
             }
         }
     }

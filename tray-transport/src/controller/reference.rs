@@ -63,7 +63,9 @@ impl PathReference {
         ) {
             (false, _, _) => ContactCondition::None,
             (true, _, TrayOrientation::Tilting(t)) => ContactCondition::Tilting {
-                max_tilt: t.planned_tilt,
+                max_tilt: t
+                    .planned_tilt
+                    .unwrap_or_else(|| params.contacts().lean_angle().min(t.max_tilt)),
             },
             (true, ContactForces::MinimumNorm, _) => ContactCondition::MinimumNorm {
                 margin: settings.lambda_margin,
@@ -80,7 +82,7 @@ impl PathReference {
             path,
             pinv: *params.contacts().grasp_edges_pinv(),
             profile,
-            beta: settings.planner_speed_fraction,
+            beta: settings.speed_fraction(),
             contact,
         })
     }

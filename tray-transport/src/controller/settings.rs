@@ -76,7 +76,6 @@ impl TrayOrientation {
     pub fn tilting(max_tilt: f64) -> Self {
         Self::Tilting(TiltSettings {
             max_tilt,
-            planned_tilt: TiltSettings::default().planned_fraction * max_tilt,
             ..TiltSettings::default()
         })
     }
@@ -92,26 +91,29 @@ impl TrayOrientation {
 
 /// Settings of [`TrayOrientation::Tilting`].
 ///
-/// The joint-space tracking rows T (q - q*) and T (q-dot - q-dot*) of the OCP get the metric
-/// T' T = J_p' J_p / l^2 + j_z' j_z + n n' + eps I, with J_p the object frame's linear
-/// Jacobian (world), j_z its angular row about the level normal, n the unit null vector of
-/// its 6 x 7 Jacobian (the arm's self-motion) and l = `task_length`: a position error of l
-/// costs what a joint error of 1 rad costs on a level tray, the yaw and the self-motion
-/// as a joint, and the two tilt directions only `eps` = `joint_weight`. The tilt rows J_tilt (q - q*) - t* carry `preference` instead of
-/// `weights.tilt`: a pull towards the tilt reference t* (`alignment` of the lean that puts
-/// the gravito-inertial force of the reference motion along the normal; level at rest).
+/// The joint-space tracking rows T (q - q*) and T_v (q-dot - q-dot*) of the OCP get the
+/// metrics T' T = M + eps I and T_v' T_v = M + eps_v I, M = J_p' J_p / l^2 + j_z' j_z + n n',
+/// with J_p the object frame's linear Jacobian (world), j_z its angular row about the level
+/// normal, n the unit null vector of its 6 x 7 Jacobian (the arm's self-motion) and
+/// l = `task_length`: a position error of l costs what a joint error of 1 rad costs on a
+/// level tray, the yaw and the self-motion as a joint, and the two tilt directions only
+/// `eps` = `joint_weight` (their rates `eps_v` = `rate_weight`). The tilt rows
+/// J_tilt (q - q*) - t* carry `preference` instead of `weights.tilt`: a pull towards the
+/// tilt reference t* (`alignment` of the lean that puts the gravito-inertial force of the
+/// reference motion along the normal; level at rest).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TiltSettings {
     /// The largest tilt of the tray from level (rad), in (0, pi/2). Default 30 deg.
     pub max_tilt: f64,
     /// The tilt the planner's braking envelope assumes (rad), at most `max_tilt`
-    /// ([`crate::planner::ContactCondition::Tilting`], with the object's tipping angle):
-    /// the envelope is an upper bound on what tilting allows, so the controller's margin
-    /// is planning with less tilt than it may use. Default 0.5 `max_tilt`.
-    pub planned_tilt: f64,
-    /// `planned_tilt` as a fraction of `max_tilt` for [`TrayOrientation::tilting`].
-    /// Default 0.5.
-    pub planned_fraction: f64,
+    /// ([`crate::planner::ContactCondition::Tilting`]). Default `None`: the object's lean
+    /// angle alpha = min(atan mu, tipping angle), capped at `max_tilt`. The envelope is an
+    /// upper bound on what tilting allows, so the margin is planning with less tilt than
+    /// the controller may use; and a tilt up to alpha holds the object even at rest, so
+    /// a planned stop never needs the tray to come back level faster than it can (with
+    /// half of a 30 deg limit the tall object's lemniscate ended 80 mm off its end, the
+    /// tray tilted past the tipping angle at rest).
+    pub planned_tilt: Option<f64>,
     /// Weight on the tilt error J_tilt (q - q*) - t* while tilting (1 / rad^2), t* the tilt
     /// reference. Default 300.
     pub preference: f64,
@@ -119,6 +121,11 @@ pub struct TiltSettings {
     /// the speed reference is what the tilt reference leans into, so the plan follows it
     /// more closely than on a level tray.
     pub path_speed: f64,
+    /// beta while tilting, in place of `planner_speed_fraction`. Default 1: the margin
+    /// of the tilting envelope is the tilt it holds back (`planned_tilt` below
+    /// `max_tilt`), not a fraction of its speed, which would also slow the stretches where
+    /// the joint velocity limits bind (the MPC keeps those itself).
+    pub speed_fraction: f64,
     /// How far the tilt reference t* leans the tray into the reference motion, in [0, 1]:
     /// 1 puts the normal along the gravito-inertial force the object needs (no friction
     /// needed to first order, as in an "upright" controller), 0 asks for level. At rest
@@ -126,9 +133,12 @@ pub struct TiltSettings {
     pub alignment: f64,
     /// The length l of the task-space metric (m). Default 0.5.
     pub task_length: f64,
-    /// eps: the joint-space part of the metric (what holds the tilt directions besides the
-    /// preference). Default 1e-2.
+    /// eps: the joint-space part of the position metric (what holds the tilt directions
+    /// besides the preference). Default 1e-2.
     pub joint_weight: f64,
+    /// eps_v: the joint-space part of the velocity metric T_v, the damping of the tilt
+    /// rates. Default 3e-2.
+    pub rate_weight: f64,
     /// L1 penalty of the soft tilt-limit rows. Default 1e4.
     pub slack_l1: f64,
     /// L2 penalty of the soft tilt-limit rows. Default 1e6.
@@ -140,13 +150,14 @@ impl Default for TiltSettings {
         let max_tilt = 30f64.to_radians();
         Self {
             max_tilt,
-            planned_tilt: 0.5 * max_tilt,
-            planned_fraction: 0.5,
+            planned_tilt: None,
             preference: 300.0,
             path_speed: 30.0,
+            speed_fraction: 1.0,
             alignment: 1.0,
             task_length: 0.5,
             joint_weight: 1e-2,
+            rate_weight: 3e-2,
             slack_l1: 1e4,
             slack_l2: 1e6,
         }
@@ -349,6 +360,15 @@ fn shown_value(value: f64) -> String {
 }
 
 impl ControllerSettings {
+    /// beta, the fraction of the planner's envelope the path speed is capped at:
+    /// `planner_speed_fraction`, or the tilt settings' `speed_fraction` while tilting.
+    pub fn speed_fraction(&self) -> f64 {
+        match &self.orientation {
+            TrayOrientation::Level => self.planner_speed_fraction,
+            TrayOrientation::Tilting(t) => t.speed_fraction,
+        }
+    }
+
     /// Checks every field.
     pub fn validate(&self) -> Result<(), SettingsError> {
         let positive = |name, value: f64| {
@@ -399,23 +419,33 @@ impl ControllerSettings {
                     reason: "must be in (0, pi/2) rad",
                 });
             }
-            if !(t.planned_tilt >= 0.0 && t.planned_tilt <= t.max_tilt) {
-                return Err(SettingsError {
-                    name: "orientation.planned_tilt",
-                    value: t.planned_tilt,
-                    reason: "must be in [0, max_tilt]",
-                });
+            if let Some(p) = t.planned_tilt {
+                if !(p >= 0.0 && p <= t.max_tilt) {
+                    return Err(SettingsError {
+                        name: "orientation.planned_tilt",
+                        value: p,
+                        reason: "must be in [0, max_tilt]",
+                    });
+                }
             }
             for (name, v) in [
                 ("orientation.preference", t.preference),
                 ("orientation.path_speed", t.path_speed),
                 ("orientation.joint_weight", t.joint_weight),
+                ("orientation.rate_weight", t.rate_weight),
                 ("orientation.slack_l1", t.slack_l1),
                 ("orientation.slack_l2", t.slack_l2),
             ] {
                 nonneg(name, v)?;
             }
             positive("orientation.task_length", t.task_length)?;
+            if !(t.speed_fraction > 0.0 && t.speed_fraction <= 1.0) {
+                return Err(SettingsError {
+                    name: "orientation.speed_fraction",
+                    value: t.speed_fraction,
+                    reason: "must be in (0, 1]",
+                });
+            }
             if !(0.0..=1.0).contains(&t.alignment) {
                 return Err(SettingsError {
                     name: "orientation.alignment",
@@ -423,12 +453,17 @@ impl ControllerSettings {
                     reason: "must be in [0, 1]",
                 });
             }
-            if t.joint_weight <= 0.0 {
-                return Err(SettingsError {
-                    name: "orientation.joint_weight",
-                    value: t.joint_weight,
-                    reason: "must be positive (the metric must be positive definite)",
-                });
+            for (name, v) in [
+                ("orientation.joint_weight", t.joint_weight),
+                ("orientation.rate_weight", t.rate_weight),
+            ] {
+                if v <= 0.0 {
+                    return Err(SettingsError {
+                        name,
+                        value: v,
+                        reason: "must be positive (the metric must be positive definite)",
+                    });
+                }
             }
         }
         positive("horizon", self.horizon as f64)?;

@@ -112,6 +112,13 @@ impl<const K: usize, const NL: usize> ContactModel<K, NL> {
         self.mu
     }
 
+    /// The lean angle alpha = min(atan mu, [`Self::tipping_angle`]): how far the
+    /// gravito-inertial force may lean from the contact normal with the object kept in
+    /// place and upright (by a force through the centre of mass, torsion aside).
+    pub fn lean_angle(&self) -> f64 {
+        self.mu.atan().min(self.tipping_angle())
+    }
+
     /// The tipping angle: how far the gravito-inertial force on the object (through its
     /// centre of mass, the origin of {O}) may lean from the contact normal before it points
     /// outside the support polygon, the smallest over the polygon's edges of

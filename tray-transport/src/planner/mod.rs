@@ -86,10 +86,7 @@ impl ContactCondition {
                     });
                 }
                 // Half-angle of the cone the force may lie in, below 90 degrees.
-                let alpha = contacts
-                    .friction_coefficient()
-                    .atan()
-                    .min(contacts.tipping_angle());
+                let alpha = contacts.lean_angle();
                 let half = (max_tilt + alpha).min(89.0_f64.to_radians());
                 let t = half.tan();
                 // (cos phi, sin phi) . f_xy <= t f_z for every face: every f in the cone
