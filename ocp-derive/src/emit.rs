@@ -281,37 +281,136 @@ impl Names {
     }
 }
 
-/// The Jacobian entries as writes `jac_x[i * NX + j] = node` (and `jac_u[i * NU + j]`): the
-/// structural non-zeros, row by row, or with `dense` every entry, `jac_x` then `jac_u`, each
-/// in memory order. Written once each in that order, the runs of zeros between the
-/// non-zeros compile to wide stores; a zero fill of the whole array followed by the non-zeros
-/// measured up to 1.3x slower on the tray's 40-state dynamics (the fill is a separate pass).
-fn jacobian_writes(l: &Lowered, dims: Dims, dense: bool) -> Writes {
-    // Non-zeros: row by row (`jac_x` then `jac_u` entries of each row). Dense: `jac_x`
-    // whole, then `jac_u` whole.
-    let mut writes = Vec::new();
-    let mut u_part = Vec::new();
+/// One Jacobian entry to write: its array (`jac_x` or `jac_u`), flat row-major index, node.
+struct Entry {
+    array: &'static str,
+    index: usize,
+    node: NodeId,
+}
+
+/// The structural non-zeros of the Jacobians, `jac_x[i * NX + j]` (and `jac_u[i * NU + j]`),
+/// row by row: each row's `jac_x` entries, then its `jac_u` entries.
+fn jacobian_entries(l: &Lowered, dims: Dims) -> Vec<Entry> {
+    let mut entries = Vec::new();
     for (i, row) in l.jac.iter().enumerate() {
         for (j, &e) in row.iter().enumerate() {
-            if !dense && l.dag.constant(e) == Some(0.0) {
+            if l.dag.constant(e) == Some(0.0) {
                 continue;
             }
-            if j < dims.nx {
-                let k = Literal::usize_unsuffixed(i * dims.nx + j);
-                writes.push((quote!(jac_x[#k]), e));
+            let (array, index) = if j < dims.nx {
+                ("jac_x", i * dims.nx + j)
             } else {
-                let k = Literal::usize_unsuffixed(i * dims.nu + (j - dims.nx));
-                let w = (quote!(jac_u[#k]), e);
-                if dense {
-                    u_part.push(w);
-                } else {
-                    writes.push(w);
-                }
+                ("jac_u", i * dims.nu + (j - dims.nx))
+            };
+            entries.push(Entry {
+                array,
+                index,
+                node: e,
+            });
+        }
+    }
+    entries
+}
+
+/// Every entry of the dense Jacobians: `jac_x` whole, then `jac_u` whole (without an input,
+/// `jac_x` only), row-major.
+fn dense_jacobian_entries(l: &Lowered, dims: Dims, has_u: bool) -> Vec<Entry> {
+    let nu = if has_u { dims.nu } else { 0 };
+    let mut entries = Vec::new();
+    for (array, cols) in [("jac_x", 0..dims.nx), ("jac_u", dims.nx..dims.nx + nu)] {
+        let width = cols.len();
+        for (i, row) in l.jac.iter().enumerate() {
+            for j in cols.clone() {
+                entries.push(Entry {
+                    array,
+                    index: i * width + (j - cols.start),
+                    node: row[j],
+                });
             }
         }
     }
-    writes.extend(u_part);
-    writes
+    entries
+}
+
+/// Zero runs at least this long in a dense Jacobian are written by one `fill` (a `memset`
+/// the compiler vectorises to the CPU's widest stores) instead of entry by entry.
+const ZERO_RUN: usize = 8;
+
+/// Runs of at least this many entries that are consecutive parameters are written by one
+/// `copy_from_slice` (a `memcpy`): the Jacobian of an affine map whose matrix is a parameter,
+/// as in constraint rows H_x x + H_u u + h_0.
+const COPY_RUN: usize = 16;
+
+/// Index of parameter `id` in `p`, if it is one.
+fn parameter(dag: &Dag, id: NodeId, dims: Dims) -> Option<usize> {
+    match dag.node(id) {
+        Node::Var(k) if (k as usize) >= dims.nx + dims.nu && (k as usize) < dims.first_weight() => {
+            Some(k as usize - dims.nx - dims.nu)
+        }
+        _ => None,
+    }
+}
+
+/// The writes of `entries`, each entry once: bulk operations for runs of consecutive
+/// entries (a `fill(0.0)` of at least [`ZERO_RUN`] structural zeros, a `copy_from_slice` of
+/// at least [`COPY_RUN`] consecutive parameters), and per-entry writes of the rest. (A zero
+/// fill of the whole array followed by the non-zeros measured up to 1.3x slower on the tray's
+/// 40-state dynamics, a second pass over the non-zeros' cache lines; every entry by its own
+/// store left 1469 scalar zero stores in the same model, 80 ns of its 232 under native flags;
+/// the reduced tray OCP's 34 rows of parameters, copied entry by entry, took 1.2 times
+/// CasADi's time at `-O3`.)
+fn bulk_writes(dag: &Dag, dims: Dims, entries: &[Entry]) -> (TokenStream, Writes) {
+    let mut bulk = TokenStream::new();
+    let mut rest = Vec::new();
+    // The length of the run starting at `k` whose entries satisfy `next(prev, this)`.
+    let run = |k: usize, next: &dyn Fn(&Entry, &Entry) -> bool| {
+        let mut end = k + 1;
+        while end < entries.len()
+            && entries[end].array == entries[k].array
+            && entries[end].index == entries[end - 1].index + 1
+            && next(&entries[end - 1], &entries[end])
+        {
+            end += 1;
+        }
+        end - k
+    };
+    let zero = |e: &Entry| dag.constant(e.node) == Some(0.0);
+    let mut k = 0;
+    while k < entries.len() {
+        let e = &entries[k];
+        let array = format_ident!("{}", e.array);
+        let a = Literal::usize_unsuffixed(e.index);
+        if zero(e) {
+            let len = run(k, &|_, b| zero(b));
+            if len >= ZERO_RUN {
+                let b = Literal::usize_unsuffixed(e.index + len);
+                bulk.extend(quote!(#array[#a..#b].fill(0.0);));
+                k += len;
+                continue;
+            }
+        } else if let Some(first) = parameter(dag, e.node, dims) {
+            let len = run(k, &|prev, this| match (
+                parameter(dag, prev.node, dims),
+                parameter(dag, this.node, dims),
+            ) {
+                (Some(p), Some(q)) => q == p + 1,
+                _ => false,
+            });
+            if len >= COPY_RUN {
+                let b = Literal::usize_unsuffixed(e.index + len);
+                let (c, d) = (
+                    Literal::usize_unsuffixed(first),
+                    Literal::usize_unsuffixed(first + len),
+                );
+                bulk.extend(quote!(#array[#a..#b].copy_from_slice(&p[#c..#d]);));
+                k += len;
+                continue;
+            }
+        }
+        rest.push((quote!(#array[#a]), e.node));
+        k += 1;
+    }
+    (bulk, rest)
 }
 
 /// Row-major structural non-zeros of `jac[.][cols]` as `(row, col)` pairs.
@@ -379,11 +478,16 @@ fn role_items(role: Role, l: Option<&Lowered>, dims: Dims) -> TokenStream {
                 .collect();
             let value_body = body(&l.dag, &values, dims);
             let mut writes = values.clone();
-            writes.extend(jacobian_writes(l, dims, false));
-            let jac_body = body(&l.dag, &writes, dims);
+            let (bulk, rest) = bulk_writes(&l.dag, dims, &jacobian_entries(l, dims));
+            writes.extend(rest);
+            let mut jac_body = body(&l.dag, &writes, dims);
+            jac_body.extend(bulk);
             let mut writes = values;
-            writes.extend(jacobian_writes(l, dims, true));
+            let entries = dense_jacobian_entries(l, dims, names.has_u());
+            let (bulk, rest) = bulk_writes(&l.dag, dims, &entries);
+            writes.extend(rest);
             dense_body = body(&l.dag, &writes, dims);
+            dense_body.extend(bulk);
             let nz_x = nonzeros(l, 0..dims.nx);
             let nz_u = if names.has_u() {
                 nonzeros(l, dims.nx..dims.nx + dims.nu)
