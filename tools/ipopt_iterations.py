@@ -38,13 +38,15 @@ def f(x, u):
     )
 
 
-def rk4(x, u):
-    h = H / SUB
-    for _ in range(SUB):
-        k1 = f(x, u)
-        k2 = f(x + h / 2 * k1, u)
-        k3 = f(x + h / 2 * k2, u)
-        k4 = f(x + h * k3, u)
+def rk4(x, u, rhs=None, step=H, substeps=SUB):
+    """RK4 of `rhs` (the quadrotor's by default) over `step`, in `substeps` substeps."""
+    rhs = rhs or f
+    h = step / substeps
+    for _ in range(substeps):
+        k1 = rhs(x, u)
+        k2 = rhs(x + h / 2 * k1, u)
+        k3 = rhs(x + h / 2 * k2, u)
+        k4 = rhs(x + h * k3, u)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return x
 
@@ -95,17 +97,6 @@ def cartpole_f(x, u):
     )
 
 
-def cartpole_rk4(x, u):
-    h = CP_H / CP_SUB
-    for _ in range(CP_SUB):
-        k1 = cartpole_f(x, u)
-        k2 = cartpole_f(x + h / 2 * k1, u)
-        k3 = cartpole_f(x + h / 2 * k2, u)
-        k4 = cartpole_f(x + h * k3, u)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return x
-
-
 def cartpole_state_cost(x):
     return W_UP * (1 + ca.cos(x[1])) + W_P * x[0] ** 2 + W_V * (x[2] ** 2 + x[3] ** 2)
 
@@ -117,7 +108,7 @@ def solve_cartpole(turn):
     cost = 0
     for k in range(CP_N):
         cost += cartpole_state_cost(X[:, k]) + W_F * U[0, k] ** 2
-        opti.subject_to(X[:, k + 1] == cartpole_rk4(X[:, k], U[0, k]))
+        opti.subject_to(X[:, k + 1] == rk4(X[:, k], U[0, k], cartpole_f, CP_H, CP_SUB))
         opti.subject_to(opti.bounded(-40.0, U[0, k], 40.0))
     cost += 10.0 * cartpole_state_cost(X[:, CP_N])
     opti.subject_to(X[:, 0] == 0)
