@@ -227,6 +227,8 @@ fn simulate_then_replay_writes_the_run_and_its_animation() {
         "tracking.png",
         "path.svg",
         "speed.png",
+        "lean.png",
+        "lean.svg",
     ] {
         assert!(dir.join(file).exists(), "{file} missing");
     }

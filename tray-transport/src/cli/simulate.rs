@@ -11,7 +11,8 @@ use tray_transport::controller::{
     PathMode, SafetySettings, TrayOrientation, TraySystem, Weights,
 };
 use tray_transport::report::{
-    plot_path, plot_profile, plot_tracking, LogWriter, PlotConfig, ProfileSeries, Summary,
+    plot_lean, plot_path, plot_profile, plot_tracking, LogWriter, PlotConfig, ProfileSeries,
+    Summary,
 };
 use tray_transport::sim::{
     run, ActuationMode, FtDropout, RunResult, Scenario, SimulationSettings, WrenchNoise,
@@ -347,9 +348,19 @@ pub fn simulate(args: &SimulateArgs) -> Result<(), Box<dyn std::error::Error>> {
         &speed_series(&result, &controller),
         out.join("speed"),
     )?;
+    let max_tilt = match controller.orientation {
+        TrayOrientation::Level => None,
+        TrayOrientation::Tilting(t) => Some(t.max_tilt.to_degrees()),
+    };
+    let lean_title = format!(
+        "{} x{}: the tray's tilt and the friction left",
+        kind.name(),
+        args.path.speed
+    );
+    plot_lean(&lean_title, &result.rows, max_tilt, out.join("lean"))?;
     print_summary(kind.name(), &what, backend, args, &result.summary, &result);
     println!(
-        "output in {} (log.csv, summary.json, tracking, path and speed figures as .png and .svg)",
+        "output in {} (log.csv, summary.json, tracking, path, speed and lean figures as .png and .svg)",
         out.display()
     );
     Ok(())

@@ -23,7 +23,7 @@ pub mod summary;
 
 pub use log::{read_log, read_log_from_reader, LogRow, LogWriter, N_JOINTS};
 #[cfg(feature = "plots")]
-pub use plots::{plot_path, plot_profile, plot_tracking, PlotConfig, ProfileSeries};
+pub use plots::{plot_lean, plot_path, plot_profile, plot_tracking, PlotConfig, ProfileSeries};
 #[cfg(feature = "plots")]
 pub use replay::{replay_gif, ReplayConfig};
 pub use summary::{BindingShares, RunOutcome, SolveTimeStats, Summary, SummaryConfig};

@@ -7,6 +7,8 @@
 //!   active. q-dot is labelled dq/dt: the font renders no combining dot.
 //! - [`plot_path`]: desired vs actual object path in two projections (top view x-y, side
 //!   view x-z), equal scale on both axes, start/end point and direction of travel marked.
+//! - [`plot_lean`]: the tray's tilt and the friction left (the true-cone margin) along the
+//!   path coordinate.
 //!
 //! Text is rendered with DejaVu Sans, embedded with `include_bytes!` and registered once as
 //! plotters' "sans-serif" (ab_glyph feature), so no system font is needed.
@@ -21,10 +23,12 @@ use plotters::prelude::*;
 use super::log::{LogRow, N_JOINTS};
 use super::ReportError;
 
+mod lean;
 mod path;
 mod profile;
 mod tracking;
 
+pub use lean::plot_lean;
 use path::PathFigure;
 pub use profile::{plot_profile, ProfileSeries};
 use tracking::TrackingFigure;

@@ -1,0 +1,159 @@
+//! The tray's tilt and the friction left along the path: what a tilting tray does with the
+//! friction the level one leaves unused.
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::{
+    legend_dashed, legend_line, padded, render, DrawResult, Figure, CAPTION_SIZE, DESC_SIZE, FONT,
+    LABEL_SIZE, LEGEND_SIZE, PALETTE, TITLE_SIZE,
+};
+use crate::report::log::LogRow;
+use crate::report::ReportError;
+
+/// Writes the lean figure as `<stem>.png` and `<stem>.svg`, two panels over the path
+/// coordinate s: the tray normal's tilt from the reference's \[deg\] (with the controller's
+/// tilt limit `max_tilt_deg`, dashed, when it has one), and the plant's true-cone margin
+/// min over contacts of mu f_n - ||f_t|| \[N\] (the friction left; the object slides below 0).
+/// Returns both paths.
+pub fn plot_lean(
+    title: &str,
+    rows: &[LogRow],
+    max_tilt_deg: Option<f64>,
+    stem: impl AsRef<Path>,
+) -> Result<[PathBuf; 2], ReportError> {
+    if rows.is_empty() {
+        return Err(ReportError::EmptyLog);
+    }
+    render(
+        stem.as_ref(),
+        (1600, 1000),
+        &LeanFigure {
+            title,
+            rows,
+            max_tilt_deg,
+        },
+    )
+}
+
+struct LeanFigure<'a> {
+    title: &'a str,
+    rows: &'a [LogRow],
+    max_tilt_deg: Option<f64>,
+}
+
+impl Figure for LeanFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE)?;
+        let root = root.titled(self.title, (FONT, TITLE_SIZE))?;
+        let panels = root.split_evenly((2, 1));
+        let s_max = self.rows.iter().map(|r| r.s).fold(0.0, f64::max).max(1e-6);
+        let tilt: Vec<(f64, f64)> = self
+            .rows
+            .iter()
+            .map(|r| (r.s, r.tilt.to_degrees()))
+            .collect();
+        let margin: Vec<(f64, f64)> = self.rows.iter().map(|r| (r.s, r.slip_margin)).collect();
+        let finite_max = |v: &[(f64, f64)]| {
+            v.iter()
+                .map(|p| p.1)
+                .filter(|y| y.is_finite())
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let finite_min = |v: &[(f64, f64)]| {
+            v.iter()
+                .map(|p| p.1)
+                .filter(|y| y.is_finite())
+                .fold(f64::INFINITY, f64::min)
+        };
+
+        // Tilt, with the limit.
+        let t_hi = finite_max(&tilt)
+            .max(self.max_tilt_deg.unwrap_or(0.0))
+            .max(1.0);
+        let mut chart = ChartBuilder::on(&panels[0])
+            .margin(16)
+            .margin_right(30)
+            .caption("tray tilt from level along the path", (FONT, CAPTION_SIZE))
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(0.0..s_max, padded(0.0, t_hi))?;
+        chart
+            .configure_mesh()
+            .x_desc("path coordinate s [s of nominal time]")
+            .y_desc("tilt [deg]")
+            .label_style((FONT, LABEL_SIZE))
+            .axis_desc_style((FONT, DESC_SIZE))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        chart
+            .draw_series(LineSeries::new(tilt, PALETTE[3].stroke_width(3)))?
+            .label("tilt of the tray normal")
+            .legend(legend_line(PALETTE[3], 3));
+        if let Some(limit) = self.max_tilt_deg {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(0.0, limit), (s_max, limit)],
+                    10,
+                    6,
+                    PALETTE[7].stroke_width(2),
+                ))?
+                .label(format!("the controller's tilt limit ({limit:.0} deg)"))
+                .legend(legend_dashed(PALETTE[7]));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font((FONT, LEGEND_SIZE))
+            .draw()?;
+
+        // The friction left.
+        let (m_lo, m_hi) = (finite_min(&margin).min(0.0), finite_max(&margin).max(1e-3));
+        let mut chart = ChartBuilder::on(&panels[1])
+            .margin(16)
+            .margin_right(30)
+            .caption(
+                "friction left: the true-cone margin of the contact forces (plant)",
+                (FONT, CAPTION_SIZE),
+            )
+            .x_label_area_size(50)
+            .y_label_area_size(90)
+            .build_cartesian_2d(0.0..s_max, padded(m_lo, m_hi))?;
+        chart
+            .configure_mesh()
+            .x_desc("path coordinate s [s of nominal time]")
+            .y_desc("min mu f_n - |f_t| [N]")
+            .label_style((FONT, LABEL_SIZE))
+            .axis_desc_style((FONT, DESC_SIZE))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()?;
+        chart
+            .draw_series(LineSeries::new(margin, PALETTE[0].stroke_width(3)))?
+            .label("true-cone margin")
+            .legend(legend_line(PALETTE[0], 3));
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(0.0, 0.0), (s_max, 0.0)],
+                10,
+                6,
+                RGBColor(60, 60, 60).stroke_width(2),
+            ))?
+            .label("0: the object slides below")
+            .legend(legend_dashed(RGBColor(60, 60, 60)));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font((FONT, LEGEND_SIZE))
+            .draw()?;
+        Ok(())
+    }
+}
