@@ -148,3 +148,36 @@ fn a_tilting_tray_beats_the_level_trays_time_optimum() {
         "{t} s against the level tray's T_min {t_level} s"
     );
 }
+
+/// The zigzag at x4: its first corner comes 0.3 s of path after the start, while the path
+/// state is still far below its reference. The tilt reference leans into the motion the plan
+/// has, not the reference's (which asked for 14 deg at s-dot 0.2, overshot the corner by 36 mm
+/// and let the object slip): held, on the path, faster than the level tray.
+#[test]
+fn a_tilting_tray_takes_the_zigzag_at_four_times_its_speed() {
+    let zigzag = TrajectoryKind::Csv(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/paths/zigzag.csv"),
+    );
+    let tilting = ControllerSettings {
+        formulation: Formulation::Reduced,
+        contact_forces: ContactForces::NullSpace,
+        orientation: TrayOrientation::tilting(30f64.to_radians()),
+        ..ControllerSettings::default()
+    };
+    let (system, r) = simulate(zigzag.clone(), 4.0, tilting, SimulationSettings::default());
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    let o = &r.summary.outcome;
+    assert!(o.completed && !o.object_fell_off, "{o:?}");
+    assert!(r.summary.path_deviation_max_mm < 20.0, "{:?}", r.summary);
+    let level = ControllerSettings {
+        orientation: TrayOrientation::Level,
+        ..tilting
+    };
+    let (_, l) = simulate(zigzag, 4.0, level, SimulationSettings::default());
+    let (t, t_level) = (
+        o.completion_time_s.unwrap(),
+        l.summary.outcome.completion_time_s.unwrap(),
+    );
+    assert!(t < t_level, "{t} s tilting against {t_level} s level");
+}

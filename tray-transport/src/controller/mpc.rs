@@ -854,13 +854,14 @@ impl<QS: QpSolver> TrayMpc<QS> {
             .min(self.reference.speed_limit(s))
     }
 
-    /// While tilting, the alignment and the reference motion at stage `k`'s s-bar that its
-    /// tilt reference leans into, and the longest tilt vector it may ask for:
-    /// (alignment, s-dot_ref, s-ddot_ref, sin(max tilt) cos(pi/8)) with s-dot_ref =
-    /// `speed` and s-ddot_ref = s-dot_ref d s-dot_ref / ds by a central difference of the
-    /// speed reference over half a control interval of path (the MPC's own s-ddot would make
-    /// the preference a brake on the path acceleration while the tilt catches up). `None`
-    /// on a level tray.
+    /// While tilting, the alignment and the motion at stage `k`'s s-bar that its tilt
+    /// reference leans into, and the longest tilt vector it may ask for:
+    /// (alignment, s-dot, s-ddot, sin(max tilt) cos(pi/8)). s-dot is the speed reference
+    /// `speed`, capped by the previous plan's path speed at the stage, and
+    /// s-ddot = s-dot d s-dot_ref / ds, by a central difference of the speed reference over
+    /// half a control interval of path. (The MPC's own s-ddot, a decision variable, would
+    /// make the preference a brake on the path acceleration while the tilt catches up.)
+    /// `None` on a level tray.
     fn reference_lean(&self, k: usize, speed: f64) -> Option<(f64, f64, f64, f64)> {
         let TrayOrientation::Tilting(t) = &self.settings.orientation else {
             return None;
@@ -874,7 +875,19 @@ impl<QS: QpSolver> TrayMpc<QS> {
             0.0
         };
         let max_norm = -ocp_reduced::TiltLimit::new(t.max_tilt).lower();
-        Some((t.alignment, speed, speed * slope, max_norm))
+        // The reference motion at no more than the planned path speed (the previous plan's,
+        // shifted, at this stage): where the path state runs below the reference, the
+        // reference's own lean asks for an acceleration the motion does not have, and the
+        // tray leans with nothing to hold the object there (14 deg at s-dot 0.2 on the
+        // zigzag at x4, which overshot its first corner). Never more than the reference's
+        // lean, so it cannot feed back into more acceleration.
+        let sd = if self.shifts {
+            let from = (k + 1).min(self.settings.horizon);
+            self.predicted_path(from)[1].clamp(0.0, speed)
+        } else {
+            speed
+        };
+        Some((t.alignment, sd, sd * slope, max_norm))
     }
 
     /// Bounds the path speed of stages 1..=N by the planner's braking envelope at their
