@@ -76,21 +76,13 @@ impl Figure for LeanFigure<'_> {
         let t_hi = finite_max(&tilt)
             .max(self.max_tilt_deg.unwrap_or(0.0))
             .max(1.0);
-        let mut chart = ChartBuilder::on(&panels[0])
-            .margin(16)
-            .margin_right(30)
-            .caption("tray tilt from level along the path", (FONT, CAPTION_SIZE))
-            .x_label_area_size(50)
-            .y_label_area_size(90)
-            .build_cartesian_2d(0.0..s_max, padded(0.0, t_hi))?;
-        chart
-            .configure_mesh()
-            .x_desc("path coordinate s [s of nominal time]")
-            .y_desc("tilt [deg]")
-            .label_style((FONT, LABEL_SIZE))
-            .axis_desc_style((FONT, DESC_SIZE))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()?;
+        let mut chart = panel(
+            &panels[0],
+            "tray tilt from level along the path",
+            "tilt [deg]",
+            s_max,
+            padded(0.0, t_hi),
+        )?;
         chart
             .draw_series(LineSeries::new(tilt, PALETTE[3].stroke_width(3)))?
             .label("tilt of the tray normal")
@@ -106,54 +98,83 @@ impl Figure for LeanFigure<'_> {
                 .label(format!("the controller's tilt limit ({limit:.0} deg)"))
                 .legend(legend_dashed(PALETTE[7]));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, LEGEND_SIZE))
-            .draw()?;
+        legend(&mut chart)?;
 
         // The friction left.
         let (m_lo, m_hi) = (finite_min(&margin).min(0.0), finite_max(&margin).max(1e-3));
-        let mut chart = ChartBuilder::on(&panels[1])
-            .margin(16)
-            .margin_right(30)
-            .caption(
-                "friction left: the true-cone margin of the contact forces (plant)",
-                (FONT, CAPTION_SIZE),
-            )
-            .x_label_area_size(50)
-            .y_label_area_size(90)
-            .build_cartesian_2d(0.0..s_max, padded(m_lo, m_hi))?;
-        chart
-            .configure_mesh()
-            .x_desc("path coordinate s [s of nominal time]")
-            .y_desc("min mu f_n - |f_t| [N]")
-            .label_style((FONT, LABEL_SIZE))
-            .axis_desc_style((FONT, DESC_SIZE))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()?;
+        let mut chart = panel(
+            &panels[1],
+            "friction left: the true-cone margin of the contact forces (plant)",
+            "min mu f_n - |f_t| [N]",
+            s_max,
+            padded(m_lo, m_hi),
+        )?;
         chart
             .draw_series(LineSeries::new(margin, PALETTE[0].stroke_width(3)))?
             .label("true-cone margin")
             .legend(legend_line(PALETTE[0], 3));
+        let dark = RGBColor(60, 60, 60);
         chart
             .draw_series(DashedLineSeries::new(
                 [(0.0, 0.0), (s_max, 0.0)],
                 10,
                 6,
-                RGBColor(60, 60, 60).stroke_width(2),
+                dark.stroke_width(2),
             ))?
             .label("0: the object slides below")
-            .legend(legend_dashed(RGBColor(60, 60, 60)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, LEGEND_SIZE))
-            .draw()?;
+            .legend(legend_dashed(dark));
+        legend(&mut chart)?;
         Ok(())
     }
+}
+
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A panel over the path coordinate `0..s_max` with its caption, y label and range, and the
+/// mesh drawn.
+fn panel<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    y_desc: &str,
+    s_max: f64,
+    y: std::ops::Range<f64>,
+) -> Result<Chart<'a, DB>, Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .margin(16)
+        .margin_right(30)
+        .caption(caption, (FONT, CAPTION_SIZE))
+        .x_label_area_size(50)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0.0..s_max, y)?;
+    chart
+        .configure_mesh()
+        .x_desc("path coordinate s [s of nominal time]")
+        .y_desc(y_desc)
+        .label_style((FONT, LABEL_SIZE))
+        .axis_desc_style((FONT, DESC_SIZE))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()?;
+    Ok(chart)
+}
+
+/// The series legend in the upper right.
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font((FONT, LEGEND_SIZE))
+        .draw()?;
+    Ok(())
 }
