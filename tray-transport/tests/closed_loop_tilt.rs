@@ -26,10 +26,7 @@ fn tilt_vector(system: &TraySystem, q: &JointVector) -> [f64; 2] {
 fn rows_at(system: &TraySystem, q: &JointVector) -> TiltRows {
     let mut ws = system.workspace();
     let st = system.evaluate(&mut ws, q, &JointVector::zeros()).unwrap();
-    let n = st.frame.placement.rotation * Vector3::z();
-    let j = &st.frame.jacobian;
-    let angular = std::array::from_fn(|r| std::array::from_fn(|c| j[(3 + r, c)]));
-    TiltRows::new(&[n.x, n.y, n.z], &angular, &std::array::from_fn(|i| q[i]))
+    TiltRows::at(&st.frame, &std::array::from_fn(|i| q[i]))
 }
 
 #[test]

@@ -111,14 +111,8 @@ struct NextStage {
     erk: Erk<ReducedModel>,
     /// The contact rows R (the contact model's constraint on Lambda).
     rows: ocp_reduced::ContactRowMap,
-    /// Whether the tray may tilt (the tilt-limit rows are written; zero rows otherwise).
-    tilting: bool,
-    /// The tilt-limit rows linearised at each stage's parameters (N + 1).
-    tilt_rows: Vec<ocp_reduced::TiltRows>,
-    /// Lower bounds of the general rows with the tilt limit at `max_tilt` (`[0]`) and at
-    /// the object's lean angle (`[1]`, while the safety net acts), and whether `[1]` is set.
-    tilt_bounds: [[f64; ocp_reduced::NH]; 2],
-    lean_limited: bool,
+    /// The tilt limit's rows and bounds (`None` on a level tray: zero rows).
+    tilt: Option<TiltState>,
     /// c_d = F(0, 0) (NX).
     c_d: [f64; ocp_reduced::NX],
     /// A_d (NX x NX, row-major).
@@ -142,7 +136,7 @@ impl NextStage {
             &mut self.a_d,
             &mut self.b_d,
         );
-        let tilt = self.tilting.then_some(&self.tilt_rows[next]);
+        let tilt = self.tilt.as_ref().map(|t| &t.rows[next]);
         let stage = ocp_reduced::StageMap {
             a_d: &self.a_d,
             b_d: &self.b_d,
@@ -150,6 +144,17 @@ impl NextStage {
         };
         ocp_reduced::write_next_stage_rows(&l, &c, &self.rows, tilt, stage, pk);
     }
+}
+
+/// A tilting tray's tilt-limit rows and their bounds.
+struct TiltState {
+    /// The rows linearised at each stage's parameters (N + 1).
+    rows: Vec<ocp_reduced::TiltRows>,
+    /// Lower bounds of the general rows with the tilt limit at `max_tilt` (`[0]`) and at
+    /// the object's lean angle (`[1]`, while the safety net acts).
+    bounds: [[f64; ocp_reduced::NH]; 2],
+    /// Whether the bounds set are `[1]`.
+    lean_limited: bool,
 }
 
 /// The SQP-RTI solver of one formulation.
@@ -562,21 +567,25 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 let uh = [f64::INFINITY; ocp_reduced::NH];
                 let mut lh = [f64::NEG_INFINITY; ocp_reduced::NH];
                 lh[..ocp_reduced::NC].copy_from_slice(contact_rows.lower());
-                let mut lh_lean = lh;
-                if let Some(t) = &tilt_limit {
+                let tilt = tilt_limit.map(|t| {
+                    let mut lean = lh;
                     lh[ocp_reduced::NC..].fill(t.lower());
-                    let lean = params.contacts().lean_angle().min(t.max_tilt());
-                    lh_lean[ocp_reduced::NC..].fill(ocp_reduced::TiltLimit::new(lean).lower());
-                }
+                    let alpha = params.contacts().lean_angle().min(t.max_tilt());
+                    lean[ocp_reduced::NC..].fill(ocp_reduced::TiltLimit::new(alpha).lower());
+                    // Every stage's rows are written from its parameters before a solve.
+                    let level =
+                        ocp_reduced::TiltRows::new(&[0.0, 0.0, 1.0], &[[0.0; 7]; 3], &[0.0; 7]);
+                    TiltState {
+                        rows: vec![level; n + 1],
+                        bounds: [lh, lean],
+                        lean_limited: false,
+                    }
+                });
                 sqp.set_path_bounds_all(&lh, &uh)?;
-                let level = ocp_reduced::TiltRows::new(&[0.0, 0.0, 1.0], &[[0.0; 7]; 3], &[0.0; 7]);
                 let next = Box::new(NextStage {
                     erk: Erk::rk4(settings.dt, erk_steps)?,
                     rows: contact_rows,
-                    tilting: tilt_limit.is_some(),
-                    tilt_rows: vec![level; n + 1],
-                    tilt_bounds: [lh, lh_lean],
-                    lean_limited: false,
+                    tilt,
                     c_d: [0.0; ocp_reduced::NX],
                     a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
                     b_d: [0.0; ocp_reduced::NX * ocp_reduced::NU],
@@ -831,13 +840,9 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 self.params.fill_reduced(&st, q, base);
                 let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
                 pk[off..off + N_LAMBDA].copy_from_slice(&self.lambda_offset);
-                if let Some(ns) = self.next_stage.as_mut().filter(|ns| ns.tilting) {
-                    let normal = st.frame.placement.rotation * Vector3::z();
-                    let j = &st.frame.jacobian;
-                    let angular = std::array::from_fn(|r| std::array::from_fn(|c| j[(3 + r, c)]));
-                    let qa = std::array::from_fn(|i| q[i]);
-                    ns.tilt_rows[k] =
-                        ocp_reduced::TiltRows::new(&[normal.x, normal.y, normal.z], &angular, &qa);
+                if let Some(t) = self.next_stage.as_mut().and_then(|ns| ns.tilt.as_mut()) {
+                    t.rows[k] =
+                        ocp_reduced::TiltRows::at(&st.frame, &std::array::from_fn(|i| q[i]));
                 }
             }
         }
@@ -854,15 +859,14 @@ impl<QS: QpSolver> TrayMpc<QS> {
             .min(self.reference.speed_limit(s))
     }
 
-    /// While tilting, the alignment and the motion at stage `k`'s s-bar that its tilt
-    /// reference leans into, and the longest tilt vector it may ask for:
-    /// (alignment, s-dot, s-ddot, sin(max tilt) cos(pi/8)). s-dot is the speed reference
-    /// `speed`, capped by the previous plan's path speed at the stage, and
+    /// While tilting, stage `k`'s tilt reference t* (see [`PathReference::tilt_reference`]),
+    /// the lean of the motion at its s-bar, clipped to the tilt limit: s-dot is the speed
+    /// reference `speed`, capped by the previous plan's path speed at the stage, and
     /// s-ddot = s-dot d s-dot_ref / ds, by a central difference of the speed reference over
     /// half a control interval of path. (The MPC's own s-ddot, a decision variable, would
     /// make the preference a brake on the path acceleration while the tilt catches up.)
     /// `None` on a level tray.
-    fn reference_lean(&self, k: usize, speed: f64) -> Option<(f64, f64, f64, f64)> {
+    fn tilt_reference(&self, k: usize, speed: f64) -> Option<[f64; 2]> {
         let TrayOrientation::Tilting(t) = &self.settings.orientation else {
             return None;
         };
@@ -874,7 +878,6 @@ impl<QS: QpSolver> TrayMpc<QS> {
         } else {
             0.0
         };
-        let max_norm = -ocp_reduced::TiltLimit::new(t.max_tilt).lower();
         // The reference motion at no more than the planned path speed (the previous plan's,
         // shifted, at this stage): where the path state runs below the reference, the
         // reference's own lean asks for an acceleration the motion does not have, and the
@@ -887,7 +890,11 @@ impl<QS: QpSolver> TrayMpc<QS> {
         } else {
             speed
         };
-        Some((t.alignment, sd, sd * slope, max_norm))
+        let max_norm = -ocp_reduced::TiltLimit::new(t.max_tilt).lower();
+        Some(
+            self.reference
+                .tilt_reference(s, sd, sd * slope, t.alignment, max_norm),
+        )
     }
 
     /// Bounds the path speed of stages 1..=N by the planner's braking envelope at their
@@ -937,12 +944,12 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// `max_tilt` when the net returns to nominal. Nothing on a level tray. Allocation-free.
     fn limit_tilt_while_the_net_acts(&mut self) -> Result<(), MpcError> {
         let acting = self.safety.state() != SafetyState::Nominal;
-        let Some(ns) = self.next_stage.as_mut().filter(|ns| ns.tilting) else {
+        let Some(t) = self.next_stage.as_mut().and_then(|ns| ns.tilt.as_mut()) else {
             return Ok(());
         };
-        if ns.lean_limited != acting {
-            ns.lean_limited = acting;
-            let lh = &ns.tilt_bounds[usize::from(acting)];
+        if t.lean_limited != acting {
+            t.lean_limited = acting;
+            let lh = &t.bounds[usize::from(acting)];
             let uh = [f64::INFINITY; ocp_reduced::NH];
             if let Solver::Reduced(s) = &mut self.sqp {
                 s.set_path_bounds_all(lh, &uh)?;
@@ -1086,14 +1093,11 @@ impl<QS: QpSolver> TrayMpc<QS> {
         // The path reference of every stage.
         for k in 0..=n {
             let speed = self.speed_ref(self.s_bar[k]);
-            let lean = self.reference_lean(k, speed);
+            let tilt = self.tilt_reference(k, speed);
             let block = &mut self.p[k * np + reference_at..(k + 1) * np];
             self.reference.write_block(self.s_bar[k], speed, block);
-            if let Some((alignment, sd, sdd, max_norm)) = lean {
+            if let Some(t) = tilt {
                 let at = ocp_reduced::param_offsets::TILT_REFERENCE - reference_at;
-                let t = self
-                    .reference
-                    .tilt_reference(self.s_bar[k], sd, sdd, alignment, max_norm);
                 block[at..at + 2].copy_from_slice(&t);
             }
         }

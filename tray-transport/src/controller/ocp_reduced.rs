@@ -590,6 +590,16 @@ impl TiltRows {
         Self { jacobian, offset }
     }
 
+    /// The rows linearised at joint position `q`, from the kinematics of the tray frame
+    /// there (`frame`: its placement and world-aligned Jacobian, whose angular rows turn the
+    /// normal).
+    pub fn at(frame: &crate::robot::FrameKinematics<7>, q: &[f64; 7]) -> Self {
+        let n = frame.placement.rotation * nalgebra::Vector3::z();
+        let j = &frame.jacobian;
+        let angular = std::array::from_fn(|r| std::array::from_fn(|c| j[(3 + r, c)]));
+        Self::new(&[n.x, n.y, n.z], &angular, q)
+    }
+
     /// The linearised tilt vector t(q) (world x, y) at joint position `q`.
     pub fn tilt_vector(&self, q: &[f64; 7]) -> [f64; 2] {
         std::array::from_fn(|r| {

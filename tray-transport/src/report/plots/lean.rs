@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    legend_dashed, legend_line, padded, render, DrawResult, Figure, CAPTION_SIZE, DESC_SIZE, FONT,
-    LABEL_SIZE, LEGEND_SIZE, PALETTE, TITLE_SIZE,
+    legend_dashed, legend_line, legend_upper_right as legend, padded, render, Chart, DrawResult,
+    Figure, CAPTION_SIZE, DESC_SIZE, FONT, LABEL_SIZE, PALETTE, TITLE_SIZE,
 };
 use crate::report::log::LogRow;
 use crate::report::ReportError;
@@ -128,12 +128,6 @@ impl Figure for LeanFigure<'_> {
     }
 }
 
-type Chart<'a, DB> = ChartContext<
-    'a,
-    DB,
-    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
->;
-
 /// A panel over the path coordinate `0..s_max` with its caption, y label and range, and the
 /// mesh drawn.
 fn panel<'a, DB: DrawingBackend>(
@@ -162,19 +156,4 @@ where
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
     Ok(chart)
-}
-
-/// The series legend in the upper right.
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> DrawResult
-where
-    DB::ErrorType: 'static,
-{
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font((FONT, LEGEND_SIZE))
-        .draw()?;
-    Ok(())
 }

@@ -194,6 +194,30 @@ pub(super) fn legend_dashed(color: RGBColor) -> impl Fn((i32, i32)) -> PathEleme
     move |(x, y)| PathElement::new(vec![(x, y), (x + 10, y)], color.stroke_width(2))
 }
 
+/// A chart over two `f64` axes.
+pub(super) type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// The series legend of `chart` in its upper right corner, on a translucent white box.
+pub(super) fn legend_upper_right<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font((FONT, LEGEND_SIZE))
+        .draw()?;
+    Ok(())
+}
+
 pub(super) const TITLE_SIZE: u32 = 34;
 pub(super) const CAPTION_SIZE: u32 = 26;
 pub(super) const LABEL_SIZE: u32 = 20;

@@ -4,8 +4,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    legend_dashed, legend_line, DrawResult, Figure, PlotConfig, CAPTION_SIZE, DESC_SIZE, FONT,
-    LABEL_SIZE, LEGEND_SIZE, PALETTE, TITLE_SIZE,
+    legend_dashed, legend_line, legend_upper_right, DrawResult, Figure, PlotConfig, CAPTION_SIZE,
+    DESC_SIZE, FONT, LABEL_SIZE, PALETTE, TITLE_SIZE,
 };
 use crate::report::log::LogRow;
 
@@ -129,13 +129,7 @@ impl Figure for PathFigure<'_> {
                 .draw_series(std::iter::once(Circle::new(des[0], 9, BLACK.filled())))?
                 .label("start / end")
                 .legend(|(x, y)| Circle::new((x + 12, y), 7, BLACK.filled()));
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(RGBColor(160, 160, 160))
-                .label_font((FONT, LEGEND_SIZE))
-                .draw()?;
+            legend_upper_right(&mut chart)?;
         }
         Ok(())
     }

@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    legend_dashed, legend_line, render, DrawResult, Figure, CAPTION_SIZE, DESC_SIZE, FONT,
-    LABEL_SIZE, LEGEND_SIZE, PALETTE, TITLE_SIZE,
+    legend_dashed, legend_line, legend_upper_right, render, DrawResult, Figure, CAPTION_SIZE,
+    DESC_SIZE, FONT, LABEL_SIZE, PALETTE, TITLE_SIZE,
 };
 use crate::report::ReportError;
 
@@ -108,13 +108,7 @@ impl Figure for ProfileFigure<'_> {
                     .legend(legend_line(color, 3));
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, LEGEND_SIZE))
-            .draw()?;
+        legend_upper_right(&mut chart)?;
         Ok(())
     }
 }
