@@ -51,6 +51,12 @@ TALL = [
         ("null-space contact forces", ["--contact-forces", "null-space"]),
     ]
 ]
+TILT = [
+    (f"{t} x{s}{what}, null-space + tilt", ["--trajectory", t, "--speed", s, "--contact-forces", "null-space", "--tilt", "30"] + flags)
+    for what, flags in [("", []), (", tall object", ["--object-size", "40,40,250"])]
+    for t in ["rectangle", "lemniscate"]
+    for s in (["2.0", "3.0"] if not flags else ["3.0"])
+]
 FIXED_TIME = [
     ("rectangle x1.0, fixed time", ["--trajectory", "rectangle", "--fixed-time"]),
     ("rectangle x1.0, fixed time, `--qp riccati`", ["--trajectory", "rectangle", "--fixed-time", "--qp", "riccati"]),
@@ -112,7 +118,7 @@ def table(title, cases, out, only):
     if rows:
         print(f"\n### {title}\n")
         print(
-            "| run | path end at rest | completion [s] | planner T_min [s] | ratio | object | path deviation max / RMS [mm] "
+            "| run | arrived | completion [s] | planner T_min [s] | ratio | object | path deviation max / RMS [mm] "
             "| e_p max [mm] | tilt max [deg] | true-cone margin min [N] | safety net fired | QP iterations mean / max | step mean / p99 [us] |"
         )
         print("|" + "---|" * 13)
@@ -151,6 +157,7 @@ def main():
     table("Perturbations at twice the speed", PERTURBED, a.out, a.only)
     table("Contact forces: the paper's minimum-norm distribution or any the pyramids allow", CONTACT_FORCES, a.out, a.only)
     table("A tall object: tipping, not sliding, binds", TALL, a.out, a.only)
+    table("Null-space contact forces and a tray tilting up to 30 deg (ratio to the tilting bound)", TILT, a.out, a.only)
     table("The paper's fixed-time tracking (and the safety net)", FIXED_TIME, a.out, a.only)
     table("Variants (formulation, QP solver, actuation, parameters, horizon)", VARIANTS, a.out, a.only)
 

@@ -29,6 +29,29 @@ fn assert_on_path_and_completed(r: &RunResult) {
         "{o:?}"
     );
     assert_eq!(o.safety_final, "nominal", "{o:?}");
+    assert_arrived_at_completion(r);
+}
+
+/// At the completion time the object is at the end pose (within the default
+/// [`tray_transport::sim::Arrival`]'s 2 mm), and the path state crossed the path's end S at
+/// speed rather than braking itself to rest before it (beyond S the path is at rest, so a
+/// plan need not stop s).
+fn assert_arrived_at_completion(r: &RunResult) {
+    let t = r.summary.outcome.completion_time_s.unwrap();
+    let end = r.rows.last().unwrap().p_o;
+    // The row logged at t: the plant's state at the end of the interval that arrived.
+    let row = r.rows.iter().find(|row| row.time >= t - 1e-9).unwrap();
+    let d = (0..3).map(|i| (row.p_o[i] - end[i]).powi(2)).sum::<f64>();
+    assert!(row.s >= r.path_length - 1e-6 && d.sqrt() <= 2e-3, "{row:?}");
+    let crossing = r
+        .rows
+        .iter()
+        .find(|row| row.s >= r.path_length - 1e-6)
+        .unwrap();
+    assert!(
+        crossing.s_dot > 0.05,
+        "the path state stopped before S: {crossing:?}"
+    );
 }
 
 fn infeasible_speed_finishes_near_the_time_optimum(kind: TrajectoryKind) {

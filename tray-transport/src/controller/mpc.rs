@@ -206,13 +206,28 @@ impl Layout {
     }
 }
 
+/// How far the path state may run past the path's end S: as far as a horizon goes at the
+/// largest path speed, so that no plan has to stop the path state before S.
+///
+/// Beyond S the path is at rest at its end pose (the joint path and its dynamics are
+/// clamped there with zero derivatives; the speed reference and the planner's envelope
+/// are 0). Every shipped path, and every CSV path, comes to rest at S with zero path
+/// derivatives (rest-to-rest time laws, a clamped spline), so the path state may cross S
+/// at speed and the arm still stops exactly as the time-scaled path does, which is what
+/// the planner's T_min assumes. A bound s <= S instead made every plan brake the path
+/// state itself to rest before S: the last 0.2 of the lemniscate's path cost 0.085 s more
+/// than the reference, for a stop the arm did not need.
+fn run_out(settings: &ControllerSettings) -> f64 {
+    settings.max_path_speed * settings.horizon as f64 * settings.dt
+}
+
 /// Which bounds the path state gets.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum PathBounds {
-    /// Path following: s <= S, 0 <= s-dot <= max, the path jerk free.
+    /// Path following: s <= S + run-out, 0 <= s-dot <= max, the path jerk free.
     Following {
-        /// S.
-        length: f64,
+        /// The upper bound of s: S plus the run-out.
+        end: f64,
     },
     /// Fixed-time tracking: no path-state bounds (the path jerk is held at 0 by its weight,
     /// [`PINNED_JERK_WEIGHT`]).
@@ -273,8 +288,8 @@ impl Bounds {
             u_hi[i] = eff[i] / settings.torque_rate_time;
         }
         match path_bounds {
-            PathBounds::Following { length } => {
-                ub[path] = length;
+            PathBounds::Following { end } => {
+                ub[path] = end;
                 lb[path + 1] = 0.0;
                 ub[path + 1] = max;
                 u_hi[PATH_JERK] = f64::INFINITY;
@@ -454,8 +469,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// Lambda >= `settings.lambda_margin` soft when `settings.non_sliding`: state bounds on
     /// stages 1..N in the paper's formulation, general rows Lambda(x_{k+1}) >= margin on
     /// stages 0..N-1 in the reduced one, i.e. the same stages; in path following
-    /// 0 <= s-dot <= `max_path_speed` and s <= S, soft with the path penalties; in
-    /// fixed-time tracking the path jerk is pinned to 0).
+    /// 0 <= s-dot <= `max_path_speed` and s <= S + the run-out (see [`run_out`]), soft with
+    /// the path penalties; in fixed-time tracking the path jerk is pinned to 0).
     pub fn new<E: ocp_runtime::IntoBackendError>(
         system: TraySystem,
         params: ParameterBuilder,
@@ -470,7 +485,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let following = settings.path_mode == PathMode::Following;
         let path_bounds = if following {
             PathBounds::Following {
-                length: reference.length(),
+                end: reference.length() + run_out(&settings),
             }
         } else {
             PathBounds::Pinned
@@ -908,8 +923,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// and a plan that arrived at S would otherwise, shifted, forbid any speed at the stage
     /// before, so that the next plan stops short and the one after arrives again; with a
     /// short horizon (N = 5) that cycle held the path state 4 ms of path time before the
-    /// end for ever. The end itself is the soft bound s <= S and the reference speed, which
-    /// goes to 0 at S.
+    /// end for ever. The end itself is the reference speed, which goes to 0 at S (the path
+    /// state may run on past S, where the path is at rest; see [`run_out`]).
     fn bound_path_speed(&mut self) -> Result<(), MpcError> {
         if self.pinned {
             return Ok(());

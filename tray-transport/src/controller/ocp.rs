@@ -45,8 +45,8 @@
 //! ([`crate::planner`]); with s-dot pinned (input u_s = 0, s-dot = the speed factor) the
 //! OCP is the paper's fixed-time tracking, s = f t. Weights are set at run time
 //! (`0.5 ||y||^2_W`, so the paper's `||.||^2_Q` is `W = 2 Q`); bounds on q, q-dot, tau,
-//! tau-dot, Lambda >= 0 and on the path state (0 <= s-dot, s <= S) are the solver's state
-//! and input bounds, also set at run time.
+//! tau-dot, Lambda >= 0 and on the path state (0 <= s-dot, s <= S + a run-out) are the
+//! solver's state and input bounds, also set at run time.
 
 /// The tray OCP module (generated Jacobians, `Model` for `ocp-runtime`).
 ///

@@ -289,7 +289,7 @@ pub struct ControllerSettings {
     pub planner_speed_fraction: f64,
     /// Upper bound on s-dot in the OCP and the planner. Default 10.
     pub max_path_speed: f64,
-    /// L1 penalty of the soft path-state bounds s <= S and s-dot >= 0. Default 1e4.
+    /// L1 penalty of the soft path-state bounds (s <= S + the run-out, s-dot >= 0). Default 1e4.
     pub path_slack_l1: f64,
     /// L2 penalty of the soft path-state bounds. Default 1e6.
     pub path_slack_l2: f64,

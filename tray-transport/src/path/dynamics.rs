@@ -111,9 +111,22 @@ impl PathDynamics {
         &self.samples[i.min(self.samples.len() - 1)]
     }
 
-    /// The coefficients at `s`, linear between grid points, clamped to the ends.
+    /// The coefficients at `s`, linear between grid points. Outside [0, S] the path is at
+    /// rest at its end point (as [`JointPath::sample`]: q' = q'' = 0), so only the static
+    /// terms c, C are left.
     pub fn sample(&self, s: f64) -> PathDynamicsSample {
         let n = self.samples.len() - 1;
+        if !(0.0..=n as f64 * self.h).contains(&s) {
+            let end = &self.samples[if s > 0.0 { n } else { 0 }];
+            return PathDynamicsSample {
+                torque_a: JointVector::zeros(),
+                torque_b: JointVector::zeros(),
+                torque_d: JointVector::zeros(),
+                wrench_a: Vector6::zeros(),
+                wrench_b: Vector6::zeros(),
+                ..*end
+            };
+        }
         if n == 0 {
             return self.samples[0];
         }
@@ -178,5 +191,13 @@ mod tests {
                 assert!((c.wrench(sd, sdd) - w).amax() < 1e-9 * (1.0 + w.amax()));
             }
         }
+        // Past the end the path is at rest at its end pose: only the static terms are left,
+        // at any path speed (the path state may run past S).
+        let end = dynamics.at_grid(path.len() - 1);
+        let beyond = dynamics.sample(path.length() + 0.3);
+        assert_eq!(beyond.torque(2.5, -4.0), end.torque_c);
+        assert_eq!(beyond.wrench(2.5, -4.0), end.wrench_c);
+        let before = dynamics.sample(-0.1);
+        assert_eq!(before.torque(1.0, 1.0), dynamics.at_grid(0).torque_c);
     }
 }

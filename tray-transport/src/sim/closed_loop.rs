@@ -14,9 +14,11 @@
 //!    integrate the object's sliding;
 //! 4. log a [`LogRow`] (its Lambda: the measured wrench in the plant's true pyramids).
 //!
-//! The run ends `settle_time` after the path's end is reached at rest (or after the safety
-//! net stopped the arm), at the time budget, or at once when the object is lost (it slid
-//! off or lifted off the tray) or the tray is upside down.
+//! In path following the run is complete when it has *arrived* ([`Arrival`]): the path
+//! state at the path's end and the object at rest at the end pose (in fixed-time tracking:
+//! when the clock reaches the path's end). It ends `settle_time` after that (or after the
+//! safety net stopped the arm), at the time budget, or at once when the object is lost (it
+//! slid off or lifted off the tray) or the tray is upside down.
 
 use nalgebra::{Isometry3, Point3, Translation3, Vector3};
 use ocp_runtime::qp::{OcpQp, QpSolver};
@@ -86,6 +88,73 @@ pub struct SimulationSettings {
     /// Simulated F/T dropouts: the reading is NaN for `steps` control steps every
     /// `period` seconds. Default none.
     pub ft_dropout: Option<FtDropout>,
+    /// When a path-following run has arrived (its completion time). Default
+    /// [`Arrival::default`].
+    pub arrival: Arrival,
+}
+
+/// When a path-following run counts as complete: the path state has reached the path's end
+/// S, and the object (the plant's, its sliding offset included) is at the end pose and at
+/// rest there, within these tolerances. The path state alone is not enough: it may pass S
+/// at speed (the path is at rest beyond S) while the arm still catches up, or while a
+/// tilted tray still turns back level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arrival {
+    /// Distance of the object's centre of mass from the end position (m). Default 2e-3.
+    pub position: f64,
+    /// Angle between the object's orientation and the end orientation (rad). Default 1 deg.
+    pub orientation: f64,
+    /// Speed of the object's centre of mass (m/s). Default 0.01.
+    pub speed: f64,
+    /// Angular speed of the object (rad/s). Default 2 deg/s.
+    pub angular_speed: f64,
+}
+
+impl Default for Arrival {
+    fn default() -> Self {
+        Self {
+            position: 2e-3,
+            orientation: 1f64.to_radians(),
+            speed: 0.01,
+            angular_speed: 2f64.to_radians(),
+        }
+    }
+}
+
+impl Arrival {
+    /// Whether the object at `pose` moving with the twist `velocity` (linear, angular, in
+    /// world) is at `end` and at rest, within the tolerances.
+    pub fn holds(
+        &self,
+        pose: &Isometry3<f64>,
+        end: &Isometry3<f64>,
+        linear: &Vector3<f64>,
+        angular: &Vector3<f64>,
+    ) -> bool {
+        let position = (pose.translation.vector - end.translation.vector).norm();
+        let orientation = pose.rotation.angle_to(&end.rotation);
+        position <= self.position
+            && orientation <= self.orientation
+            && linear.norm() <= self.speed
+            && angular.norm() <= self.angular_speed
+    }
+
+    fn validate(&self) -> Result<(), SimError> {
+        for (name, v) in [
+            ("arrival.position", self.position),
+            ("arrival.orientation", self.orientation),
+            ("arrival.speed", self.speed),
+            ("arrival.angular_speed", self.angular_speed),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(SimError::InvalidSetting {
+                    name,
+                    reason: "must be finite and positive",
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Periodic F/T dropouts: `steps` control steps of NaN readings, the first at `period`,
@@ -114,6 +183,7 @@ impl Default for SimulationSettings {
             settle_time: 0.3,
             max_time: None,
             ft_dropout: None,
+            arrival: Arrival::default(),
         }
     }
 }
@@ -288,6 +358,7 @@ pub fn run<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
             reason: "must be finite and >= 0",
         });
     }
+    sim.arrival.validate()?;
     if let Some(m) = sim.max_time {
         if !(m.is_finite() && m > 0.0) {
             return Err(SimError::InvalidSetting {
@@ -513,9 +584,20 @@ pub fn run<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
         progress(i + 1, steps);
 
         // 5. Completion, stop, loss.
-        let [s1, sd1, _] = mpc.path_state();
+        let s1 = mpc.path_state()[0];
         let at_end = match controller.path_mode {
-            PathMode::Following => s1 >= path_length - 1e-6 && sd1.abs() < 1e-3,
+            PathMode::Following => {
+                s1 >= path_length - 1e-6 && {
+                    // The object at t + dt (the plant's state after the interval).
+                    let offset = sliding.offset();
+                    let pose = plant_system.object_pose(&mut ctrl_ws, plant.q())
+                        * Translation3::new(offset.x, offset.y, 0.0);
+                    let twist = st.object_frame.jacobian * plant.qd();
+                    let linear = Vector3::new(twist[0], twist[1], twist[2]);
+                    let angular = Vector3::new(twist[3], twist[4], twist[5]);
+                    sim.arrival.holds(&pose, &end_pose, &linear, &angular)
+                }
+            }
             PathMode::FixedTime => s1 >= path_length,
         };
         if completion_time.is_none() && at_end {
@@ -579,4 +661,48 @@ pub fn run<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
         profile,
         path_length,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::UnitQuaternion;
+
+    #[test]
+    fn arrival_needs_the_end_pose_and_rest() {
+        let a = Arrival::default();
+        let end = Isometry3::from_parts(
+            Translation3::new(0.5, 0.1, 0.8),
+            UnitQuaternion::from_euler_angles(0.0, 0.0, 0.3),
+        );
+        let zero = Vector3::zeros();
+        assert!(a.holds(&end, &end, &zero, &zero));
+        // 1.5 mm and half a degree off, slow: arrived.
+        let near = Isometry3::from_parts(
+            Translation3::new(0.5015, 0.1, 0.8),
+            UnitQuaternion::from_euler_angles(0.5f64.to_radians(), 0.0, 0.3),
+        );
+        assert!(a.holds(&near, &end, &Vector3::new(0.005, 0.0, 0.0), &zero));
+        // Each tolerance on its own.
+        let far = Isometry3::from_parts(Translation3::new(0.5025, 0.1, 0.8), end.rotation);
+        assert!(!a.holds(&far, &end, &zero, &zero));
+        let tilted = Isometry3::from_parts(
+            end.translation,
+            UnitQuaternion::from_euler_angles(1.5f64.to_radians(), 0.0, 0.3),
+        );
+        assert!(!a.holds(&tilted, &end, &zero, &zero));
+        assert!(!a.holds(&end, &end, &Vector3::new(0.0, 0.011, 0.0), &zero));
+        assert!(!a.holds(&end, &end, &zero, &Vector3::new(0.0, 0.0, 0.04)));
+        let bad = Arrival {
+            speed: 0.0,
+            ..Arrival::default()
+        };
+        assert!(matches!(
+            bad.validate(),
+            Err(SimError::InvalidSetting {
+                name: "arrival.speed",
+                ..
+            })
+        ));
+    }
 }

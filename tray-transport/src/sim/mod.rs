@@ -13,7 +13,9 @@ pub mod plant;
 pub mod scenario;
 pub mod sliding;
 
-pub use closed_loop::{run, ActuationMode, FtDropout, RunResult, SimError, SimulationSettings};
+pub use closed_loop::{
+    run, ActuationMode, Arrival, FtDropout, RunResult, SimError, SimulationSettings,
+};
 pub use ft::{FtSensor, WrenchNoise};
 pub use plant::{PdGains, Plant};
 pub use scenario::{
