@@ -469,8 +469,10 @@ impl<QS: QpSolver> TrayMpc<QS> {
     /// Lambda >= `settings.lambda_margin` soft when `settings.non_sliding`: state bounds on
     /// stages 1..N in the paper's formulation, general rows Lambda(x_{k+1}) >= margin on
     /// stages 0..N-1 in the reduced one, i.e. the same stages; in path following
-    /// 0 <= s-dot <= `max_path_speed` and s <= S + the run-out (see [`run_out`]), soft with
-    /// the path penalties; in fixed-time tracking the path jerk is pinned to 0).
+    /// 0 <= s-dot <= `max_path_speed` and s <= S + a run-out of one horizon at
+    /// `max_path_speed` (beyond S the path is at rest at its end pose, so the path state may
+    /// cross S at speed), soft with the path penalties; in fixed-time tracking the path jerk
+    /// is pinned to 0).
     pub fn new<E: ocp_runtime::IntoBackendError>(
         system: TraySystem,
         params: ParameterBuilder,
