@@ -269,7 +269,8 @@ fn null_space_contact_forces_need_the_reduced_ocp() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `--tilt` runs the reduced OCP with the tray tilting (the summary says so), and
+/// `--tilt` runs the reduced OCP with the tray tilting and, unless told otherwise, the
+/// contact forces free in the null space (the summary says so), and
 /// `--planned-tilt` needs `--tilt` and may not exceed it (the ranges of both are in
 /// `BAD_SIMULATE`).
 #[test]
@@ -291,11 +292,27 @@ fn a_tilting_tray_is_said_and_bad_tilts_are_refused() {
     ]);
     assert!(ok, "{err}");
     assert!(
-        out.contains("reduced OCP")
+        out.contains("reduced OCP, contact forces free in the null space")
             && out.contains(
                 "tray tilting up to 30 deg (envelope planned at the object's lean angle)"
             )
             && out.contains("object: held"),
+        "{out}"
+    );
+    let (ok, out, err) = run(&[
+        "simulate",
+        "--tilt",
+        "30",
+        "--contact-forces",
+        "minimum-norm",
+        "--max-time",
+        "0.1",
+        "--out",
+        d,
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("reduced OCP, tray tilting") && !out.contains("null space"),
         "{out}"
     );
     let (ok, _, err) = run(&[

@@ -45,11 +45,13 @@ pub struct SimulateArgs {
     #[arg(long, value_enum)]
     pub formulation: Option<FormulationArg>,
     /// The contact model of the non-sliding constraint: the paper's minimum-norm Lambda, or
-    /// any force distribution the friction pyramids allow.
-    #[arg(long, value_enum, default_value = "minimum-norm")]
-    pub contact_forces: ContactForcesArg,
+    /// any force distribution the friction pyramids allow [default: minimum-norm; null-space
+    /// with --tilt].
+    #[arg(long, value_enum)]
+    pub contact_forces: Option<ContactForcesArg>,
     /// Let the tray tilt into the motion, up to this many degrees from level (the reduced
-    /// OCP; its planner envelope assumes --planned-tilt).
+    /// OCP, contact forces free in the null space unless --contact-forces says otherwise; its
+    /// planner envelope assumes --planned-tilt).
     #[arg(long, value_parser = tilt_degrees)]
     pub tilt: Option<f64>,
     /// The tilt (degrees) the planner's braking envelope assumes with --tilt [default: the
@@ -179,7 +181,7 @@ impl SimulateArgs {
                 ContactRates::Derived
             },
             friction_factor: self.path.friction_factor,
-            formulation: match (self.formulation, self.contact_forces, self.tilt) {
+            formulation: match (self.formulation, self.contact_forces(), self.tilt) {
                 (Some(FormulationArg::Paper), _, _) => Formulation::Paper,
                 (Some(FormulationArg::Reduced), _, _) => Formulation::Reduced,
                 (None, ContactForcesArg::MinimumNorm, None) => Formulation::Paper,
@@ -207,7 +209,7 @@ impl SimulateArgs {
                     t
                 }
             },
-            contact_forces: match self.contact_forces {
+            contact_forces: match self.contact_forces() {
                 ContactForcesArg::MinimumNorm => ContactForces::MinimumNorm,
                 ContactForcesArg::NullSpace => ContactForces::NullSpace,
             },
@@ -225,6 +227,16 @@ impl SimulateArgs {
             },
             ..d
         }
+    }
+
+    /// The contact model: as given, else null-space while tilting (a tilting tray is there
+    /// to use the friction the minimum-norm distribution leaves), else minimum-norm.
+    fn contact_forces(&self) -> ContactForcesArg {
+        self.contact_forces.unwrap_or(if self.tilt.is_some() {
+            ContactForcesArg::NullSpace
+        } else {
+            ContactForcesArg::MinimumNorm
+        })
     }
 
     fn simulation(&self) -> SimulationSettings {
