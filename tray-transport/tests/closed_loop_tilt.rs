@@ -10,10 +10,11 @@ use common::{assert_joint_limits, assert_no_slip, simulate};
 use nalgebra::Vector3;
 use tray_transport::controller::ocp_reduced::{TiltLimit, TiltRows};
 use tray_transport::controller::{
-    ContactForces, ControllerSettings, Formulation, JointVector, TrayOrientation, TraySystem,
+    rti_qp_solver, ContactForces, ControllerSettings, Formulation, JointVector, TrayMpc,
+    TrayOrientation, TraySystem,
 };
 use tray_transport::object::{Cuboid, PaperContactModel};
-use tray_transport::sim::{SimulationSettings, TrajectoryKind};
+use tray_transport::sim::{Scenario, SimulationSettings, TrajectoryKind};
 
 /// The tilt vector t = e_z x n of the object frame at `q`.
 fn tilt_vector(system: &TraySystem, q: &JointVector) -> [f64; 2] {
@@ -133,13 +134,16 @@ fn a_tilting_tray_beats_the_level_trays_time_optimum() {
     let end = r.rows.last().unwrap();
     assert!(end.tilt < 5f64.to_radians(), "tilt at the end {}", end.tilt);
 
-    let (_, l) = simulate(
-        TrajectoryKind::Rectangle,
-        3.0,
-        level,
-        SimulationSettings::default(),
-    );
-    let t_level = l.summary.outcome.planner_t_min_s.unwrap();
+    // The level tray's T_min with the true pyramids: the object wrench anywhere in the
+    // contact wrench cone, no margin (the controller's own planner keeps its margin inside
+    // every face, which is slower).
+    let exact = ControllerSettings {
+        lambda_margin: 0.0,
+        ..level
+    };
+    let Scenario { q_start, nominal } = Scenario::new(&system, &TrajectoryKind::Rectangle).unwrap();
+    let mpc = TrayMpc::along(&system, &nominal, &q_start, exact, rti_qp_solver).unwrap();
+    let t_level = mpc.reference().profile().duration();
     assert!(
         t < t_level,
         "{t} s against the level tray's T_min {t_level} s"
@@ -177,4 +181,40 @@ fn a_tilting_tray_takes_the_zigzag_at_four_times_its_speed() {
         l.summary.outcome.completion_time_s.unwrap(),
     );
     assert!(t < t_level, "{t} s tilting against {t_level} s level");
+}
+
+/// The tilt reference puts the tray normal along the force the tray applies to the object
+/// in the reference motion, n = f / |f| (the tilt vector t = e_z x n, so n_xy = (t_y, -t_x)),
+/// level at rest, and never longer than the bound it is given.
+#[test]
+fn the_tilt_reference_leans_the_normal_along_the_force() {
+    let system = TraySystem::iiwa14(Cuboid::paper()).unwrap();
+    let settings = ControllerSettings {
+        formulation: Formulation::Reduced,
+        contact_forces: ContactForces::NullSpace,
+        orientation: TrayOrientation::tilting(30f64.to_radians()),
+        ..ControllerSettings::default()
+    };
+    let Scenario { q_start, nominal } =
+        Scenario::new(&system, &TrajectoryKind::Lemniscate).unwrap();
+    let mpc = TrayMpc::along(&system, &nominal, &q_start, settings, rti_qp_solver).unwrap();
+    let reference = mpc.reference();
+    let path = reference.path();
+    for (s, sd, sdd) in [(0.8, 1.5, 2.0), (2.3, 2.5, -4.0), (5.2, 2.0, -1.0)] {
+        let t = reference.tilt_reference(s, sd, sdd, 1.0, 1.0);
+        let f_o = path.dynamics().sample(s).wrench(sd, sdd);
+        let f = path.geometry().pose(s).rotation * Vector3::new(f_o[0], f_o[1], f_o[2]);
+        let n = f / f.norm();
+        assert!(
+            (t[1] - n.x).abs() < 1e-12 && (-t[0] - n.y).abs() < 1e-12,
+            "{t:?} {n:?}"
+        );
+        // Half the alignment, half the lean; a bound scales it down.
+        let h = reference.tilt_reference(s, sd, sdd, 0.5, 1.0);
+        assert!((h[0] - 0.5 * t[0]).abs() < 1e-12 && (h[1] - 0.5 * t[1]).abs() < 1e-12);
+        let c = reference.tilt_reference(s, sd, sdd, 1.0, 0.01);
+        assert!((c[0].hypot(c[1]) - 0.01).abs() < 1e-12, "{c:?}");
+    }
+    let rest = reference.tilt_reference(2.0, 0.0, 0.0, 1.0, 1.0);
+    assert!(rest[0].hypot(rest[1]) < 1e-9, "{rest:?}");
 }

@@ -101,7 +101,7 @@ fn durations_and_profiles_match_toppra() {
             "minimum_norm",
             ContactCondition::MinimumNorm { margin: 0.0 },
         ),
-        ("cone", ContactCondition::ConeExists),
+        ("cone", ContactCondition::ConeExists { margin: 0.0 }),
     ] {
         let reference = &fx["cases"][name];
         let t_ref = reference["duration_s"].as_f64().unwrap();
@@ -163,7 +163,7 @@ fn a_straight_line_takes_the_bang_bang_time_of_the_friction_limit() {
     assert!((start.rotation.angle_to(&level.rotation)).abs() < 1e-9);
     let path = TrayPath::new(&system, &line, &q0, 0.002, &system.chain().damping()).unwrap();
     let g = 9.81;
-    let cone = planned(&system, &path, ContactCondition::ConeExists);
+    let cone = planned(&system, &path, ContactCondition::ConeExists { margin: 0.0 });
     let t_bang = 2.0 * (l / (0.2 * g)).sqrt();
     assert!(
         (cone.duration() - t_bang).abs() < 0.01 * t_bang,

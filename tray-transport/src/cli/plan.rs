@@ -51,7 +51,7 @@ fn cone_rows(
     cuboid: &tray_transport::object::Cuboid,
     k: usize,
 ) -> Result<Option<tray_transport::planner::ContactRows>, Box<dyn std::error::Error>> {
-    let cone = ContactCondition::ConeExists;
+    let cone = ContactCondition::ConeExists { margin: 0.0 };
     Ok(match k {
         4 => cone.rows(&ContactModel::<4, 16>::new(cuboid)?)?,
         6 => cone.rows(&ContactModel::<6, 24>::new(cuboid)?)?,
@@ -100,7 +100,7 @@ pub fn plan_command(args: &PlanArgs) -> Result<(), Box<dyn std::error::Error>> {
             "minimum_norm",
             ContactCondition::MinimumNorm { margin: 0.0 },
         ),
-        ("cone", ContactCondition::ConeExists),
+        ("cone", ContactCondition::ConeExists { margin: 0.0 }),
         (
             "tilt_bound",
             ContactCondition::Tilting {

@@ -432,7 +432,7 @@ impl ContactRowMap {
                 NL
             }
             super::ContactForces::NullSpace => {
-                let faces = crate::planner::ContactCondition::ConeExists
+                let faces = crate::planner::ContactCondition::ConeExists { margin }
                     .rows(contacts)?
                     .map(|r| r.rows)
                     .unwrap_or_default();

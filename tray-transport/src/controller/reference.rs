@@ -41,8 +41,9 @@ impl PathReference {
     /// time-optimal profile of the controller's own constraint set: joint velocities at
     /// `velocity_limit_fraction` of the URDF's, the URDF's torques (less the damping
     /// allowance), when `non_sliding` the controller's contact model (Lambda >=
-    /// `lambda_margin` on the minimum-norm distribution, or the object wrench in the
-    /// contact wrench cone for [`ContactForces::NullSpace`]; with a tilting tray the
+    /// `lambda_margin` on the minimum-norm distribution, or the object wrench
+    /// `lambda_margin` inside every face of the contact wrench cone for
+    /// [`ContactForces::NullSpace`], the MPC's own contact rows; with a tilting tray the
     /// tilting bound at its `planned_tilt`), s-dot <= `max_path_speed`.
     pub fn new(
         system: &TraySystem,
@@ -70,7 +71,9 @@ impl PathReference {
             (true, ContactForces::MinimumNorm, _) => ContactCondition::MinimumNorm {
                 margin: settings.lambda_margin,
             },
-            (true, ContactForces::NullSpace, _) => ContactCondition::ConeExists,
+            (true, ContactForces::NullSpace, _) => ContactCondition::ConeExists {
+                margin: settings.lambda_margin,
+            },
         };
         let rows = contact.rows(params.contacts())?;
         let planner = PlannerSettings {
@@ -165,12 +168,14 @@ impl PathReference {
 
     /// The tilt reference t* of a stage at `s_bar` for the path speed `sd` and acceleration
     /// `sdd` of the reference motion: the tilt vector (world x, y; see
-    /// [`super::ocp_reduced::TiltRows`]) t* = alignment (-f_y, f_x) / f_z0 rotated to world
+    /// [`super::ocp_reduced::TiltRows`]) t* = alignment (-f_y, f_x) / |f| rotated to world
     /// axes, with f = A_f sdd + B_f sd^2 + C_f the force the tray applies to the object (the
-    /// force part of the reference's object wrench, in {O} of the level reference) and f_z0
-    /// its static normal force m g: with `alignment` 1 the tray normal along f to first
-    /// order (the gravito-inertial force along the normal, no friction needed), 0 level.
-    /// Scaled down to `max_norm` when longer. Allocation-free.
+    /// force part of the reference's object wrench, in {O} of the level reference): with
+    /// `alignment` 1 the tilt vector e_z x n of the normal n = f / |f| (the gravito-inertial
+    /// force along the normal, no friction needed), 0 level. (Dividing by the static normal
+    /// force m g instead leaned 15 % too little where the path also accelerates downwards,
+    /// as the lemniscate's end does.) Zero when f would lift the object (f_z <= 0); scaled
+    /// down to `max_norm` when longer. Allocation-free.
     pub fn tilt_reference(
         &self,
         s_bar: f64,
@@ -180,13 +185,13 @@ impl PathReference {
         max_norm: f64,
     ) -> [f64; 2] {
         let d = self.path.dynamics().sample(s_bar);
-        let fz = d.wrench_c[2];
-        if fz <= 0.0 {
+        let f = d.wrench(sd, sdd);
+        if f[2] <= 0.0 {
             return [0.0; 2];
         }
-        let f = d.wrench(sd, sdd);
+        let norm_f = f.fixed_rows::<3>(0).norm();
         let r = self.path.geometry().pose(s_bar).rotation;
-        let t = r * nalgebra::Vector3::new(-f[1], f[0], 0.0) * (alignment / fz);
+        let t = r * nalgebra::Vector3::new(-f[1], f[0], 0.0) * (alignment / norm_f);
         let norm = t.x.hypot(t.y);
         let scale = if norm > max_norm {
             max_norm / norm

@@ -42,8 +42,13 @@ pub enum ContactCondition {
         margin: f64,
     },
     /// The object wrench is a non-negative combination of the pyramids' edges
-    /// (F_o in the contact wrench cone, [`WrenchCone`]): what the pyramids allow.
-    ConeExists,
+    /// (F_o in the contact wrench cone, [`WrenchCone`]): what the pyramids allow, with
+    /// `-h_i . F_o >= margin` on each face (h_i its unit outer normal), the rows the
+    /// null-space controller keeps (`margin` 0: exactly the cone).
+    ConeExists {
+        /// Distance kept inside every face of the cone (wrench units, N and N m).
+        margin: f64,
+    },
     /// An upper bound on what tilting the tray allows: the force part f of F_o (the
     /// gravito-inertial force the tray must apply) within `max_tilt + alpha` of the
     /// level tray's normal, alpha = min(atan mu, the object's tipping angle)
@@ -102,7 +107,7 @@ impl ContactCondition {
                     bounds: vec![0.0; TILT_FACES],
                 })
             }
-            Self::ConeExists => {
+            Self::ConeExists { margin } => {
                 let gens: Vec<Vector6<f64>> = contacts
                     .grasp_edges()
                     .column_iter()
@@ -111,7 +116,7 @@ impl ContactCondition {
                 let cone = WrenchCone::from_generators(&gens)?;
                 Some(ContactRows {
                     rows: cone.facets().iter().map(|h| -h).collect(),
-                    bounds: vec![0.0; cone.facets().len()],
+                    bounds: vec![margin; cone.facets().len()],
                 })
             }
         })
@@ -122,7 +127,7 @@ impl ContactCondition {
         match self {
             Self::None => "arm limits only",
             Self::MinimumNorm { .. } => "minimum-norm Lambda >= 0",
-            Self::ConeExists => "some Lambda >= 0 exists",
+            Self::ConeExists { .. } => "some Lambda >= 0 exists",
             Self::Tilting { .. } => {
                 "tilt bound: the force within max tilt + min(atan mu, tipping angle) of the normal"
             }
