@@ -294,7 +294,7 @@ fn a_tilting_tray_is_said_and_bad_tilts_are_refused() {
     assert!(
         out.contains("reduced OCP, contact forces free in the null space")
             && out.contains(
-                "tray tilting up to 30 deg (envelope planned at the object's lean angle)"
+                "tray tilting up to 30 deg (envelope planned at the object's lean angle), matrices per stage"
             )
             && out.contains("object: held"),
         "{out}"
@@ -305,6 +305,7 @@ fn a_tilting_tray_is_said_and_bad_tilts_are_refused() {
         "30",
         "--contact-forces",
         "minimum-norm",
+        "--held-parameters",
         "--max-time",
         "0.1",
         "--out",
@@ -312,7 +313,9 @@ fn a_tilting_tray_is_said_and_bad_tilts_are_refused() {
     ]);
     assert!(ok, "{err}");
     assert!(
-        out.contains("reduced OCP, tray tilting") && !out.contains("null space"),
+        out.contains("reduced OCP, tray tilting")
+            && !out.contains("null space")
+            && !out.contains("matrices per stage"),
         "{out}"
     );
     let (ok, _, err) = run(&[

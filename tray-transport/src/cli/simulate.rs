@@ -58,9 +58,14 @@ pub struct SimulateArgs {
     /// object's lean angle, min(atan mu, tipping angle), at most --tilt].
     #[arg(long, requires = "tilt", value_parser = planned_tilt_degrees)]
     pub planned_tilt: Option<f64>,
-    /// Re-evaluate the matrices of (2)/(8) at every stage along the prediction.
+    /// Re-evaluate the matrices of (2)/(8) at every stage along the prediction [default with
+    /// --tilt: a tilting tray turns the object frame within the horizon, which the matrices
+    /// held from the measured state miss].
     #[arg(long)]
     pub stage_varying: bool,
+    /// Hold the matrices of (2)/(8) over the horizon even with --tilt (the paper's choice).
+    #[arg(long, conflicts_with = "stage_varying")]
+    pub held_parameters: bool,
     /// Use eq. (8) as printed instead of the derived contact-rate matrices.
     #[arg(long)]
     pub printed_rates: bool,
@@ -170,7 +175,8 @@ impl SimulateArgs {
                 .unwrap_or(d.velocity_bound_first_stage),
             horizon: self.horizon,
             non_sliding: !self.no_nonsliding,
-            parameter_mode: if self.stage_varying {
+            parameter_mode: if self.stage_varying || (self.tilt.is_some() && !self.held_parameters)
+            {
                 ParameterMode::StageVarying
             } else {
                 ParameterMode::HeldOverHorizon
@@ -410,6 +416,9 @@ fn run_description(args: &SimulateArgs, c: &ControllerSettings) -> String {
                 None => "the object's lean angle".into(),
             }
         ));
+    }
+    if c.parameter_mode == ParameterMode::StageVarying {
+        parts.push("matrices per stage".into());
     }
     parts.join(", ")
 }

@@ -246,7 +246,11 @@ pub struct ControllerSettings {
     pub lambda_margin: f64,
     /// Friction safety factor: the controller plans with mu_ctrl = factor * mu. Default 1.
     pub friction_factor: f64,
-    /// Where the matrices of (2)/(8) come from along the horizon. Default held.
+    /// Where the matrices of (2)/(8) come from along the horizon. Default held. With a
+    /// tilting tray ([`TrayOrientation::Tilting`]) the stage-varying matrices are the better
+    /// choice (the CLI's default with `--tilt`): the tray turns the object frame by several
+    /// degrees within a horizon, and with the matrices held a tall object's corner unloaded
+    /// for 5 steps on the lemniscate at x3 while the tray tilted back at 80 deg/s.
     pub parameter_mode: ParameterMode,
     /// Which contact-rate matrices of (8). Default derived.
     pub contact_rates: ContactRates,
