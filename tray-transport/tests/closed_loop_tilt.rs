@@ -96,6 +96,19 @@ fn tilting_needs_the_reduced_ocp_and_a_limit_below_90_degrees() {
         ..ControllerSettings::default()
     };
     assert_eq!(flat.validate().unwrap_err().name, "orientation.max_tilt");
+    let mut loose = TrayOrientation::tilting(0.5);
+    if let TrayOrientation::Tilting(t) = &mut loose {
+        t.rest_weight = 0.0;
+    }
+    let loose = ControllerSettings {
+        formulation: Formulation::Reduced,
+        orientation: loose,
+        ..ControllerSettings::default()
+    };
+    assert_eq!(
+        loose.validate().unwrap_err().name,
+        "orientation.rest_weight"
+    );
 }
 
 /// Rectangle at x3: faster than the level tray's T_min with the same pyramids (the object

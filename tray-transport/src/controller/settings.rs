@@ -139,6 +139,13 @@ pub struct TiltSettings {
     /// eps_v: the joint-space part of the velocity metric T_v, the damping of the tilt
     /// rates. Default 3e-2.
     pub rate_weight: f64,
+    /// eps and eps_v on the stages past the path's end, where the reference is at rest and
+    /// there is nothing to lean for: the tray comes back level as the object comes to rest.
+    /// Default 0.1 (the tilt's weight ten times, its rate's three times the moving one's).
+    /// On the lemniscate at x3 the tray was still 6 deg from level when the path ended and
+    /// took 0.17 s to settle with the moving weights; with 1 (a level tray's weight) the
+    /// tray levelled before the arm had stopped, which needed the lean, and overshot.
+    pub rest_weight: f64,
     /// L1 penalty of the soft tilt-limit rows. Default 1e4.
     pub slack_l1: f64,
     /// L2 penalty of the soft tilt-limit rows. Default 1e6.
@@ -158,6 +165,7 @@ impl Default for TiltSettings {
             task_length: 0.5,
             joint_weight: 1e-2,
             rate_weight: 3e-2,
+            rest_weight: 0.1,
             slack_l1: 1e4,
             slack_l2: 1e6,
         }
@@ -460,6 +468,7 @@ impl ControllerSettings {
             for (name, v) in [
                 ("orientation.joint_weight", t.joint_weight),
                 ("orientation.rate_weight", t.rate_weight),
+                ("orientation.rest_weight", t.rest_weight),
             ] {
                 if v <= 0.0 {
                     return Err(SettingsError {
