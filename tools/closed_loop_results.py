@@ -57,6 +57,14 @@ TILT = [
     for t in ["rectangle", "lemniscate"]
     for s in (["2.0", "3.0"] if not flags else ["3.0"])
 ]
+CIRCLE = "tray-transport/assets/paths/circle.csv"
+LINE = "tray-transport/assets/paths/line.csv"
+OTHER_PATHS = [
+    (f"{t} x{s}, {what}", ["--trajectory", p, "--speed", s] + flags)
+    for t, p in [("circle", CIRCLE), ("line", LINE), ("zigzag", ZIGZAG)]
+    for s in ["2.0", "4.0"]
+    for what, flags in [("null-space", ["--contact-forces", "null-space"]), ("null-space + tilt", ["--tilt", "30"])]
+]
 FIXED_TIME = [
     ("rectangle x1.0, fixed time", ["--trajectory", "rectangle", "--fixed-time"]),
     ("rectangle x1.0, fixed time, `--qp riccati`", ["--trajectory", "rectangle", "--fixed-time", "--qp", "riccati"]),
@@ -158,6 +166,7 @@ def main():
     table("Contact forces: the paper's minimum-norm distribution or any the pyramids allow", CONTACT_FORCES, a.out, a.only)
     table("A tall object: tipping, not sliding, binds", TALL, a.out, a.only)
     table("Null-space contact forces and a tray tilting up to 30 deg (ratio to the tilting bound)", TILT, a.out, a.only)
+    table("Other paths: level and tilting", OTHER_PATHS, a.out, a.only)
     table("The paper's fixed-time tracking (and the safety net)", FIXED_TIME, a.out, a.only)
     table("Variants (formulation, QP solver, actuation, parameters, horizon)", VARIANTS, a.out, a.only)
 
