@@ -231,3 +231,58 @@ fn the_tilt_reference_leans_the_normal_along_the_force() {
     let rest = reference.tilt_reference(2.0, 0.0, 0.0, 1.0, 1.0);
     assert!(rest[0].hypot(rest[1]) < 1e-9, "{rest:?}");
 }
+
+/// A path the shipped ones do not resemble: five waypoints with sharp turns every 0.25-0.5 s
+/// of nominal time (one of a batch of random paths near the start pose), the tall object,
+/// three times the speed. The tilting bound the reference follows does not see the tilted
+/// arm's joint speeds; a plan that followed it closely (a path-speed weight of 30) left the
+/// path by 36 mm here and let a corner unload. Held, on the path, at the path's end at rest.
+#[test]
+fn a_tilting_tray_keeps_a_tall_object_on_a_path_with_sharp_turns() {
+    let dir = std::env::temp_dir().join(format!("tilt_sharp_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("sharp.csv");
+    std::fs::write(
+        &csv,
+        "t, x, y, z\n\
+         0.000, 0.695469, 0.000000, 0.932604\n\
+         0.250, 0.681325, 0.036028, 0.915746\n\
+         0.535, 0.674506, -0.029674, 0.888995\n\
+         0.936, 0.586552, -0.073509, 0.869888\n\
+         1.470, 0.512959, -0.184952, 0.867808\n\
+         1.720, 0.484231, -0.158121, 0.873217\n",
+    )
+    .unwrap();
+    let paper = Cuboid::paper();
+    let size = Vector3::new(0.040, 0.040, 0.250);
+    let tall = Cuboid::new(
+        size,
+        paper.mass(),
+        Cuboid::solid_inertia(&size, paper.mass()),
+        paper.friction_coefficient(),
+    )
+    .unwrap();
+    let settings = ControllerSettings {
+        formulation: Formulation::Reduced,
+        contact_forces: ContactForces::NullSpace,
+        orientation: TrayOrientation::tilting(30f64.to_radians()),
+        parameter_mode: tray_transport::controller::ParameterMode::StageVarying,
+        ..ControllerSettings::default()
+    };
+    let (system, r) = common::simulate_object(
+        tall,
+        TrajectoryKind::Csv(csv),
+        3.0,
+        settings,
+        SimulationSettings::default(),
+        rti_qp_solver,
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_no_slip(&r);
+    assert_joint_limits(&system, &r.rows);
+    let s = &r.summary;
+    assert!(
+        s.outcome.completed && s.path_deviation_max_mm < 20.0,
+        "{s:?}"
+    );
+}

@@ -117,9 +117,13 @@ pub struct TiltSettings {
     /// Weight on the tilt error J_tilt (q - q*) - t* while tilting (1 / rad^2), t* the tilt
     /// reference. Default 300.
     pub preference: f64,
-    /// The path speed weight while tilting, in place of `weights.path_speed`. Default 30:
-    /// the speed reference is what the tilt reference leans into, so the plan follows it
-    /// more closely than on a level tray.
+    /// The path speed weight while tilting, in place of `weights.path_speed`. Default 10,
+    /// the level tray's. 30 followed the speed reference more closely and was 2 % faster on
+    /// the shipped lemniscates, but on sixteen random waypoint paths at x3 (the paper's and
+    /// the tall object) it left the path by up to 36 mm at sharp turns and let a corner
+    /// unload, where 10 stayed within 19 mm, held, and was faster in total (26.0 s against
+    /// 26.9 s): the planner's tilting bound does not see the tilted arm's joint speeds, and
+    /// a plan that follows it closely runs ahead of what the arm can do.
     pub path_speed: f64,
     /// beta while tilting, in place of `planner_speed_fraction`. Default 1: the margin
     /// of the tilting envelope is the tilt it holds back (`planned_tilt` below
@@ -159,7 +163,7 @@ impl Default for TiltSettings {
             max_tilt,
             planned_tilt: None,
             preference: 300.0,
-            path_speed: 30.0,
+            path_speed: 10.0,
             speed_fraction: 1.0,
             alignment: 1.0,
             task_length: 0.5,
