@@ -478,8 +478,13 @@ fn print_summary(
         )
     } else {
         format!(
-            "NOT completed: progress {:.1} % of the path{}",
+            "NOT completed: progress {:.1} % of the path{}{}",
             100.0 * o.progress,
+            if o.progress >= 1.0 && o.aborted.is_none() {
+                " (the path state reached the end, the object never came to rest at the end pose)"
+            } else {
+                ""
+            },
             o.aborted
                 .as_ref()
                 .map_or(String::new(), |a| format!(", aborted: {a}"))

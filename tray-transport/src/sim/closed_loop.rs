@@ -94,10 +94,11 @@ pub struct SimulationSettings {
 }
 
 /// When a path-following run counts as complete: the path state has reached the path's end
-/// S, and the object (the plant's, its sliding offset included) is at the end pose and at
-/// rest there, within these tolerances. The path state alone is not enough: it may pass S
-/// at speed (the path is at rest beyond S) while the arm still catches up, or while a
-/// tilted tray still turns back level.
+/// S, and the object's place on the tray (its frame on the plant's tray; a slide on the tray
+/// is reported as such, in the slip events and the end position error) is at the end pose
+/// and at rest there, within these tolerances. The path state alone is not enough: it may
+/// pass S at speed (the path is at rest beyond S) while the arm still catches up, or while
+/// a tilted tray still turns back level.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Arrival {
     /// Distance of the object's centre of mass from the end position (m). Default 2e-3.
@@ -588,10 +589,9 @@ pub fn run<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
         let at_end = match controller.path_mode {
             PathMode::Following => {
                 s1 >= path_length - 1e-6 && {
-                    // The object at t + dt (the plant's state after the interval).
-                    let offset = sliding.offset();
-                    let pose = plant_system.object_pose(&mut ctrl_ws, plant.q())
-                        * Translation3::new(offset.x, offset.y, 0.0);
+                    // The object's place on the tray at t + dt (the plant's state after the
+                    // interval). A slide is reported as a slide, not as a run that never ends.
+                    let pose = plant_system.object_pose(&mut ctrl_ws, plant.q());
                     let twist = st.object_frame.jacobian * plant.qd();
                     let linear = Vector3::new(twist[0], twist[1], twist[2]);
                     let angular = Vector3::new(twist[3], twist[4], twist[5]);
