@@ -32,8 +32,8 @@ use ocp_runtime::qp::{
 };
 use tray_transport::controller::ocp::{LAMBDA, NX_ARM, Q, QD, TAU};
 use tray_transport::controller::{
-    rti_qp_solver, ContactForces, ControllerSettings, Formulation, JointVector, PathMode, TrayMpc,
-    TrayOrientation, TraySystem,
+    rti_qp_solver, ContactForces, ControllerSettings, Formulation, JointVector, ParameterMode,
+    PathMode, TrayMpc, TrayOrientation, TraySystem,
 };
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -247,6 +247,17 @@ fn step_table(fx: &Fixture, default: &RunResult) {
     row(
         "dual active set (+ Riccati IPM fallback)",
         "Reduced, null-space contact forces, tray tilting up to 30 deg",
+        &r,
+    );
+    // The CLI's `--tilt`: the matrices re-evaluated at every stage.
+    let per_stage = ControllerSettings {
+        parameter_mode: ParameterMode::StageVarying,
+        ..tilting
+    };
+    let r = fx.run(&per_stage, rti_qp_solver);
+    row(
+        "dual active set (+ Riccati IPM fallback)",
+        "Reduced, null-space, tilting, matrices per stage (`simulate --tilt`)",
         &r,
     );
     for formulation in [Formulation::Paper, Formulation::Reduced] {
