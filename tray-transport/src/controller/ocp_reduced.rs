@@ -363,14 +363,14 @@ pub mod param_offsets {
     pub const TASK_RATE: usize = 536;
     /// H_x (NH x 21).
     pub const H_X: usize = 585;
-    /// H_u (NH x 7).
-    pub const H_U: usize = 1299;
+    /// H_u (NH x 7), after H_x (so the blocks from here on follow the row count NH).
+    pub const H_U: usize = H_X + super::NH * 21;
     /// h_0 (NH).
-    pub const H_0: usize = 1537;
+    pub const H_0: usize = H_U + super::NH * 7;
     /// The path reference block (laid out as [`super::super::ocp::reference_offsets`]).
-    pub const REFERENCE: usize = 1571;
+    pub const REFERENCE: usize = H_0 + super::NH;
     /// The tilt reference t* (2), after the path reference block.
-    pub const TILT_REFERENCE: usize = 1670;
+    pub const TILT_REFERENCE: usize = REFERENCE + super::super::ocp::reference_offsets::LEN;
 }
 
 /// Number of contact force coefficients (16).
