@@ -253,15 +253,6 @@ fn a_tilting_tray_keeps_a_tall_object_on_a_path_with_sharp_turns() {
          1.720, 0.484231, -0.158121, 0.873217\n",
     )
     .unwrap();
-    let paper = Cuboid::paper();
-    let size = Vector3::new(0.040, 0.040, 0.250);
-    let tall = Cuboid::new(
-        size,
-        paper.mass(),
-        Cuboid::solid_inertia(&size, paper.mass()),
-        paper.friction_coefficient(),
-    )
-    .unwrap();
     let settings = ControllerSettings {
         formulation: Formulation::Reduced,
         contact_forces: ContactForces::NullSpace,
@@ -270,7 +261,7 @@ fn a_tilting_tray_keeps_a_tall_object_on_a_path_with_sharp_turns() {
         ..ControllerSettings::default()
     };
     let (system, r) = common::simulate_object(
-        tall,
+        common::tall_object(),
         TrajectoryKind::Csv(csv),
         3.0,
         settings,

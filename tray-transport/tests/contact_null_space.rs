@@ -152,22 +152,13 @@ fn null_space_forces_finish_faster_than_the_minimum_norm_optimum_allows() {
 /// lifting is a failed check: no slip event means no tip.
 #[test]
 fn a_tall_object_does_not_tip() {
-    let paper = Cuboid::paper();
-    let size = nalgebra::Vector3::new(0.040, 0.040, 0.250);
-    let tall = Cuboid::new(
-        size,
-        paper.mass(),
-        Cuboid::solid_inertia(&size, paper.mass()),
-        paper.friction_coefficient(),
-    )
-    .unwrap();
     let settings = ControllerSettings {
         formulation: Formulation::Reduced,
         contact_forces: ContactForces::NullSpace,
         ..ControllerSettings::default()
     };
     let (system, r) = simulate_object(
-        tall,
+        common::tall_object(),
         TrajectoryKind::Rectangle,
         3.0,
         settings,

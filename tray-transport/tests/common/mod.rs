@@ -122,3 +122,18 @@ pub fn fixed_time() -> ControllerSettings {
         ..ControllerSettings::default()
     }
 }
+
+/// A tall object, 40 x 40 x 250 mm with the paper's mass and mu, the inertia of a solid
+/// cuboid: it tips at a/g = 0.16, before it slides at mu = 0.2.
+#[allow(dead_code)]
+pub fn tall_object() -> Cuboid {
+    let paper = Cuboid::paper();
+    let size = nalgebra::Vector3::new(0.040, 0.040, 0.250);
+    Cuboid::new(
+        size,
+        paper.mass(),
+        Cuboid::solid_inertia(&size, paper.mass()),
+        paper.friction_coefficient(),
+    )
+    .unwrap()
+}
