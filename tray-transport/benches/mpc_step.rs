@@ -241,6 +241,7 @@ fn step_table(fx: &Fixture, default: &RunResult) {
     );
     let tilting = ControllerSettings {
         orientation: TrayOrientation::tilting(30f64.to_radians()),
+        parameter_mode: ParameterMode::HeldOverHorizon,
         ..null_space
     };
     let r = fx.run(&tilting, rti_qp_solver);
@@ -249,7 +250,7 @@ fn step_table(fx: &Fixture, default: &RunResult) {
         "Reduced, null-space contact forces, tray tilting up to 30 deg",
         &r,
     );
-    // The CLI's `--tilt`: the matrices re-evaluated at every stage.
+    // The default while tilting (and the CLI's `--tilt`): the matrices at every stage.
     let per_stage = ControllerSettings {
         parameter_mode: ParameterMode::StageVarying,
         ..tilting
@@ -257,7 +258,7 @@ fn step_table(fx: &Fixture, default: &RunResult) {
     let r = fx.run(&per_stage, rti_qp_solver);
     row(
         "dual active set (+ Riccati IPM fallback)",
-        "Reduced, null-space, tilting, matrices per stage (`simulate --tilt`)",
+        "Reduced, null-space, tilting, matrices per stage (the default)",
         &r,
     );
     for formulation in [Formulation::Paper, Formulation::Reduced] {

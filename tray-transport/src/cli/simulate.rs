@@ -63,7 +63,8 @@ pub struct SimulateArgs {
     /// held from the measured state miss].
     #[arg(long)]
     pub stage_varying: bool,
-    /// Hold the matrices of (2)/(8) over the horizon even with --tilt (the paper's choice).
+    /// Hold the matrices of (2)/(8) over the horizon even with --tilt (the paper's choice;
+    /// the default on a level tray).
     #[arg(long, conflicts_with = "stage_varying")]
     pub held_parameters: bool,
     /// Use eq. (8) as printed instead of the derived contact-rate matrices.
@@ -175,11 +176,12 @@ impl SimulateArgs {
                 .unwrap_or(d.velocity_bound_first_stage),
             horizon: self.horizon,
             non_sliding: !self.no_nonsliding,
-            parameter_mode: if self.stage_varying || (self.tilt.is_some() && !self.held_parameters)
-            {
+            parameter_mode: if self.stage_varying {
                 ParameterMode::StageVarying
-            } else {
+            } else if self.held_parameters {
                 ParameterMode::HeldOverHorizon
+            } else {
+                ParameterMode::Auto
             },
             contact_rates: if self.printed_rates {
                 ContactRates::Printed
@@ -417,7 +419,7 @@ fn run_description(args: &SimulateArgs, c: &ControllerSettings) -> String {
             }
         ));
     }
-    if c.parameter_mode == ParameterMode::StageVarying {
+    if !c.parameters_held() {
         parts.push("matrices per stage".into());
     }
     parts.join(", ")

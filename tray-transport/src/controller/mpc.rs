@@ -20,9 +20,7 @@ use super::ocp_reduced::{self, tray_reduced};
 use super::params::ParameterBuilder;
 use super::reference::PathReference;
 use super::safety::{SafetyMonitors, SafetyNet, SafetyState, SafetyTriggers};
-use super::settings::{
-    ControllerSettings, Formulation, ParameterMode, PathMode, SettingsError, TrayOrientation,
-};
+use super::settings::{ControllerSettings, Formulation, PathMode, SettingsError, TrayOrientation};
 use super::system::{JointVector, SystemError, TraySystem, NQ};
 use crate::robot::Workspace;
 
@@ -1101,7 +1099,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
         }
 
         // Matrices of every stage.
-        let held = self.settings.parameter_mode == ParameterMode::HeldOverHorizon;
+        let held = self.settings.parameters_held();
         let reference_at = layout.reference;
         if held {
             if let Some(ns) = self.next_stage.as_mut() {

@@ -20,9 +20,12 @@ pub enum PathMode {
 /// Where the matrices of (2) and (8) come from along the horizon.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ParameterMode {
+    /// Held over the horizon on a level tray, re-evaluated at every stage while tilting
+    /// ([`ControllerSettings::parameters_held`]). Default.
+    #[default]
+    Auto,
     /// The paper's choice: computed from the measured state at every control step and held
     /// constant over the horizon.
-    #[default]
     HeldOverHorizon,
     /// Re-evaluated at every stage along the previous (shifted) predicted trajectory.
     StageVarying,
@@ -258,11 +261,11 @@ pub struct ControllerSettings {
     pub lambda_margin: f64,
     /// Friction safety factor: the controller plans with mu_ctrl = factor * mu. Default 1.
     pub friction_factor: f64,
-    /// Where the matrices of (2)/(8) come from along the horizon. Default held. With a
-    /// tilting tray ([`TrayOrientation::Tilting`]) the stage-varying matrices are the better
-    /// choice (the CLI's default with `--tilt`): the tray turns the object frame by several
-    /// degrees within a horizon, and with the matrices held a tall object's corner unloaded
-    /// for 5 steps on the lemniscate at x3 while the tray tilted back at 80 deg/s.
+    /// Where the matrices of (2)/(8) come from along the horizon. Default
+    /// [`ParameterMode::Auto`]: held on a level tray (the paper's choice), per stage with a
+    /// tilting tray ([`TrayOrientation::Tilting`]), which turns the object frame by several
+    /// degrees within a horizon: with the matrices held a tall object's corner unloaded for
+    /// 5 steps on the lemniscate at x3 while the tray tilted back at 80 deg/s.
     pub parameter_mode: ParameterMode,
     /// Which contact-rate matrices of (8). Default derived.
     pub contact_rates: ContactRates,
@@ -333,7 +336,7 @@ impl Default for ControllerSettings {
             lambda_slack_l2: 1e5,
             lambda_margin: 0.005,
             friction_factor: 1.0,
-            parameter_mode: ParameterMode::HeldOverHorizon,
+            parameter_mode: ParameterMode::Auto,
             contact_rates: ContactRates::Derived,
             compensate_damping: true,
             torque_rate_time: 0.05,
@@ -376,6 +379,16 @@ fn shown_value(value: f64) -> String {
 }
 
 impl ControllerSettings {
+    /// Whether the matrices of (2)/(8) are held over the horizon: `parameter_mode` with
+    /// [`ParameterMode::Auto`] resolved (held on a level tray, per stage while tilting).
+    pub fn parameters_held(&self) -> bool {
+        match self.parameter_mode {
+            ParameterMode::HeldOverHorizon => true,
+            ParameterMode::StageVarying => false,
+            ParameterMode::Auto => matches!(self.orientation, TrayOrientation::Level),
+        }
+    }
+
     /// beta, the fraction of the planner's envelope the path speed is capped at:
     /// `planner_speed_fraction`, or the tilt settings' `speed_fraction` while tilting.
     pub fn speed_fraction(&self) -> f64 {
@@ -583,6 +596,29 @@ pub fn dual_active_set_qp_solver(qp: &ocp_runtime::qp::OcpQp) -> Result<TrayQpSo
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `Auto` holds the matrices on a level tray and re-evaluates them per stage while
+    /// tilting; the explicit modes mean what they say either way.
+    #[test]
+    fn auto_parameters_follow_the_orientation() {
+        let level = ControllerSettings::default();
+        let tilting = ControllerSettings {
+            orientation: TrayOrientation::tilting(0.5),
+            ..level
+        };
+        assert!(level.parameters_held() && !tilting.parameters_held());
+        for s in [level, tilting] {
+            let held = ControllerSettings {
+                parameter_mode: ParameterMode::HeldOverHorizon,
+                ..s
+            };
+            let varying = ControllerSettings {
+                parameter_mode: ParameterMode::StageVarying,
+                ..s
+            };
+            assert!(held.parameters_held() && !varying.parameters_held());
+        }
+    }
 
     #[test]
     fn defaults_validate_and_bad_values_are_named() {
