@@ -204,26 +204,6 @@ impl Layout {
     }
 }
 
-/// Adds `d` I to T' T and `d_v` I to T_v' T_v (nothing where negative) in one stage's
-/// parameters `p` (the reduced OCP's tracking metrics, upper Cholesky factors) and writes
-/// the new factors back: the metric's joint-space part eps becomes eps + d. Allocation-free.
-fn stiffen_metrics(p: &mut [f64], d: f64, d_v: f64) {
-    use nalgebra::SMatrix;
-    use ocp_reduced::param_offsets::{TASK, TASK_RATE};
-    for (at, add) in [(TASK, d), (TASK_RATE, d_v)] {
-        let t = SMatrix::<f64, NQ, NQ>::from_row_slice(&p[at..at + NQ * NQ]);
-        let m = t.transpose() * t + SMatrix::<f64, NQ, NQ>::identity() * add.max(0.0);
-        if let Some(c) = m.cholesky() {
-            let u = c.l().transpose();
-            for i in 0..NQ {
-                for j in 0..NQ {
-                    p[at + i * NQ + j] = u[(i, j)];
-                }
-            }
-        }
-    }
-}
-
 /// How far the path state may run past the path's end S: as far as a horizon goes at the
 /// largest path speed, so that no plan has to stop the path state before S.
 ///
@@ -1138,7 +1118,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 // is at rest there: nothing to lean for).
                 if self.s_bar[k] >= self.reference.length() {
                     if let TrayOrientation::Tilting(ts) = &self.settings.orientation {
-                        stiffen_metrics(
+                        super::params::stiffen_tracking_metrics(
                             &mut self.p[k * np..(k + 1) * np],
                             ts.rest_weight - ts.joint_weight,
                             ts.rest_weight - ts.rate_weight,
@@ -1251,35 +1231,5 @@ impl<QS: QpSolver> TrayMpc<QS> {
             }
         }
         m
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use nalgebra::SMatrix;
-
-    /// The stiffened factors are the Cholesky factors of T' T + d I, upper triangular; a
-    /// negative d leaves the metric as it is.
-    #[test]
-    fn stiffened_metrics_add_to_the_joint_space_part() {
-        use ocp_reduced::param_offsets::{TASK, TASK_RATE};
-        let a = SMatrix::<f64, NQ, NQ>::from_fn(|i, j| ((i * 7 + j) as f64 * 0.37).sin());
-        let m = a.transpose() * a + SMatrix::<f64, NQ, NQ>::identity() * 1e-2;
-        let t = m.cholesky().unwrap().l().transpose();
-        let mut p = vec![0.0; ocp_reduced::NP];
-        for i in 0..NQ {
-            for j in 0..NQ {
-                p[TASK + i * NQ + j] = t[(i, j)];
-                p[TASK_RATE + i * NQ + j] = t[(i, j)];
-            }
-        }
-        stiffen_metrics(&mut p, 0.09, -1.0);
-        let u = SMatrix::<f64, NQ, NQ>::from_row_slice(&p[TASK..TASK + NQ * NQ]);
-        let want = m + SMatrix::<f64, NQ, NQ>::identity() * 0.09;
-        assert!((u.transpose() * u - want).amax() < 1e-12);
-        assert!((0..NQ).all(|i| (0..i).all(|j| u[(i, j)] == 0.0)));
-        let v = SMatrix::<f64, NQ, NQ>::from_row_slice(&p[TASK_RATE..TASK_RATE + NQ * NQ]);
-        assert!((v.transpose() * v - m).amax() < 1e-12);
     }
 }

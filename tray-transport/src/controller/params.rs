@@ -200,6 +200,27 @@ impl ParameterBuilder {
     }
 }
 
+/// Adds `d` I to T' T and `d_v` I to T_v' T_v (nothing where negative) in one stage's
+/// parameters `p` (the reduced OCP's tracking metrics of [`ParameterBuilder::tracking_metrics`],
+/// upper Cholesky factors) and writes
+/// the new factors back: the metric's joint-space part eps becomes eps + d. Allocation-free.
+pub(super) fn stiffen_tracking_metrics(p: &mut [f64], d: f64, d_v: f64) {
+    use super::ocp_reduced::param_offsets::{TASK, TASK_RATE};
+    use nalgebra::SMatrix;
+    for (at, add) in [(TASK, d), (TASK_RATE, d_v)] {
+        let t = SMatrix::<f64, NQ, NQ>::from_row_slice(&p[at..at + NQ * NQ]);
+        let m = t.transpose() * t + SMatrix::<f64, NQ, NQ>::identity() * add.max(0.0);
+        if let Some(c) = m.cholesky() {
+            let u = c.l().transpose();
+            for i in 0..NQ {
+                for j in 0..NQ {
+                    p[at + i * NQ + j] = u[(i, j)];
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::ocp::{tray, LAMBDA, NP, NU, NX, QD, TAU};
@@ -271,5 +292,29 @@ mod tests {
         for i in 0..N_LAMBDA {
             assert!((f[LAMBDA + i] - ld[i]).abs() < 1e-9 * (1.0 + ld[i].abs()));
         }
+    }
+
+    /// The stiffened factors are the Cholesky factors of T' T + d I, upper triangular; a
+    /// negative d leaves the metric as it is.
+    #[test]
+    fn stiffened_metrics_add_to_the_joint_space_part() {
+        use super::super::ocp_reduced::param_offsets::{TASK, TASK_RATE};
+        let a = SMatrix::<f64, NQ, NQ>::from_fn(|i, j| ((i * 7 + j) as f64 * 0.37).sin());
+        let m = a.transpose() * a + SMatrix::<f64, NQ, NQ>::identity() * 1e-2;
+        let t = m.cholesky().unwrap().l().transpose();
+        let mut p = vec![0.0; super::super::ocp_reduced::NP];
+        for i in 0..NQ {
+            for j in 0..NQ {
+                p[TASK + i * NQ + j] = t[(i, j)];
+                p[TASK_RATE + i * NQ + j] = t[(i, j)];
+            }
+        }
+        stiffen_tracking_metrics(&mut p, 0.09, -1.0);
+        let u = SMatrix::<f64, NQ, NQ>::from_row_slice(&p[TASK..TASK + NQ * NQ]);
+        let want = m + SMatrix::<f64, NQ, NQ>::identity() * 0.09;
+        assert!((u.transpose() * u - want).amax() < 1e-12);
+        assert!((0..NQ).all(|i| (0..i).all(|j| u[(i, j)] == 0.0)));
+        let v = SMatrix::<f64, NQ, NQ>::from_row_slice(&p[TASK_RATE..TASK_RATE + NQ * NQ]);
+        assert!((v.transpose() * v - m).amax() < 1e-12);
     }
 }

@@ -123,8 +123,8 @@ impl Default for Arrival {
 }
 
 impl Arrival {
-    /// Whether the object at `pose` moving with the twist `velocity` (linear, angular, in
-    /// world) is at `end` and at rest, within the tolerances.
+    /// Whether the object at `pose`, moving with the velocity `linear` and the angular
+    /// velocity `angular` (both in world), is at `end` and at rest, within the tolerances.
     pub fn holds(
         &self,
         pose: &Isometry3<f64>,
@@ -586,21 +586,22 @@ pub fn run<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
 
         // 5. Completion, stop, loss.
         let s1 = mpc.path_state()[0];
-        let at_end = match controller.path_mode {
-            PathMode::Following => {
-                s1 >= path_length - 1e-6 && {
-                    // The object's place on the tray at t + dt (the plant's state after the
-                    // interval). A slide is reported as a slide, not as a run that never ends.
-                    let pose = plant_system.object_pose(&mut ctrl_ws, plant.q());
-                    let twist = st.object_frame.jacobian * plant.qd();
-                    let linear = Vector3::new(twist[0], twist[1], twist[2]);
-                    let angular = Vector3::new(twist[3], twist[4], twist[5]);
-                    sim.arrival.holds(&pose, &end_pose, &linear, &angular)
+        let at_end = completion_time.is_none()
+            && match controller.path_mode {
+                PathMode::Following => {
+                    s1 >= path_length - 1e-6 && {
+                        // The object's place on the tray at t + dt (the plant's state after the
+                        // interval). A slide is reported as a slide, not as a run that never ends.
+                        let pose = plant_system.object_pose(&mut ctrl_ws, plant.q());
+                        let twist = st.object_frame.jacobian * plant.qd();
+                        let linear = Vector3::new(twist[0], twist[1], twist[2]);
+                        let angular = Vector3::new(twist[3], twist[4], twist[5]);
+                        sim.arrival.holds(&pose, &end_pose, &linear, &angular)
+                    }
                 }
-            }
-            PathMode::FixedTime => s1 >= path_length,
-        };
-        if completion_time.is_none() && at_end {
+                PathMode::FixedTime => s1 >= path_length,
+            };
+        if at_end {
             completion_time = Some(t + dt);
         }
         if stop_time.is_none() && matches!(out.safety, SafetyState::Stopped) {

@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    legend_dashed, legend_line, legend_upper_right as legend, padded, render, Chart, DrawResult,
-    Figure, CAPTION_SIZE, DESC_SIZE, FONT, LABEL_SIZE, PALETTE, TITLE_SIZE,
+    legend_dashed, legend_line, legend_upper_right as legend, padded, render_log, Chart,
+    DrawResult, Figure, CAPTION_SIZE, DESC_SIZE, FONT, LABEL_SIZE, PALETTE, TITLE_SIZE,
 };
 use crate::report::log::LogRow;
 use crate::report::ReportError;
@@ -24,10 +24,8 @@ pub fn plot_lean(
     max_tilt_deg: Option<f64>,
     stem: impl AsRef<Path>,
 ) -> Result<[PathBuf; 2], ReportError> {
-    if rows.is_empty() {
-        return Err(ReportError::EmptyLog);
-    }
-    render(
+    render_log(
+        rows,
         stem.as_ref(),
         (1600, 1000),
         &LeanFigure {

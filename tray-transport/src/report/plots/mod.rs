@@ -107,6 +107,19 @@ pub(super) trait Figure {
         DB::ErrorType: 'static;
 }
 
+/// [`render`] for a figure of a run's log `rows`: an empty log is refused.
+pub(super) fn render_log(
+    rows: &[LogRow],
+    stem: &Path,
+    size: (u32, u32),
+    figure: &impl Figure,
+) -> Result<[PathBuf; 2], ReportError> {
+    if rows.is_empty() {
+        return Err(ReportError::EmptyLog);
+    }
+    render(stem, size, figure)
+}
+
 /// Draws a figure into `<stem>.png` and `<stem>.svg`; returns both paths.
 pub(super) fn render(
     stem: &Path,
@@ -140,10 +153,8 @@ pub fn plot_tracking(
     config: &PlotConfig,
     stem: impl AsRef<Path>,
 ) -> Result<[PathBuf; 2], ReportError> {
-    if rows.is_empty() {
-        return Err(ReportError::EmptyLog);
-    }
-    render(
+    render_log(
+        rows,
         stem.as_ref(),
         config.tracking_size,
         &TrackingFigure { rows, config },
@@ -157,10 +168,8 @@ pub fn plot_path(
     config: &PlotConfig,
     stem: impl AsRef<Path>,
 ) -> Result<[PathBuf; 2], ReportError> {
-    if rows.is_empty() {
-        return Err(ReportError::EmptyLog);
-    }
-    render(
+    render_log(
+        rows,
         stem.as_ref(),
         config.path_size,
         &PathFigure { rows, config },
