@@ -9,7 +9,8 @@
 //!
 //! - the step at N = 10 with each QP backend (the default dual active set backed by the
 //!   Riccati IPM, the Riccati IPM alone, Clarabel) in both formulations, with the null-space
-//!   contact forces, and in the paper's fixed-time mode at speed 1;
+//!   contact forces (four- and eight-edge pyramids, level and tilting), and in the paper's
+//!   fixed-time mode at speed 1;
 //! - the scaling table: N = 5, 10, 20, 40, both formulations, dual active set and Riccati
 //!   IPM;
 //! - the split of the default step into linearisation and QP, by replaying the default
@@ -32,8 +33,8 @@ use ocp_runtime::qp::{
 };
 use tray_transport::controller::ocp::{LAMBDA, NX_ARM, Q, QD, TAU};
 use tray_transport::controller::{
-    rti_qp_solver, ContactForces, ControllerSettings, Formulation, JointVector, ParameterMode,
-    PathMode, TrayMpc, TrayOrientation, TraySystem,
+    rti_qp_solver, ConeEdges, ContactForces, ControllerSettings, Formulation, JointVector,
+    ParameterMode, PathMode, TrayMpc, TrayOrientation, TraySystem,
 };
 use tray_transport::ik::level_start_configuration;
 use tray_transport::object::Cuboid;
@@ -83,7 +84,7 @@ impl Fixture {
 
     /// The closed loop with `settings` and the QP backend `make_qp`, run [`RUNS`] times:
     /// the first run's log with every step's solve time the fastest of the runs.
-    fn run<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
+    fn run<QS: QpSolver + Send + 'static, E: ocp_runtime::IntoBackendError>(
         &self,
         settings: &ControllerSettings,
         make_qp: impl Fn(&OcpQp) -> Result<QS, E> + Copy,
@@ -92,7 +93,7 @@ impl Fixture {
     }
 
     /// [`Self::run`] with `runs` runs.
-    fn run_best_of<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
+    fn run_best_of<QS: QpSolver + Send + 'static, E: ocp_runtime::IntoBackendError>(
         &self,
         settings: &ControllerSettings,
         make_qp: impl Fn(&OcpQp) -> Result<QS, E> + Copy,
@@ -261,6 +262,21 @@ fn step_table(fx: &Fixture, default: &RunResult) {
         "Reduced, null-space, tilting, matrices per stage (the default)",
         &r,
     );
+    // The eight-edge pyramids' 108 contact rows, level and tilting (per stage).
+    for (settings, what) in [
+        (null_space, "Reduced, null-space, eight-edge pyramids"),
+        (
+            per_stage,
+            "Reduced, null-space, eight-edge pyramids, tilting, matrices per stage",
+        ),
+    ] {
+        let eight = ControllerSettings {
+            cone_edges: ConeEdges::Eight,
+            ..settings
+        };
+        let r = fx.run(&eight, rti_qp_solver);
+        row("dual active set (+ Riccati IPM fallback)", what, &r);
+    }
     for formulation in [Formulation::Paper, Formulation::Reduced] {
         let r = fx.run(&fx.settings(formulation, 10), |qp| {
             RiccatiIpm::new(&qp.dims, ocp_runtime::qp::IpmSettings::real_time())

@@ -2,14 +2,14 @@
 //! (2)/(8), the path reference, SQP-RTI with the Riccati IPM or the default dual active set
 //! backed by it, the safety net) along the rectangle at the commanded speed 2 (the planner's
 //! cap binds), held and stage-varying parameters, paper and reduced formulation, path
-//! following and fixed-time tracking, a tilting tray, with an F/T dropout, counted by a global allocator with
-//! a thread-local counter.
+//! following and fixed-time tracking, a tilting tray, the eight-edge pyramids' rows, with an
+//! F/T dropout, counted by a global allocator with a thread-local counter.
 
 use ocp_runtime::alloc_count::{allocations, CountingAllocator};
 use ocp_runtime::qp::{QpSolver, RiccatiIpm};
 use tray_transport::controller::ocp::LAMBDA;
 use tray_transport::controller::{
-    ContactForces, ControllerSettings, Formulation, ParameterMode, PathMode, TrayMpc,
+    ConeEdges, ContactForces, ControllerSettings, Formulation, ParameterMode, PathMode, TrayMpc,
     TrayOrientation, TraySystem,
 };
 use tray_transport::ik::level_start_configuration;
@@ -37,7 +37,7 @@ fn steps_allocate_nothing_in(settings: ControllerSettings) {
     steps_allocate_nothing_with(settings, tray_transport::controller::rti_qp_solver);
 }
 
-fn steps_allocate_nothing_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
+fn steps_allocate_nothing_with<QS: QpSolver + Send + 'static, E: ocp_runtime::IntoBackendError>(
     settings: ControllerSettings,
     make_qp: impl FnOnce(&ocp_runtime::qp::OcpQp) -> Result<QS, E>,
 ) {
@@ -127,4 +127,29 @@ fn tilting_tray_steps_allocate_nothing() {
             ..ControllerSettings::default()
         });
     }
+}
+
+/// The eight-edge pyramids' model (108 contact rows), level and tilting.
+#[test]
+fn eight_edge_steps_allocate_nothing() {
+    for orientation in [
+        TrayOrientation::Level,
+        TrayOrientation::tilting(30f64.to_radians()),
+    ] {
+        steps_allocate_nothing_in(ControllerSettings {
+            formulation: Formulation::Reduced,
+            contact_forces: ContactForces::NullSpace,
+            cone_edges: ConeEdges::Eight,
+            orientation,
+            commanded_speed: 2.0,
+            ..ControllerSettings::default()
+        });
+    }
+}
+
+/// The controller can run in a thread of its own.
+#[test]
+fn the_mpc_is_send() {
+    fn send<T: Send>() {}
+    send::<TrayMpc<tray_transport::controller::TrayQpSolver>>();
 }

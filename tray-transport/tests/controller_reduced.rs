@@ -64,7 +64,7 @@ fn reduced_params(c: &Case, d: &[f64; N_LAMBDA]) -> [f64; ocp_reduced::NP] {
     c.builder.fill_reduced(
         &c.state,
         &c.q,
-        (&mut p[..param_offsets::REFERENCE]).try_into().unwrap(),
+        (&mut p[..param_offsets::H_X]).try_into().unwrap(),
     );
     p[param_offsets::LAMBDA_OFFSET..param_offsets::LAMBDA_OFFSET + N_LAMBDA].copy_from_slice(d);
     p

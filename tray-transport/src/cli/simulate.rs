@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use indicatif::{ProgressBar, ProgressStyle};
 use ocp_runtime::qp::{ClarabelQp, ClarabelSettings, QpSolver, RiccatiIpm, SolverChoice};
 use tray_transport::controller::{
-    ContactForces, ContactRates, ControllerSettings, Formulation, JointVector, ParameterMode,
-    PathMode, SafetySettings, TrayOrientation, TraySystem, Weights,
+    ConeEdges, ContactForces, ContactRates, ControllerSettings, Formulation, JointVector,
+    ParameterMode, PathMode, SafetySettings, TrayOrientation, TraySystem, Weights,
 };
 use tray_transport::report::{
     plot_lean, plot_path, plot_profile, plot_tracking, LogWriter, PlotConfig, ProfileSeries,
@@ -49,6 +49,11 @@ pub struct SimulateArgs {
     /// with --tilt].
     #[arg(long, value_enum)]
     pub contact_forces: Option<ContactForcesArg>,
+    /// Edges of each contact's friction pyramid in the null-space contact rows and the
+    /// planner's cone: 4 (the paper's) or 8 (more of the true cone's friction, 108 rows
+    /// instead of 26; needs the null-space contact forces).
+    #[arg(long, default_value_t = 4, value_parser = pyramid_edges)]
+    pub cone_edges: usize,
     /// Let the tray tilt into the motion, up to this many degrees from level (the reduced
     /// OCP, contact forces free in the null space unless --contact-forces says otherwise; its
     /// planner envelope assumes --planned-tilt).
@@ -220,6 +225,11 @@ impl SimulateArgs {
             contact_forces: match self.contact_forces() {
                 ContactForcesArg::MinimumNorm => ContactForces::MinimumNorm,
                 ContactForcesArg::NullSpace => ContactForces::NullSpace,
+            },
+            cone_edges: if self.cone_edges == 8 {
+                ConeEdges::Eight
+            } else {
+                ConeEdges::Four
             },
             path_mode: if self.fixed_time {
                 PathMode::FixedTime
@@ -407,7 +417,10 @@ fn run_description(args: &SimulateArgs, c: &ControllerSettings) -> String {
         parts.push("reduced OCP".into());
     }
     if c.non_sliding && c.contact_forces == ContactForces::NullSpace {
-        parts.push("contact forces free in the null space".into());
+        parts.push(format!(
+            "contact forces free in the null space ({}-edge pyramids)",
+            c.cone_edges.count()
+        ));
     }
     if let TrayOrientation::Tilting(t) = &c.orientation {
         parts.push(format!(
@@ -423,6 +436,17 @@ fn run_description(args: &SimulateArgs, c: &ControllerSettings) -> String {
         parts.push("matrices per stage".into());
     }
     parts.join(", ")
+}
+
+/// `--cone-edges`: the pyramid sizes the controller has a model for.
+fn pyramid_edges(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(k @ (4 | 8)) => Ok(k),
+        Ok(k) => Err(format!(
+            "{k} edges: the controller has models for 4 and 8 (`plan --cone-edges` plans 4-16)"
+        )),
+        Err(_) => Err(format!("`{s}` is not a count")),
+    }
 }
 
 /// The closed loop's s-dot along s, the planner's profile, its braking envelope (beta K)
@@ -540,7 +564,7 @@ fn print_summary(
     );
 }
 
-fn run_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
+fn run_with<QS: QpSolver + Send + 'static, E: ocp_runtime::IntoBackendError>(
     system: &TraySystem,
     trajectory: &impl Trajectory,
     q0: &JointVector,

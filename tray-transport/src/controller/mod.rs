@@ -19,15 +19,19 @@ pub mod params;
 pub mod reference;
 pub mod safety;
 pub mod settings;
+mod solver;
 pub mod system;
 
-pub use mpc::{MpcError, MpcStep, ReducedDynamics, ReducedModel, TrayDynamics, TrayModel, TrayMpc};
+pub use mpc::{
+    MpcError, MpcStep, ReducedDynamics, ReducedModel, ReducedModelK8, TrayDynamics, TrayModel,
+    TrayMpc,
+};
 pub use params::ParameterBuilder;
 pub use reference::PathReference;
 pub use safety::{SafetyMonitors, SafetyNet, SafetySettings, SafetyState, SafetyTriggers};
 pub use settings::{
-    dual_active_set_qp_solver, rti_qp_solver, ContactForces, ContactRates, ControllerSettings,
-    Formulation, ParameterMode, PathMode, SettingsError, TiltSettings, TrayOrientation,
-    TrayQpSolver, Weights,
+    dual_active_set_qp_solver, rti_qp_solver, ConeEdges, ContactForces, ContactRates,
+    ControllerSettings, Formulation, ParameterMode, PathMode, SettingsError, TiltSettings,
+    TrayOrientation, TrayQpSolver, Weights,
 };
 pub use system::{JointMatrix, JointVector, SystemError, SystemState, TraySystem, NQ};

@@ -16,11 +16,14 @@ use ocp_runtime::{DiscreteDynamics, Erk, SqpRti, SqpSettings, SqpStats, SqpStatu
 use super::ocp::{
     residual_rows as row, tray, LAMBDA, NX_ARM, NY, NYN, N_LAMBDA, PATH_JERK, Q, QD, TAU,
 };
-use super::ocp_reduced::{self, tray_reduced};
+use super::ocp_reduced::{self, tray_reduced, tray_reduced_k8, RowLayout};
 use super::params::ParameterBuilder;
 use super::reference::PathReference;
 use super::safety::{SafetyMonitors, SafetyNet, SafetyState, SafetyTriggers};
-use super::settings::{ControllerSettings, Formulation, PathMode, SettingsError, TrayOrientation};
+use super::settings::{
+    ConeEdges, ControllerSettings, Formulation, PathMode, SettingsError, TrayOrientation,
+};
+use super::solver::TraySqp;
 use super::system::{JointVector, SystemError, TraySystem, NQ};
 use crate::robot::Workspace;
 
@@ -38,6 +41,34 @@ pub type ReducedModel = tray_reduced::Model;
 
 /// The reduced OCP's discretisation (RK4 with the Jacobian cache; affine in `(x, u)` too).
 pub type ReducedDynamics = AffineErk<ReducedModel>;
+
+/// The generated model of the reduced tray OCP with the eight-edge pyramids' 108 contact
+/// rows ([`ConeEdges::Eight`]).
+pub type ReducedModelK8 = tray_reduced_k8::Model;
+
+/// A reduced model's discretised dynamics at one stage's parameters, x_{k+1} = A_d x_k +
+/// B_d u_k + c_d: `(p, c_d, A_d, B_d)` (row-major), for the next-stage rows.
+type StageLinearisation = Box<dyn FnMut(&[f64], &mut [f64], &mut [f64], &mut [f64]) + Send>;
+
+/// The stage linearisation of the reduced model `model`: RK4 over `dt` in `steps` steps.
+fn stage_linearisation<M: ocp_runtime::OcpModel + Send + 'static>(
+    model: M,
+    dt: f64,
+    steps: usize,
+) -> Result<StageLinearisation, ocp_runtime::Error> {
+    let mut erk = Erk::rk4(dt, steps)?;
+    Ok(Box::new(move |p, c_d, a_d, b_d| {
+        erk.simulate_with_sensitivities(
+            &model,
+            &[0.0; ocp_reduced::NX],
+            &[0.0; ocp_reduced::NU],
+            p,
+            c_d,
+            a_d,
+            b_d,
+        );
+    }))
+}
 
 /// Why the MPC could not be built or could not run a step.
 #[derive(Debug, thiserror::Error)]
@@ -106,7 +137,7 @@ pub struct MpcStep {
 /// The reduced formulation's discretised dynamics at one stage's parameters, for the
 /// next-stage constraint rows Lambda(x_{k+1}) = L' (A_d x_k + B_d u_k + c_d) + l'.
 struct NextStage {
-    erk: Erk<ReducedModel>,
+    linearise: StageLinearisation,
     /// The contact rows R (the contact model's constraint on Lambda).
     rows: ocp_reduced::ContactRowMap,
     /// The tilt limit's rows and bounds (`None` on a level tray: zero rows).
@@ -125,15 +156,7 @@ impl NextStage {
     fn write(&mut self, p: &mut [f64], np: usize, k: usize, next: usize) {
         let (l, c) = ocp_reduced::lambda_map(&p[next * np..(next + 1) * np]);
         let pk = &mut p[k * np..(k + 1) * np];
-        self.erk.simulate_with_sensitivities(
-            &tray_reduced::Model,
-            &[0.0; ocp_reduced::NX],
-            &[0.0; ocp_reduced::NU],
-            pk,
-            &mut self.c_d,
-            &mut self.a_d,
-            &mut self.b_d,
-        );
+        (self.linearise)(pk, &mut self.c_d, &mut self.a_d, &mut self.b_d);
         let tilt = self.tilt.as_ref().map(|t| &t.rows[next]);
         let stage = ocp_reduced::StageMap {
             a_d: &self.a_d,
@@ -148,27 +171,13 @@ impl NextStage {
 struct TiltState {
     /// The rows linearised at each stage's parameters (N + 1).
     rows: Vec<ocp_reduced::TiltRows>,
-    /// Lower bounds of the general rows with the tilt limit at `max_tilt` (`[0]`) and at
-    /// the object's lean angle (`[1]`, while the safety net acts).
-    bounds: [[f64; ocp_reduced::NH]; 2],
+    /// Lower bounds of the general rows (NH of the model) with the tilt limit at `max_tilt`
+    /// (`[0]`) and at the object's lean angle (`[1]`, while the safety net acts).
+    bounds: [Vec<f64>; 2],
+    /// Their upper bounds (none).
+    upper: Vec<f64>,
     /// Whether the bounds set are `[1]`.
     lean_limited: bool,
-}
-
-/// The SQP-RTI solver of one formulation.
-enum Solver<QS: QpSolver> {
-    Paper(SqpRti<TrayModel, TrayDynamics, QS>),
-    Reduced(SqpRti<ReducedModel, ReducedDynamics, QS>),
-}
-
-/// `$body` with `$s` bound to the SQP-RTI solver of either formulation.
-macro_rules! with_sqp {
-    ($solver:expr, $s:ident => $body:expr) => {
-        match $solver {
-            Solver::Paper($s) => $body,
-            Solver::Reduced($s) => $body,
-        }
-    };
 }
 
 /// The shapes of one formulation's OCP.
@@ -181,10 +190,12 @@ struct Layout {
     path: usize,
     /// Offset of the reference block in p.
     reference: usize,
+    /// The reduced model's rows and the blocks that follow them (`None` for the paper's).
+    rows: Option<RowLayout>,
 }
 
 impl Layout {
-    fn of(f: Formulation) -> Self {
+    fn of(f: Formulation, edges: ConeEdges) -> Self {
         match f {
             Formulation::Paper => Self {
                 nx: super::ocp::NX,
@@ -192,14 +203,19 @@ impl Layout {
                 np: super::ocp::NP,
                 path: super::ocp::PATH,
                 reference: super::ocp::param_offsets::REFERENCE,
+                rows: None,
             },
-            Formulation::Reduced => Self {
-                nx: ocp_reduced::NX,
-                nu: ocp_reduced::NU,
-                np: ocp_reduced::NP,
-                path: ocp_reduced::PATH,
-                reference: ocp_reduced::param_offsets::REFERENCE,
-            },
+            Formulation::Reduced => {
+                let rows = RowLayout::for_edges(edges);
+                Self {
+                    nx: ocp_reduced::NX,
+                    nu: ocp_reduced::NU,
+                    np: rows.np,
+                    path: ocp_reduced::PATH,
+                    reference: rows.reference,
+                    rows: Some(rows),
+                }
+            }
         }
     }
 }
@@ -317,9 +333,9 @@ impl Bounds {
     }
 
     /// Sets them on `sqp`, horizon `n` (q-dot free before `velocity_bound_first_stage`).
-    fn apply<M: ocp_runtime::OcpModel, D: DiscreteDynamics<M>, Q: QpSolver>(
+    fn apply<Q: QpSolver>(
         &self,
-        sqp: &mut SqpRti<M, D, Q>,
+        sqp: &mut dyn TraySqp<Q>,
         first_bounded: usize,
     ) -> Result<(), MpcError> {
         sqp.set_state_bounds_all(&self.lb, &self.ub)?;
@@ -386,11 +402,7 @@ impl StageWeights {
     }
 
     /// Sets them on `sqp`, the path jerk's at [`PINNED_JERK_WEIGHT`] when `pinned`.
-    fn apply<M: ocp_runtime::OcpModel, D: DiscreteDynamics<M>, Q: QpSolver>(
-        &self,
-        sqp: &mut SqpRti<M, D, Q>,
-        pinned: bool,
-    ) -> Result<(), MpcError> {
+    fn apply<Q: QpSolver>(&self, sqp: &mut dyn TraySqp<Q>, pinned: bool) -> Result<(), MpcError> {
         let mut wd = self.stage;
         if pinned {
             wd[row::PATH_JERK] = PINNED_JERK_WEIGHT;
@@ -412,7 +424,7 @@ impl StageWeights {
 /// reduced one reads the measured Lambda of `x0` as its offset-free feedback and reports
 /// the predicted Lambda(x_k).
 pub struct TrayMpc<QS: QpSolver> {
-    sqp: Solver<QS>,
+    sqp: Box<dyn TraySqp<QS>>,
     settings: ControllerSettings,
     layout: Layout,
     system: TraySystem,
@@ -457,7 +469,7 @@ pub struct TrayMpc<QS: QpSolver> {
     lambda_soft: Vec<usize>,
 }
 
-impl<QS: QpSolver> TrayMpc<QS> {
+impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
     /// The MPC for `system` (the controller's model of robot and object) along `reference`,
     /// in the formulation `settings.formulation`, with `make_qp` building the QP backend
     /// for the solver's QP.
@@ -480,7 +492,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
     ) -> Result<Self, MpcError> {
         settings.validate()?;
         let n = settings.horizon;
-        let layout = Layout::of(settings.formulation);
+        let layout = Layout::of(settings.formulation, settings.cone_edges);
         let (nx, path) = (layout.nx, layout.path);
         let following = settings.path_mode == PathMode::Following;
         let path_bounds = if following {
@@ -493,6 +505,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let b = Bounds::new(&system, &settings, layout, path_bounds);
         let contact_rows = ocp_reduced::ContactRowMap::new(
             settings.contact_forces,
+            settings.cone_edges,
             params.contacts(),
             b.lambda_lower,
         )
@@ -518,12 +531,13 @@ impl<QS: QpSolver> TrayMpc<QS> {
             }
         }
         // The tilt limit's rows follow the contact rows (soft, after them on every stage).
+        let nc = contact_rows.layout().nc;
         let tilt_limit = match &settings.orientation {
             TrayOrientation::Level => None,
             TrayOrientation::Tilting(t) => {
                 for j in 0..ocp_reduced::NT {
                     soft.push(SoftConstraint::new(
-                        ConstraintRow::Path(ocp_reduced::NC + j),
+                        ConstraintRow::Path(nc + j),
                         t.slack_l1,
                         t.slack_l2,
                     ));
@@ -552,62 +566,60 @@ impl<QS: QpSolver> TrayMpc<QS> {
             })
             .collect();
         let weights = StageWeights::new(&settings);
-        let erk_steps = settings.integrator_steps;
-        macro_rules! configure {
-            ($sqp:expr) => {{
-                let sqp = &mut $sqp;
-                weights.apply(sqp, !following)?;
-                b.apply(sqp, settings.velocity_bound_first_stage)?;
-            }};
-        }
-        let (sqp, next_stage) = match settings.formulation {
+        let (dt, erk_steps) = (settings.dt, settings.integrator_steps);
+        let (mut sqp, next_stage): (Box<dyn TraySqp<QS>>, _) = match settings.formulation {
             Formulation::Paper => {
-                let erk = AffineErk::new(Erk::rk4(settings.dt, erk_steps)?);
-                let mut sqp =
-                    SqpRti::new(tray::Model, erk, n, &soft, SqpSettings::default(), make_qp)?;
-                configure!(sqp);
-                (Solver::Paper(sqp), None)
+                let erk = AffineErk::new(Erk::rk4(dt, erk_steps)?);
+                let sqp = SqpRti::new(tray::Model, erk, n, &soft, SqpSettings::default(), make_qp)?;
+                (Box::new(sqp), None)
             }
             Formulation::Reduced => {
-                let erk = AffineErk::new(Erk::rk4(settings.dt, erk_steps)?);
-                let mut sqp = SqpRti::new(
-                    tray_reduced::Model,
-                    erk,
-                    n,
-                    &soft,
-                    SqpSettings::default(),
-                    make_qp,
-                )?;
-                configure!(sqp);
-                let uh = [f64::INFINITY; ocp_reduced::NH];
-                let mut lh = [f64::NEG_INFINITY; ocp_reduced::NH];
-                lh[..ocp_reduced::NC].copy_from_slice(contact_rows.lower());
+                macro_rules! reduced {
+                    ($model:expr) => {{
+                        let erk = AffineErk::new(Erk::rk4(dt, erk_steps)?);
+                        let sqp =
+                            SqpRti::new($model, erk, n, &soft, SqpSettings::default(), make_qp)?;
+                        let sqp: Box<dyn TraySqp<QS>> = Box::new(sqp);
+                        (sqp, stage_linearisation($model, dt, erk_steps)?)
+                    }};
+                }
+                let (mut sqp, linearise) = match settings.cone_edges {
+                    ConeEdges::Four => reduced!(tray_reduced::Model),
+                    ConeEdges::Eight => reduced!(tray_reduced_k8::Model),
+                };
+                let nh = contact_rows.layout().nh;
+                let upper = vec![f64::INFINITY; nh];
+                let mut lh = vec![f64::NEG_INFINITY; nh];
+                lh[..nc].copy_from_slice(contact_rows.lower());
                 let tilt = tilt_limit.map(|t| {
-                    let mut lean = lh;
-                    lh[ocp_reduced::NC..].fill(t.lower());
+                    let mut lean = lh.clone();
+                    lh[nc..].fill(t.lower());
                     let alpha = params.contacts().lean_angle().min(t.max_tilt());
-                    lean[ocp_reduced::NC..].fill(ocp_reduced::TiltLimit::new(alpha).lower());
+                    lean[nc..].fill(ocp_reduced::TiltLimit::new(alpha).lower());
                     // Every stage's rows are written from its parameters before a solve.
                     let level =
                         ocp_reduced::TiltRows::new(&[0.0, 0.0, 1.0], &[[0.0; 7]; 3], &[0.0; 7]);
                     TiltState {
                         rows: vec![level; n + 1],
-                        bounds: [lh, lean],
+                        bounds: [lh.clone(), lean],
+                        upper: upper.clone(),
                         lean_limited: false,
                     }
                 });
-                sqp.set_path_bounds_all(&lh, &uh)?;
+                sqp.set_path_bounds_all(&lh, &upper)?;
                 let next = Box::new(NextStage {
-                    erk: Erk::rk4(settings.dt, erk_steps)?,
+                    linearise,
                     rows: contact_rows,
                     tilt,
                     c_d: [0.0; ocp_reduced::NX],
                     a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
                     b_d: [0.0; ocp_reduced::NX * ocp_reduced::NU],
                 });
-                (Solver::Reduced(sqp), Some(next))
+                (sqp, Some(next))
             }
         };
+        weights.apply(sqp.as_mut(), !following)?;
+        b.apply(sqp.as_mut(), settings.velocity_bound_first_stage)?;
         let ws = system.workspace();
         let released = (!following).then(|| {
             Box::new(Bounds::new(
@@ -718,33 +730,17 @@ impl<QS: QpSolver> TrayMpc<QS> {
 
     /// QP solves a backup backend took over so far (see `ocp_runtime::qp::Fallback`).
     pub fn qp_fallbacks(&self) -> usize {
-        with_sqp!(&self.sqp, s => s.qp_solver().fallback_solves())
+        self.sqp.qp_solver().fallback_solves()
     }
 
     /// Timing and statistics of the latest step (prepare, feedback, QP, slack).
     pub fn stats(&self) -> &SqpStats {
-        with_sqp!(&self.sqp, s => s.stats())
+        self.sqp.stats()
     }
 
     /// The QP of the latest linearisation (in step variables).
     pub fn qp(&self) -> &OcpQp {
-        with_sqp!(&self.sqp, s => s.qp())
-    }
-
-    /// The paper formulation's SQP-RTI solver (plan, stats), `None` for the reduced one.
-    pub fn paper_solver(&self) -> Option<&SqpRti<TrayModel, TrayDynamics, QS>> {
-        match &self.sqp {
-            Solver::Paper(s) => Some(s),
-            Solver::Reduced(_) => None,
-        }
-    }
-
-    /// The reduced formulation's SQP-RTI solver, `None` for the paper's.
-    pub fn reduced_solver(&self) -> Option<&SqpRti<ReducedModel, ReducedDynamics, QS>> {
-        match &self.sqp {
-            Solver::Paper(_) => None,
-            Solver::Reduced(s) => Some(s),
-        }
+        self.sqp.qp()
     }
 
     /// The reduced formulation's offset-free feedback of the latest step, the filtered
@@ -765,7 +761,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
     pub fn predicted_path(&self, k: usize) -> [f64; 3] {
         let k = k.min(self.settings.horizon);
         let path = self.layout.path;
-        let x = with_sqp!(&self.sqp, s => s.state_plan(k));
+        let x = self.sqp.state_plan(k);
         [x[path], x[path + 1], x[path + 2]]
     }
 
@@ -790,8 +786,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let fixed_time = self.settings.path_mode == PathMode::FixedTime;
         if fixed_time && !self.pinned {
             let first = self.settings.velocity_bound_first_stage;
-            with_sqp!(&mut self.sqp, s => self.bounds.apply(s, first))?;
-            with_sqp!(&mut self.sqp, s => self.weights.apply(s, true))?;
+            self.bounds.apply(self.sqp.as_mut(), first)?;
+            self.weights.apply(self.sqp.as_mut(), true)?;
         }
         self.pinned = fixed_time;
         self.disturbance = [0.0; N_LAMBDA];
@@ -807,13 +803,11 @@ impl<QS: QpSolver> TrayMpc<QS> {
                 self.reference.arm_state(s, sd, 0.0)
             };
             self.write_state(&arm, [s, sd, 0.0], &mut x);
-            with_sqp!(&mut self.sqp, q => {
-                if k == 0 {
-                    q.initialize(&x, &vec![0.0; nu])?;
-                } else {
-                    q.set_state_guess(k, &x)?;
-                }
-            });
+            if k == 0 {
+                self.sqp.initialize(&x, &vec![0.0; nu])?;
+            } else {
+                self.sqp.set_state_guess(k, &x)?;
+            }
             self.plan[k] = arm;
             self.s_bar[k] = s;
         }
@@ -839,19 +833,19 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let st = self.system.evaluate(&mut self.ws, q, qd)?;
         let np = self.layout.np;
         let pk = &mut self.p[k * np..(k + 1) * np];
-        match self.sqp {
-            Solver::Paper(_) => {
+        match self.layout.rows {
+            None => {
                 let base: &mut [f64; super::ocp::param_offsets::REFERENCE] = (&mut pk
                     [..super::ocp::param_offsets::REFERENCE])
                     .try_into()
                     .expect("the paper's matrix block");
                 self.params.fill(&st, qd, base);
             }
-            Solver::Reduced(_) => {
-                let base: &mut [f64; ocp_reduced::param_offsets::REFERENCE] = (&mut pk
-                    [..ocp_reduced::param_offsets::REFERENCE])
+            Some(_) => {
+                let base: &mut [f64; ocp_reduced::param_offsets::H_X] = (&mut pk
+                    [..ocp_reduced::param_offsets::H_X])
                     .try_into()
-                    .expect("the reduced matrix block");
+                    .expect("the reduced models' shared block");
                 self.params.fill_reduced(&st, q, base);
                 let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
                 pk[off..off + N_LAMBDA].copy_from_slice(&self.lambda_offset);
@@ -947,7 +941,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
             self.ub_stage.copy_from_slice(ub);
             let at = self.s_bar[k].min(self.reference.last_grid_point());
             self.ub_stage[sd] = ub[sd].min(self.reference.speed_limit(at));
-            with_sqp!(&mut self.sqp, s => s.set_state_bounds(k, lb, &self.ub_stage))?;
+            self.sqp.set_state_bounds(k, lb, &self.ub_stage)?;
         }
         Ok(())
     }
@@ -964,11 +958,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
         };
         if t.lean_limited != acting {
             t.lean_limited = acting;
-            let lh = &t.bounds[usize::from(acting)];
-            let uh = [f64::INFINITY; ocp_reduced::NH];
-            if let Solver::Reduced(s) = &mut self.sqp {
-                s.set_path_bounds_all(lh, &uh)?;
-            }
+            self.sqp
+                .set_path_bounds_all(&t.bounds[usize::from(acting)], &t.upper)?;
         }
         Ok(())
     }
@@ -978,9 +969,9 @@ impl<QS: QpSolver> TrayMpc<QS> {
     fn unpin(&mut self) -> Result<(), MpcError> {
         if let Some(b) = &self.released {
             let first = self.settings.velocity_bound_first_stage;
-            with_sqp!(&mut self.sqp, s => b.apply(s, first))?;
+            b.apply(self.sqp.as_mut(), first)?;
         }
-        with_sqp!(&mut self.sqp, s => self.weights.apply(s, false))?;
+        self.weights.apply(self.sqp.as_mut(), false)?;
         self.pinned = false;
         Ok(())
     }
@@ -1018,15 +1009,13 @@ impl<QS: QpSolver> TrayMpc<QS> {
         let pose = st.frame.placement;
         // The model's Lambda at the measured (tau, q, q-dot) and the disturbance
         // d = measured - model, filtered; the initial Lambda is the model's plus d.
-        let model = match self.sqp {
-            Solver::Paper(_) => {
+        let model = match self.layout.rows {
+            None => {
                 let tau_eff = tau - self.params.damping().component_mul(&qd);
                 let w = st.combined.object_wrench_at_torque(&tau_eff, &qd);
                 self.params.contacts().lambda_from_wrench(&w).into()
             }
-            Solver::Reduced(_) => {
-                ocp_reduced::contact_coefficients(&xm[..ocp_reduced::NX_ARM], &self.p[..np])
-            }
+            Some(_) => ocp_reduced::contact_coefficients(&xm[..ocp_reduced::NX_ARM], &self.p[..np]),
         };
         if !ft_dropout {
             let gain = if self.disturbance_known {
@@ -1042,7 +1031,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
         for j in 0..N_LAMBDA {
             xm[LAMBDA + j] = model[j] + self.disturbance[j];
         }
-        if let Solver::Reduced(_) = self.sqp {
+        if self.layout.rows.is_some() {
             self.lambda_offset = self.disturbance;
             let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
             self.p[off..off + N_LAMBDA].copy_from_slice(&self.disturbance);
@@ -1111,8 +1100,8 @@ impl<QS: QpSolver> TrayMpc<QS> {
             let tilt = self.tilt_reference(k, speed);
             let block = &mut self.p[k * np + reference_at..(k + 1) * np];
             self.reference.write_block(self.s_bar[k], speed, block);
-            if let Some(t) = tilt {
-                let at = ocp_reduced::param_offsets::TILT_REFERENCE - reference_at;
+            if let (Some(t), Some(rows)) = (tilt, layout.rows) {
+                let at = rows.tilt_reference - reference_at;
                 block[at..at + 2].copy_from_slice(&t);
                 // Past the path's end the tilt directions get the rest weight (the reference
                 // is at rest there: nothing to lean for).
@@ -1128,16 +1117,18 @@ impl<QS: QpSolver> TrayMpc<QS> {
             }
         }
         let speed_ref = self.p[reference_at + super::ocp::reference_offsets::SPEED];
-        with_sqp!(&mut self.sqp, s => {
-            for k in 0..=n {
-                s.set_params(k, &self.p[k * np..(k + 1) * np])?;
-            }
-        });
+        for k in 0..=n {
+            self.sqp.set_params(k, &self.p[k * np..(k + 1) * np])?;
+        }
 
         let mut x0_full = std::mem::take(&mut self.x0);
         self.write_state(&xm, self.path_state, &mut x0_full);
-        let stepped = with_sqp!(&mut self.sqp, s => {
-            s.step(&x0_full).map(|out| (JointVector::from_column_slice(&out.u0[..NQ]), out.u0[PATH_JERK], out.status))
+        let stepped = self.sqp.step(&x0_full).map(|(u0, status)| {
+            (
+                JointVector::from_column_slice(&u0[..NQ]),
+                u0[PATH_JERK],
+                status,
+            )
         });
         self.x0 = x0_full;
         let (u0, jerk, status) = stepped?;
@@ -1203,13 +1194,14 @@ impl<QS: QpSolver> TrayMpc<QS> {
     fn update_plan(&mut self) {
         let n = self.settings.horizon;
         let np = self.layout.np;
-        match &self.sqp {
-            Solver::Paper(s) => {
+        let s = &self.sqp;
+        match self.layout.rows {
+            None => {
                 for k in 0..=n {
                     self.plan[k].copy_from_slice(&s.state_plan(k)[..NX_ARM]);
                 }
             }
-            Solver::Reduced(s) => {
+            Some(_) => {
                 for k in 0..=n {
                     let xk = &s.state_plan(k)[..ocp_reduced::NX_ARM];
                     let lambda =
@@ -1223,7 +1215,7 @@ impl<QS: QpSolver> TrayMpc<QS> {
 
     /// Largest slack of the soft Lambda rows in the latest QP solution (N).
     fn lambda_slack(&self) -> f64 {
-        let sol = with_sqp!(&self.sqp, s => s.qp_solution());
+        let sol = self.sqp.qp_solution();
         let mut m: f64 = 0.0;
         for (k, &count) in self.lambda_soft.iter().enumerate() {
             for j in 0..count {

@@ -82,21 +82,27 @@
 //! Lambda(x_0) is the measurement). Bounds on tau, q, q-dot, tau-dot and the path state as
 //! in the paper's formulation.
 
-/// The reduced tray OCP module (generated Jacobians, `Model` for `ocp-runtime`).
+/// The reduced tray OCP as a module for `#[ocp]`, with `$nc` contact rows: one body, one
+/// generated model per contact-row count (the faces of the four-edge and the eight-edge
+/// pyramids' contact wrench cones), so that a controller with four-edge pyramids does not
+/// carry the eight-edge cone's rows.
 ///
 /// The macro reads `for i in 0..K` loops with constant bounds (unrolled), not iterators,
 /// hence the allowed range loops.
+macro_rules! reduced_ocp {
+    ($(#[$doc:meta])* $name:ident, contact_rows = $nc:tt) => {
+$(#[$doc])*
 #[allow(clippy::needless_range_loop, clippy::manual_memcpy)]
 #[ocp_derive::ocp]
-pub mod tray_reduced {
+pub mod $name {
     /// Number of joints.
     pub const NJ: usize = 7;
     /// Number of contact force coefficients k n_c.
     pub const NL: usize = 16;
     /// Number of contact rows: the 16 Lambda components of the minimum-norm distribution,
     /// or the faces of the contact wrench cone (26 for four contacts with four-edge
-    /// pyramids), unused rows zero.
-    pub const NC: usize = 26;
+    /// pyramids, 108 with eight-edge ones), unused rows zero.
+    pub const NC: usize = $nc;
     /// Number of tilt-limit rows: the faces of an octagon on the tray normal's tilt
     /// vector (zero rows on a level tray).
     pub const NT: usize = 8;
@@ -316,6 +322,23 @@ pub mod tray_reduced {
         h
     }
 }
+    };
+}
+
+reduced_ocp!(
+    /// The reduced tray OCP with the four-edge pyramids' rows (NC = 26; generated
+    /// Jacobians, `Model` for `ocp-runtime`).
+    tray_reduced,
+    contact_rows = 26
+);
+
+reduced_ocp!(
+    /// The reduced tray OCP with the eight-edge pyramids' rows (NC = 108: the faces of the
+    /// contact wrench cone of four contacts with eight-edge pyramids; generated Jacobians,
+    /// `Model` for `ocp-runtime`).
+    tray_reduced_k8,
+    contact_rows = 108
+);
 
 /// Number of states NX = 24.
 pub const NX: usize = tray_reduced::NX;
@@ -327,17 +350,20 @@ pub const PATH: usize = 21;
 pub const NU: usize = tray_reduced::NU;
 /// Number of arm inputs (tau-dot): 7.
 pub const NU_ARM: usize = 7;
-/// Number of parameters NP = 1672.
+/// Number of parameters of the four-edge model [`tray_reduced`] (1672; the eight-edge
+/// model's is [`RowLayout::EIGHT_EDGES`]`.np`).
 pub const NP: usize = tray_reduced::NP;
-/// Number of path constraints NH = NC + NT = 34 (the contact rows R Lambda(x_{k+1}), then
-/// the tilt-limit rows).
+/// Number of path constraints NH = NC + NT = 34 of the four-edge model (the contact rows
+/// R Lambda(x_{k+1}), then the tilt-limit rows).
 pub const NH: usize = tray_reduced::NH;
 /// Number of tilt-limit rows (8).
 pub const NT: usize = tray_reduced::NT;
-/// Number of contact rows (26).
+/// Number of contact rows of the four-edge model (26).
 pub const NC: usize = tray_reduced::NC;
 
-/// Offsets of the parameter blocks in the flat parameter vector (row-major matrices).
+/// Offsets of the parameter blocks every reduced model shares, in the flat parameter vector
+/// (row-major matrices); the blocks from H_x on follow the model's row count
+/// ([`RowLayout`]).
 pub mod param_offsets {
     /// M-tilde^-1.
     pub const MINV: usize = 0;
@@ -361,16 +387,61 @@ pub mod param_offsets {
     pub const TASK: usize = 487;
     /// The velocity tracking metric T_v (7 x 7).
     pub const TASK_RATE: usize = 536;
-    /// H_x (NH x 21).
+    /// H_x (NH x 21): the first block whose size follows the model's row count.
     pub const H_X: usize = 585;
-    /// H_u (NH x 7), after H_x (so the blocks from here on follow the row count NH).
-    pub const H_U: usize = H_X + super::NH * 21;
+}
+
+/// The row count of one reduced model and where its parameter blocks from H_x on sit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RowLayout {
+    /// Contact rows NC.
+    pub nc: usize,
+    /// General rows NH = NC + NT.
+    pub nh: usize,
+    /// Parameters NP.
+    pub np: usize,
+    /// H_u (NH x 7), after H_x.
+    pub h_u: usize,
     /// h_0 (NH).
-    pub const H_0: usize = H_U + super::NH * 7;
-    /// The path reference block (laid out as [`super::super::ocp::reference_offsets`]).
-    pub const REFERENCE: usize = H_0 + super::NH;
+    pub h_0: usize,
+    /// The path reference block (laid out as [`super::ocp::reference_offsets`]).
+    pub reference: usize,
     /// The tilt reference t* (2), after the path reference block.
-    pub const TILT_REFERENCE: usize = REFERENCE + super::super::ocp::reference_offsets::LEN;
+    pub tilt_reference: usize,
+}
+
+impl RowLayout {
+    /// The layout of a model with `nc` contact rows.
+    pub const fn with_contact_rows(nc: usize) -> Self {
+        let nh = nc + NT;
+        let h_u = param_offsets::H_X + nh * NX_ARM;
+        let h_0 = h_u + nh * NU_ARM;
+        let reference = h_0 + nh;
+        let tilt_reference = reference + super::ocp::reference_offsets::LEN;
+        Self {
+            nc,
+            nh,
+            np: tilt_reference + 2,
+            h_u,
+            h_0,
+            reference,
+            tilt_reference,
+        }
+    }
+
+    /// [`tray_reduced`]'s: the four-edge pyramids (NC = 26).
+    pub const FOUR_EDGES: Self = Self::with_contact_rows(tray_reduced::NC);
+
+    /// [`tray_reduced_k8`]'s: the eight-edge pyramids (NC = 108).
+    pub const EIGHT_EDGES: Self = Self::with_contact_rows(tray_reduced_k8::NC);
+
+    /// The model for pyramids with `edges`.
+    pub fn for_edges(edges: super::ConeEdges) -> Self {
+        match edges {
+            super::ConeEdges::Four => Self::FOUR_EDGES,
+            super::ConeEdges::Eight => Self::EIGHT_EDGES,
+        }
+    }
 }
 
 /// Number of contact force coefficients (16).
@@ -404,42 +475,61 @@ pub fn contact_coefficients(x: &[f64], p: &[f64]) -> [f64; NL] {
 /// The rows of the non-sliding constraint as a map from Lambda: row i of the constraint is
 /// `R_i Lambda >= bound_i`. For the minimum-norm distribution (the paper's) `R = [I; 0]`
 /// with bound `margin` on the 16 components; for "some Lambda >= 0 exists" the rows are the
-/// faces of the contact wrench cone, `R_i = -h_i' G F-hat` with `h_i` a unit outer normal,
-/// so `R_i Lambda = -h_i . F_o` is the distance of the object wrench inside face i
-/// (`G F-hat Lambda = F_o` for the minimum-norm Lambda of every wrench). Unused rows are zero
-/// with no bound.
+/// faces of the contact wrench cone of the k-edge pyramids (k = 4 or 8), `R_i = -h_i' G F-hat`
+/// with `h_i` a unit outer normal and G F-hat the four-edge grasp map of Lambda, so
+/// `R_i Lambda = -h_i . F_o` is the distance of the object wrench inside face i
+/// (`G F-hat Lambda = F_o` for the minimum-norm Lambda of every wrench). As many rows as the
+/// model for the pyramids has ([`RowLayout::for_edges`]); unused rows are zero with no bound.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ContactRowMap {
-    rows: [[f64; NL]; NC],
-    lower: [f64; NC],
+    rows: Vec<[f64; NL]>,
+    lower: Vec<f64>,
     used: usize,
+    layout: RowLayout,
 }
 
 impl ContactRowMap {
-    /// The rows of `forces` for the controller's contact model, `margin` on each used row
-    /// (`-inf` for every row without the non-sliding constraint, `margin = -inf`).
+    /// The rows of `forces` with `edges`-edge pyramids on the contacts of `contacts` (its
+    /// points and friction coefficient; Lambda is its four-edge one), `margin` on each used
+    /// row (`-inf` for every row without the non-sliding constraint, `margin = -inf`).
+    ///
+    /// Errors when the cone's faces cannot be computed or are more than the model's rows
+    /// (`TooManyFaces`), or when `edges` is not four with the minimum-norm rows
+    /// (`MinimumNormEdges`).
     pub fn new(
         forces: super::ContactForces,
+        edges: super::ConeEdges,
         contacts: &crate::object::PaperContactModel,
         margin: f64,
     ) -> Result<Self, crate::planner::ConeError> {
-        let mut rows = [[0.0; NL]; NC];
+        let layout = RowLayout::for_edges(edges);
+        let mut rows = vec![[0.0; NL]; layout.nc];
         let used = match forces {
             super::ContactForces::MinimumNorm => {
+                if edges != super::ConeEdges::Four {
+                    return Err(crate::planner::ConeError::MinimumNormEdges {
+                        edges: edges.count(),
+                    });
+                }
                 for (i, r) in rows.iter_mut().enumerate().take(NL) {
                     r[i] = 1.0;
                 }
                 NL
             }
             super::ContactForces::NullSpace => {
-                let faces = crate::planner::ContactCondition::ConeExists { margin }
-                    .rows(contacts)?
-                    .map(|r| r.rows)
-                    .unwrap_or_default();
-                if faces.len() > NC {
+                let cone = crate::planner::ContactCondition::ConeExists { margin };
+                let faces = match edges {
+                    super::ConeEdges::Four => cone.rows(contacts)?,
+                    super::ConeEdges::Eight => {
+                        cone.rows(&crate::object::ContactModel8::like(contacts))?
+                    }
+                }
+                .map(|r| r.rows)
+                .unwrap_or_default();
+                if faces.len() > layout.nc {
                     return Err(crate::planner::ConeError::TooManyFaces {
                         count: faces.len(),
-                        max: NC,
+                        max: layout.nc,
                     });
                 }
                 let ge = contacts.grasp_edges();
@@ -451,9 +541,14 @@ impl ContactRowMap {
                 faces.len()
             }
         };
-        let mut lower = [f64::NEG_INFINITY; NC];
+        let mut lower = vec![f64::NEG_INFINITY; layout.nc];
         lower[..used].fill(margin);
-        Ok(Self { rows, lower, used })
+        Ok(Self {
+            rows,
+            lower,
+            used,
+            layout,
+        })
     }
 
     /// Number of rows in use (16, or the cone's faces).
@@ -461,41 +556,46 @@ impl ContactRowMap {
         self.used
     }
 
-    /// Lower bounds of the NC rows (`-inf` on the unused ones).
-    pub fn lower(&self) -> &[f64; NC] {
+    /// The layout of the model these rows are for.
+    pub fn layout(&self) -> RowLayout {
+        self.layout
+    }
+
+    /// Lower bounds of the model's contact rows (`-inf` on the unused ones).
+    pub fn lower(&self) -> &[f64] {
         &self.lower
     }
 
-    /// `R Lambda` for a Lambda (16).
-    pub fn apply(&self, lambda: &[f64; NL]) -> [f64; NC] {
-        std::array::from_fn(|i| (0..NL).map(|j| self.rows[i][j] * lambda[j]).sum())
+    /// `R Lambda` for a Lambda (16), one entry per contact row of the model. Allocates.
+    pub fn apply(&self, lambda: &[f64; NL]) -> Vec<f64> {
+        self.rows
+            .iter()
+            .map(|r| (0..NL).map(|j| r[j] * lambda[j]).sum())
+            .collect()
     }
 
-    /// `(R L, R l)` of the affine map Lambda = L x + l.
-    fn compose(&self, l: &[[f64; NX_ARM]; NL], c: &[f64; NL]) -> ([[f64; NX_ARM]; NC], [f64; NC]) {
-        let mut rl = [[0.0; NX_ARM]; NC];
-        let mut rc = [0.0; NC];
-        for i in 0..self.used {
-            let r = &self.rows[i];
-            for m in 0..NL {
-                if r[m] != 0.0 {
-                    for j in 0..NX_ARM {
-                        rl[i][j] += r[m] * l[m][j];
-                    }
-                    rc[i] += r[m] * c[m];
+    /// Row i of `(R L, R l)` for the affine map Lambda = L x + l.
+    fn compose(&self, i: usize, l: &[[f64; NX_ARM]; NL], c: &[f64; NL]) -> ([f64; NX_ARM], f64) {
+        let mut rl = [0.0; NX_ARM];
+        let mut rc = 0.0;
+        for (m, &r) in self.rows[i].iter().enumerate() {
+            if r != 0.0 {
+                for j in 0..NX_ARM {
+                    rl[j] += r * l[m][j];
                 }
+                rc += r * c[m];
             }
         }
         (rl, rc)
     }
 }
 
-/// Writes the next-stage constraint rows into `out` (NP): with the stage's discretised
-/// dynamics x_{k+1} = A_d x_k + B_d u_k + c_d (`a_d` NX x NX, `b_d` NX x NU row-major, `c_d`
-/// NX, of the full model; their arm blocks are read), the next stage's map Lambda = L' x + l'
-/// and the contact rows R, H_x = R L' A_d, H_u = R L' B_d, h_0 = R (L' c_d + l'); then the
-/// tilt-limit rows of `tilt` at the next stage (zero rows for `None`, a level tray).
-/// Allocation-free.
+/// Writes the next-stage constraint rows into `out` (the model's NP, [`ContactRowMap::layout`]):
+/// with the stage's discretised dynamics x_{k+1} = A_d x_k + B_d u_k + c_d (`a_d` NX x NX,
+/// `b_d` NX x NU row-major, `c_d` NX, of the full model; their arm blocks are read), the next
+/// stage's map Lambda = L' x + l' and the contact rows R, H_x = R L' A_d, H_u = R L' B_d,
+/// h_0 = R (L' c_d + l'); then the tilt-limit rows of `tilt` at the next stage (zero rows for
+/// `None`, a level tray). Allocation-free.
 pub fn write_next_stage_rows(
     l: &[[f64; NX_ARM]; NL],
     c: &[f64; NL],
@@ -504,37 +604,38 @@ pub fn write_next_stage_rows(
     stage: StageMap<'_>,
     out: &mut [f64],
 ) {
-    use param_offsets as off;
     let StageMap { a_d, b_d, c_d } = stage;
-    let (l, c) = rows.compose(l, c);
-    let used = rows.used();
+    let lay = rows.layout();
+    let (h_x, h_u, h_0) = (param_offsets::H_X, lay.h_u, lay.h_0);
+    let (nc, nh, used) = (lay.nc, lay.nh, rows.used());
     // Unused rows are zero: no products for them (10 of 26 with the minimum-norm rows).
-    out[off::H_X + used * NX_ARM..off::H_X + NC * NX_ARM].fill(0.0);
-    out[off::H_U + used * NU_ARM..off::H_U + NC * NU_ARM].fill(0.0);
-    out[off::H_0 + used..off::H_0 + NC].fill(0.0);
+    out[h_x + used * NX_ARM..h_x + nc * NX_ARM].fill(0.0);
+    out[h_u + used * NU_ARM..h_u + nc * NU_ARM].fill(0.0);
+    out[h_0 + used..h_0 + nc].fill(0.0);
     let write = |i: usize, row: &[f64; NX_ARM], constant: f64, out: &mut [f64]| {
         for j in 0..NX_ARM {
-            out[off::H_X + i * NX_ARM + j] = (0..NX_ARM).map(|m| row[m] * a_d[m * NX + j]).sum();
+            out[h_x + i * NX_ARM + j] = (0..NX_ARM).map(|m| row[m] * a_d[m * NX + j]).sum();
         }
         for j in 0..NU_ARM {
-            out[off::H_U + i * NU_ARM + j] = (0..NX_ARM).map(|m| row[m] * b_d[m * NU + j]).sum();
+            out[h_u + i * NU_ARM + j] = (0..NX_ARM).map(|m| row[m] * b_d[m * NU + j]).sum();
         }
-        out[off::H_0 + i] = constant + (0..NX_ARM).map(|m| row[m] * c_d[m]).sum::<f64>();
+        out[h_0 + i] = constant + (0..NX_ARM).map(|m| row[m] * c_d[m]).sum::<f64>();
     };
     for i in 0..used {
-        write(i, &l[i], c[i], out);
+        let (row, constant) = rows.compose(i, l, c);
+        write(i, &row, constant, out);
     }
     match tilt {
         Some(t) => {
             for j in 0..NT {
                 let (row, constant) = t.row(j);
-                write(NC + j, &row, constant, out);
+                write(nc + j, &row, constant, out);
             }
         }
         None => {
-            out[off::H_X + NC * NX_ARM..off::H_X + NH * NX_ARM].fill(0.0);
-            out[off::H_U + NC * NU_ARM..off::H_U + NH * NU_ARM].fill(0.0);
-            out[off::H_0 + NC..off::H_0 + NH].fill(0.0);
+            out[h_x + nc * NX_ARM..h_x + nh * NX_ARM].fill(0.0);
+            out[h_u + nc * NU_ARM..h_u + nh * NU_ARM].fill(0.0);
+            out[h_0 + nc..h_0 + nh].fill(0.0);
         }
     }
 }
@@ -658,11 +759,24 @@ mod tests {
     #[test]
     fn dimensions_and_layout() {
         assert_eq!((NX, NU, NP, NH), (24, 8, 1672, 34));
-        assert_eq!(
-            param_offsets::REFERENCE + super::super::ocp::reference_offsets::LEN,
-            param_offsets::TILT_REFERENCE
-        );
-        assert_eq!(param_offsets::TILT_REFERENCE + 2, NP);
+        for (layout, np, nh) in [
+            (RowLayout::FOUR_EDGES, tray_reduced::NP, tray_reduced::NH),
+            (
+                RowLayout::EIGHT_EDGES,
+                tray_reduced_k8::NP,
+                tray_reduced_k8::NH,
+            ),
+        ] {
+            assert_eq!((layout.np, layout.nh), (np, nh));
+            assert_eq!(layout.h_u, param_offsets::H_X + nh * 21);
+            assert_eq!(layout.h_0, layout.h_u + nh * 7);
+            assert_eq!(layout.reference, layout.h_0 + nh);
+            assert_eq!(
+                layout.reference + super::super::ocp::reference_offsets::LEN,
+                layout.tilt_reference
+            );
+        }
+        assert_eq!(tray_reduced_k8::NC, 108);
         assert_eq!(
             (tray_reduced::NY, tray_reduced::NYN),
             (super::super::ocp::NY, super::super::ocp::NYN)
@@ -671,9 +785,6 @@ mod tests {
         assert_eq!(param_offsets::TASK + 49, param_offsets::TASK_RATE);
         assert_eq!(param_offsets::TASK_RATE + 49, param_offsets::H_X);
         assert_eq!(param_offsets::LAMBDA_OFFSET + 16, param_offsets::J_TILT);
-        assert_eq!(param_offsets::H_X + NH * 21, param_offsets::H_U);
-        assert_eq!(param_offsets::H_U + NH * 7, param_offsets::H_0);
-        assert_eq!(param_offsets::H_0 + NH, param_offsets::REFERENCE);
         // Lambda(x_{k+1}) depends on the arm input through B_d: dense rows over the arm.
         assert_eq!(
             <tray_reduced::Model as OcpModel>::CONSTRAINTS_JAC_U.nnz(),
@@ -696,7 +807,7 @@ mod tests {
         let (y, _, _) = tray_reduced::stage_residual_jacobian(&x, &u, &p);
         let lx = contact_coefficients(&x, &p);
         let (r, o) = (
-            param_offsets::REFERENCE,
+            RowLayout::FOUR_EDGES.reference,
             super::super::ocp::reference_offsets::LAMBDA_A,
         );
         let (sd, sdd) = (x[PATH + 1], x[PATH + 2]);
@@ -712,5 +823,26 @@ mod tests {
             let expected = if i == 3 { 0.25 } else { 0.0 };
             assert!((l2[i] - l1[i] - expected).abs() < 1e-14);
         }
+    }
+
+    #[test]
+    fn the_eight_edge_model_matches_finite_differences_and_the_four_edge_model() {
+        let x: [f64; NX] = std::array::from_fn(|i| ((i as f64) * 0.41).sin());
+        let u: [f64; NU] = std::array::from_fn(|i| ((i as f64) * 0.77).cos());
+        let p: Vec<f64> = (0..tray_reduced_k8::NP)
+            .map(|i| ((i as f64) * 0.17).sin() * 0.5)
+            .collect();
+        let report = ocp_runtime::check_model(&tray_reduced_k8::Model, &x, &u, &p).unwrap();
+        assert!(report.within(1e-6), "{report}");
+        // The same dynamics and residuals from the shared blocks and the reference block.
+        let (four, eight) = (RowLayout::FOUR_EDGES, RowLayout::EIGHT_EDGES);
+        let mut p4 = vec![0.0; four.np];
+        p4[..param_offsets::H_X].copy_from_slice(&p[..param_offsets::H_X]);
+        p4[four.reference..].copy_from_slice(&p[eight.reference..]);
+        let p4: [f64; tray_reduced::NP] = p4.try_into().unwrap();
+        let p8: [f64; tray_reduced_k8::NP] = p.try_into().unwrap();
+        let (y4, _, _) = tray_reduced::stage_residual_jacobian(&x, &u, &p4);
+        let (y8, _, _) = tray_reduced_k8::stage_residual_jacobian(&x, &u, &p8);
+        assert_eq!(y4, y8);
     }
 }

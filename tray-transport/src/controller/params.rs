@@ -109,8 +109,8 @@ impl ParameterBuilder {
 }
 
 impl ParameterBuilder {
-    /// Writes the reduced OCP's parameters p(q, q-dot) into `out`, the parameter vector up
-    /// to its path reference block (row-major blocks at
+    /// Writes the reduced OCP's parameters p(q, q-dot) into `out`, the blocks every reduced
+    /// model shares, up to H_x (row-major blocks at
     /// [`super::ocp_reduced::param_offsets`]), with the offset d = 0 (the MPC sets it from
     /// the measurement) and the next-stage rows left as they are (the MPC writes them). L_tau = (G F-hat)^+ A, L_qd = (G F-hat)^+ K with
     /// K = M_o J_o-dot + C_o J_o - A (C-tilde + D), L_q = (G F-hat)^+ N_qd,
@@ -120,7 +120,7 @@ impl ParameterBuilder {
         &self,
         state: &SystemState,
         q: &JointVector,
-        out: &mut [f64; super::ocp_reduced::param_offsets::REFERENCE],
+        out: &mut [f64; super::ocp_reduced::param_offsets::H_X],
     ) {
         use super::ocp_reduced::param_offsets as roff;
         let cd = &state.combined;

@@ -17,8 +17,9 @@ use nalgebra::SMatrix;
 
 use super::ocp::{reference_offsets as off, LAMBDA, NX_ARM, N_LAMBDA, Q, QD, TAU};
 use super::params::ParameterBuilder;
-use super::settings::{ContactForces, ControllerSettings, TrayOrientation};
+use super::settings::{ConeEdges, ContactForces, ControllerSettings, TrayOrientation};
 use super::system::{TraySystem, NQ};
+use crate::object::ContactModel8;
 use crate::path::TrayPath;
 use crate::planner::{
     plan, ArmLimits, ContactCondition, PlannerError, PlannerSettings, TimeOptimalProfile,
@@ -43,7 +44,8 @@ impl PathReference {
     /// allowance), when `non_sliding` the controller's contact model (Lambda >=
     /// `lambda_margin` on the minimum-norm distribution, or the object wrench
     /// `lambda_margin` inside every face of the contact wrench cone for
-    /// [`ContactForces::NullSpace`], the MPC's own contact rows; with a tilting tray the
+    /// [`ContactForces::NullSpace`], the MPC's own contact rows, of the pyramids with
+    /// `cone_edges`; with a tilting tray the
     /// tilting bound at its `planned_tilt`), s-dot <= `max_path_speed`.
     pub fn new(
         system: &TraySystem,
@@ -75,7 +77,10 @@ impl PathReference {
                 margin: settings.lambda_margin,
             },
         };
-        let rows = contact.rows(params.contacts())?;
+        let rows = match settings.cone_edges {
+            ConeEdges::Four => contact.rows(params.contacts())?,
+            ConeEdges::Eight => contact.rows(&ContactModel8::like(params.contacts()))?,
+        };
         let planner = PlannerSettings {
             max_path_speed: settings.max_path_speed,
             ..PlannerSettings::default()

@@ -59,6 +59,36 @@ pub enum ContactForces {
     NullSpace,
 }
 
+/// How many edges each contact's friction pyramid has in the controller's non-sliding
+/// constraint with [`ContactForces::NullSpace`]: the pyramids are inscribed in the true
+/// (circular) cones, so more edges give the controller more of the friction there is (in
+/// the directions between two edges of four, mu cos(pi / 4) = 0.71 mu; of eight,
+/// mu cos(pi / 8) = 0.92 mu), at the price of more rows (the contact wrench cone's faces:
+/// 26 with four edges, 108 with eight).
+///
+/// Lambda, its reference and the offset-free feedback stay the paper's 16 coefficients of the
+/// four-edge pyramids: a wrench in the eight-edge cone is carried by some non-negative
+/// combination of the eight-edge pyramids' edges, which the rows check, and the minimum-norm
+/// four-edge Lambda is only the wrench's coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ConeEdges {
+    /// Four edges per pyramid, the paper's. Default.
+    #[default]
+    Four,
+    /// Eight edges per pyramid (the null-space contact forces only).
+    Eight,
+}
+
+impl ConeEdges {
+    /// The number of edges, 4 or 8.
+    pub fn count(self) -> usize {
+        match self {
+            Self::Four => 4,
+            Self::Eight => 8,
+        }
+    }
+}
+
 /// How the MPC treats the tray's orientation.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum TrayOrientation {
@@ -295,6 +325,9 @@ pub struct ControllerSettings {
     /// The contact model of the non-sliding constraint (and of the planner's speed cap).
     /// Default [`ContactForces::MinimumNorm`], the paper's.
     pub contact_forces: ContactForces,
+    /// The friction pyramids' edges in the null-space contact rows and the planner's cone
+    /// (four, the paper's, by default; eight with [`ContactForces::NullSpace`] only).
+    pub cone_edges: ConeEdges,
     /// Level tray (default, the paper's) or tilting into the motion.
     pub orientation: TrayOrientation,
     /// Path following (default) or the paper's fixed-time tracking.
@@ -344,6 +377,7 @@ impl Default for ControllerSettings {
             velocity_bound_first_stage: 2,
             formulation: Formulation::Paper,
             contact_forces: ContactForces::MinimumNorm,
+            cone_edges: ConeEdges::Four,
             orientation: TrayOrientation::Level,
             path_mode: PathMode::Following,
             commanded_speed: 1.0,
@@ -430,6 +464,14 @@ impl ControllerSettings {
                 value: f64::NAN,
                 reason: "NullSpace needs formulation = Reduced (its contact rows are the \
                          reduced OCP's general constraints)",
+            });
+        }
+        if self.cone_edges != ConeEdges::Four && self.contact_forces != ContactForces::NullSpace {
+            return Err(SettingsError {
+                name: "cone_edges",
+                value: self.cone_edges.count() as f64,
+                reason: "more pyramid edges need contact_forces = NullSpace (the minimum-norm \
+                         rows are the 16 coefficients of the four-edge pyramids)",
             });
         }
         if let TrayOrientation::Tilting(t) = &self.orientation {

@@ -54,6 +54,15 @@ impl<const K: usize, const NL: usize> ContactModel<K, NL> {
         Self::from_points(cuboid.contact_points(), cuboid.friction_coefficient())
     }
 
+    /// The contact model of another one's contact points and friction coefficient with `K`
+    /// edges per pyramid (e.g. the eight-edge pyramids of the paper's four-edge model).
+    pub fn like<const K2: usize, const NL2: usize>(other: &ContactModel<K2, NL2>) -> Self {
+        Self::from_points(other.points, other.mu)
+            // G F-hat has the rank of G whenever each pyramid's edges span R^3, as any K >= 3
+            // edges on a circular cone do: the other model's points and mu passed the checks.
+            .expect("a valid contact model's points and mu make a valid model with K edges")
+    }
+
     /// A contact model for arbitrary contact points (in {O}, m) sharing the contact normal
     /// z_O and friction coefficient `mu`.
     ///

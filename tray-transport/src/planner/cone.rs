@@ -37,6 +37,13 @@ pub enum ConeError {
         /// The tilt given (deg).
         degrees: f64,
     },
+    /// The minimum-norm rows asked for with pyramids of other than four edges: they are
+    /// the 16 coefficients of the four-edge pyramids' distribution.
+    #[error("the minimum-norm contact rows are the four-edge pyramids' Lambda; {edges}-edge pyramids need the null-space contact forces")]
+    MinimumNormEdges {
+        /// The edges asked for.
+        edges: usize,
+    },
     /// More generators than the enumeration's bit sets hold.
     #[error("{count} edge wrenches; at most 128 are supported (k n_c <= 128)")]
     TooManyGenerators {

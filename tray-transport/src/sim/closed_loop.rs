@@ -322,7 +322,7 @@ fn plant_cuboid(c: &Cuboid, s: &SimulationSettings) -> Result<Cuboid, ObjectErro
 /// `progress(step, steps)` is called after every control step (the CLI draws a bar;
 /// `steps` is the step budget). Allocates the path, the planner's profile, the solver and
 /// the log before the loop; the loop itself only pushes log rows.
-pub fn run<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
+pub fn run<QS: QpSolver + Send + 'static, E: ocp_runtime::IntoBackendError>(
     system: &TraySystem,
     nominal: &impl Trajectory,
     q_start: &JointVector,

@@ -28,7 +28,7 @@ pub fn simulate(
 
 /// Runs the closed loop on `kind` at the commanded `speed` with the QP solver `make_qp`
 /// builds (the path is the trajectory at its nominal timing).
-pub fn simulate_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
+pub fn simulate_with<QS: QpSolver + Send + 'static, E: ocp_runtime::IntoBackendError>(
     kind: TrajectoryKind,
     speed: f64,
     controller: ControllerSettings,
@@ -39,7 +39,7 @@ pub fn simulate_with<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
 }
 
 /// [`simulate_with`] carrying `object` instead of the paper's.
-pub fn simulate_object<QS: QpSolver, E: ocp_runtime::IntoBackendError>(
+pub fn simulate_object<QS: QpSolver + Send + 'static, E: ocp_runtime::IntoBackendError>(
     object: Cuboid,
     kind: TrajectoryKind,
     speed: f64,
