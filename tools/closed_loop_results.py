@@ -57,6 +57,12 @@ TILT = [
     for t in ["rectangle", "lemniscate"]
     for s in (["2.0", "3.0"] if not flags else ["3.0"])
 ]
+EIGHT_EDGES = [
+    (f"{t} x3.0{what}, eight-edge pyramids, {mode}", ["--trajectory", t, "--speed", "3.0", "--cone-edges", "8"] + flags + more)
+    for what, flags in [("", []), (", tall object", ["--object-size", "40,40,250"])]
+    for t in ["rectangle", "lemniscate"]
+    for mode, more in [("null-space", ["--contact-forces", "null-space"]), ("null-space + tilt", ["--tilt", "30"])]
+]
 CIRCLE = "tray-transport/assets/paths/circle.csv"
 LINE = "tray-transport/assets/paths/line.csv"
 OTHER_PATHS = [
@@ -166,6 +172,7 @@ def main():
     table("Contact forces: the paper's minimum-norm distribution or any the pyramids allow", CONTACT_FORCES, a.out, a.only)
     table("A tall object: tipping, not sliding, binds", TALL, a.out, a.only)
     table("Null-space contact forces and a tray tilting up to 30 deg (ratio to the tilting bound)", TILT, a.out, a.only)
+    table("Eight-edge pyramids (108 contact rows), level and tilting", EIGHT_EDGES, a.out, a.only)
     table("Other paths: level and tilting", OTHER_PATHS, a.out, a.only)
     table("The paper's fixed-time tracking (and the safety net)", FIXED_TIME, a.out, a.only)
     table("Variants (formulation, QP solver, actuation, parameters, horizon)", VARIANTS, a.out, a.only)
