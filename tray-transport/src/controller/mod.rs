@@ -12,6 +12,7 @@
 //! - [`settings`]: weights, bounds, options, each with its default;
 //! - [`mpc`]: [`TrayMpc`], SQP-RTI over all of it.
 
+mod formulation;
 pub mod mpc;
 pub mod ocp;
 pub mod ocp_reduced;

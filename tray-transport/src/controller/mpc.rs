@@ -2,7 +2,10 @@
 //! reference, bounds, the soft non-sliding constraint and the safety net, in either
 //! formulation ([`Formulation::Paper`]: the 40-state OCP of [`super::ocp`];
 //! [`Formulation::Reduced`]: the 24-state OCP of [`super::ocp_reduced`] with
-//! Lambda(x) >= 0 as general constraints).
+//! Lambda(x) >= 0 as general constraints, with the four- or the eight-edge pyramids' rows).
+//! What each formulation does its own way (its parameters, its rows, its Lambda) sits behind
+//! one trait (the private `formulation` module), the solver over its generated model behind
+//! another (`solver`), so the MPC below is written once for all of them.
 //!
 //! The path state (s, s-dot, s-ddot) is the controller's own: it is not measured but
 //! integrated from the path jerk the controller applies, like the torque of eq. (9).
@@ -11,12 +14,13 @@ use nalgebra::Vector3;
 use ocp_runtime::integrator::AffineErk;
 use ocp_runtime::qp::{OcpQp, QpSolver};
 use ocp_runtime::sqp_rti::{ConstraintRow, SoftConstraint};
-use ocp_runtime::{DiscreteDynamics, Erk, SqpRti, SqpSettings, SqpStats, SqpStatus};
+use ocp_runtime::{Erk, SqpRti, SqpSettings, SqpStats, SqpStatus};
 
+use super::formulation::{Layout, PaperOcp, ReducedOcp, StagePoint, TiltState, TrayOcp};
 use super::ocp::{
     residual_rows as row, tray, LAMBDA, NX_ARM, NY, NYN, N_LAMBDA, PATH_JERK, Q, QD, TAU,
 };
-use super::ocp_reduced::{self, tray_reduced, tray_reduced_k8, RowLayout};
+use super::ocp_reduced::{self, tray_reduced, tray_reduced_k8};
 use super::params::ParameterBuilder;
 use super::reference::PathReference;
 use super::safety::{SafetyMonitors, SafetyNet, SafetyState, SafetyTriggers};
@@ -45,30 +49,6 @@ pub type ReducedDynamics = AffineErk<ReducedModel>;
 /// The generated model of the reduced tray OCP with the eight-edge pyramids' 108 contact
 /// rows ([`ConeEdges::Eight`]).
 pub type ReducedModelK8 = tray_reduced_k8::Model;
-
-/// A reduced model's discretised dynamics at one stage's parameters, x_{k+1} = A_d x_k +
-/// B_d u_k + c_d: `(p, c_d, A_d, B_d)` (row-major), for the next-stage rows.
-type StageLinearisation = Box<dyn FnMut(&[f64], &mut [f64], &mut [f64], &mut [f64]) + Send>;
-
-/// The stage linearisation of the reduced model `model`: RK4 over `dt` in `steps` steps.
-fn stage_linearisation<M: ocp_runtime::OcpModel + Send + 'static>(
-    model: M,
-    dt: f64,
-    steps: usize,
-) -> Result<StageLinearisation, ocp_runtime::Error> {
-    let mut erk = Erk::rk4(dt, steps)?;
-    Ok(Box::new(move |p, c_d, a_d, b_d| {
-        erk.simulate_with_sensitivities(
-            &model,
-            &[0.0; ocp_reduced::NX],
-            &[0.0; ocp_reduced::NU],
-            p,
-            c_d,
-            a_d,
-            b_d,
-        );
-    }))
-}
 
 /// Why the MPC could not be built or could not run a step.
 #[derive(Debug, thiserror::Error)]
@@ -134,92 +114,6 @@ pub struct MpcStep {
     pub reference_linearisation_error: f64,
 }
 
-/// The reduced formulation's discretised dynamics at one stage's parameters, for the
-/// next-stage constraint rows Lambda(x_{k+1}) = L' (A_d x_k + B_d u_k + c_d) + l'.
-struct NextStage {
-    linearise: StageLinearisation,
-    /// The contact rows R (the contact model's constraint on Lambda).
-    rows: ocp_reduced::ContactRowMap,
-    /// The tilt limit's rows and bounds (`None` on a level tray: zero rows).
-    tilt: Option<TiltState>,
-    /// c_d = F(0, 0) (NX).
-    c_d: [f64; ocp_reduced::NX],
-    /// A_d (NX x NX, row-major).
-    a_d: [f64; ocp_reduced::NX * ocp_reduced::NX],
-    /// B_d (NX x NU, row-major).
-    b_d: [f64; ocp_reduced::NX * ocp_reduced::NU],
-}
-
-impl NextStage {
-    /// Writes the constraint rows of stage `k` into `p[k]` from its dynamics and the map of
-    /// stage `next` (stage-major `p`, `np` each).
-    fn write(&mut self, p: &mut [f64], np: usize, k: usize, next: usize) {
-        let (l, c) = ocp_reduced::lambda_map(&p[next * np..(next + 1) * np]);
-        let pk = &mut p[k * np..(k + 1) * np];
-        (self.linearise)(pk, &mut self.c_d, &mut self.a_d, &mut self.b_d);
-        let tilt = self.tilt.as_ref().map(|t| &t.rows[next]);
-        let stage = ocp_reduced::StageMap {
-            a_d: &self.a_d,
-            b_d: &self.b_d,
-            c_d: &self.c_d,
-        };
-        ocp_reduced::write_next_stage_rows(&l, &c, &self.rows, tilt, stage, pk);
-    }
-}
-
-/// A tilting tray's tilt-limit rows and their bounds.
-struct TiltState {
-    /// The rows linearised at each stage's parameters (N + 1).
-    rows: Vec<ocp_reduced::TiltRows>,
-    /// Lower bounds of the general rows (NH of the model) with the tilt limit at `max_tilt`
-    /// (`[0]`) and at the object's lean angle (`[1]`, while the safety net acts).
-    bounds: [Vec<f64>; 2],
-    /// Their upper bounds (none).
-    upper: Vec<f64>,
-    /// Whether the bounds set are `[1]`.
-    lean_limited: bool,
-}
-
-/// The shapes of one formulation's OCP.
-#[derive(Debug, Clone, Copy)]
-struct Layout {
-    nx: usize,
-    nu: usize,
-    np: usize,
-    /// Offset of the path state in x.
-    path: usize,
-    /// Offset of the reference block in p.
-    reference: usize,
-    /// The reduced model's rows and the blocks that follow them (`None` for the paper's).
-    rows: Option<RowLayout>,
-}
-
-impl Layout {
-    fn of(f: Formulation, edges: ConeEdges) -> Self {
-        match f {
-            Formulation::Paper => Self {
-                nx: super::ocp::NX,
-                nu: super::ocp::NU,
-                np: super::ocp::NP,
-                path: super::ocp::PATH,
-                reference: super::ocp::param_offsets::REFERENCE,
-                rows: None,
-            },
-            Formulation::Reduced => {
-                let rows = RowLayout::for_edges(edges);
-                Self {
-                    nx: ocp_reduced::NX,
-                    nu: ocp_reduced::NU,
-                    np: rows.np,
-                    path: ocp_reduced::PATH,
-                    reference: rows.reference,
-                    rows: Some(rows),
-                }
-            }
-        }
-    }
-}
-
 /// How far the path state may run past the path's end S: as far as a horizon goes at the
 /// largest path speed, so that no plan has to stop the path state before S.
 ///
@@ -259,7 +153,6 @@ struct Bounds {
     ub_free: Vec<f64>,
     u_lo: Vec<f64>,
     u_hi: Vec<f64>,
-    lambda_lower: f64,
 }
 
 impl Bounds {
@@ -328,7 +221,6 @@ impl Bounds {
             ub_free,
             u_lo,
             u_hi,
-            lambda_lower,
         }
     }
 
@@ -442,8 +334,8 @@ pub struct TrayMpc<QS: QpSolver> {
     disturbance_known: bool,
     /// The plan as extended states (x_k, Lambda), stages 0..=N, both formulations.
     plan: Vec<[f64; NX_ARM]>,
-    /// The reduced formulation's next-stage map (`None` for the paper's).
-    next_stage: Option<Box<NextStage>>,
+    /// The formulation's own work: its parameters, rows and Lambda.
+    ocp: Box<dyn TrayOcp>,
     /// The initial state of the latest step (NX of the formulation).
     x0: Vec<f64>,
     /// The linearisation points s-bar of the stages (N + 1).
@@ -492,7 +384,67 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
     ) -> Result<Self, MpcError> {
         settings.validate()?;
         let n = settings.horizon;
-        let layout = Layout::of(settings.formulation, settings.cone_edges);
+        let (dt, erk_steps) = (settings.dt, settings.integrator_steps);
+        let lambda_lower = if settings.non_sliding {
+            settings.lambda_margin
+        } else {
+            f64::NEG_INFINITY
+        };
+        // The formulation, and the reduced one's general rows: their bounds and where the
+        // tilt limit's rows start.
+        let (ocp, general_rows): (Box<dyn TrayOcp>, _) = match settings.formulation {
+            Formulation::Paper => (Box::new(PaperOcp), None),
+            Formulation::Reduced => {
+                let contact_rows = ocp_reduced::ContactRowMap::new(
+                    settings.contact_forces,
+                    settings.cone_edges,
+                    params.contacts(),
+                    lambda_lower,
+                )
+                .map_err(crate::planner::PlannerError::from)?;
+                let rows = contact_rows.layout();
+                let (nc, nh) = (rows.nc, rows.nh);
+                let upper = vec![f64::INFINITY; nh];
+                let mut lower = vec![f64::NEG_INFINITY; nh];
+                lower[..nc].copy_from_slice(contact_rows.lower());
+                let tilt = match &settings.orientation {
+                    TrayOrientation::Level => None,
+                    TrayOrientation::Tilting(t) => {
+                        let mut lean = lower.clone();
+                        lower[nc..].fill(ocp_reduced::TiltLimit::new(t.max_tilt).lower());
+                        let alpha = params.contacts().lean_angle().min(t.max_tilt);
+                        lean[nc..].fill(ocp_reduced::TiltLimit::new(alpha).lower());
+                        // Every stage's rows are written from its parameters before a solve.
+                        let level =
+                            ocp_reduced::TiltRows::new(&[0.0, 0.0, 1.0], &[[0.0; 7]; 3], &[0.0; 7]);
+                        Some(TiltState {
+                            rows: vec![level; n + 1],
+                            bounds: [lower.clone(), lean],
+                            upper: upper.clone(),
+                            lean_limited: false,
+                        })
+                    }
+                };
+                let ocp: Box<dyn TrayOcp> = match settings.cone_edges {
+                    ConeEdges::Four => Box::new(ReducedOcp::new(
+                        tray_reduced::Model,
+                        dt,
+                        erk_steps,
+                        contact_rows,
+                        tilt,
+                    )?),
+                    ConeEdges::Eight => Box::new(ReducedOcp::new(
+                        tray_reduced_k8::Model,
+                        dt,
+                        erk_steps,
+                        contact_rows,
+                        tilt,
+                    )?),
+                };
+                (ocp, Some((lower, upper, nc)))
+            }
+        };
+        let layout = ocp.layout();
         let (nx, path) = (layout.nx, layout.path);
         let following = settings.path_mode == PathMode::Following;
         let path_bounds = if following {
@@ -503,48 +455,30 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
             PathBounds::Pinned
         };
         let b = Bounds::new(&system, &settings, layout, path_bounds);
-        let contact_rows = ocp_reduced::ContactRowMap::new(
-            settings.contact_forces,
-            settings.cone_edges,
-            params.contacts(),
-            b.lambda_lower,
-        )
-        .map_err(crate::planner::PlannerError::from)?;
-        // Soft rows of the non-sliding constraint: the Lambda states (paper) or the used
-        // contact rows (reduced).
-        let n_contact = match settings.formulation {
-            Formulation::Paper => N_LAMBDA,
-            Formulation::Reduced => contact_rows.used(),
-        };
+        // Soft rows: the non-sliding constraint's (the Lambda states of the paper's OCP, the
+        // used contact rows of the reduced one), the tilt limit's after them on every stage,
+        // the path state's.
         let mut soft = Vec::new();
-        let lambda_row = |i| match settings.formulation {
-            Formulation::Paper => ConstraintRow::State(LAMBDA + i),
-            Formulation::Reduced => ConstraintRow::Path(i),
-        };
         if settings.non_sliding {
-            for i in 0..n_contact {
+            for i in 0..ocp.contact_rows() {
                 soft.push(SoftConstraint::new(
-                    lambda_row(i),
+                    ocp.contact_row(i),
                     settings.lambda_slack_l1,
                     settings.lambda_slack_l2,
                 ));
             }
         }
-        // The tilt limit's rows follow the contact rows (soft, after them on every stage).
-        let nc = contact_rows.layout().nc;
-        let tilt_limit = match &settings.orientation {
-            TrayOrientation::Level => None,
-            TrayOrientation::Tilting(t) => {
-                for j in 0..ocp_reduced::NT {
-                    soft.push(SoftConstraint::new(
-                        ConstraintRow::Path(nc + j),
-                        t.slack_l1,
-                        t.slack_l2,
-                    ));
-                }
-                Some(ocp_reduced::TiltLimit::new(t.max_tilt))
+        if let (TrayOrientation::Tilting(t), Some((_, _, nc))) =
+            (&settings.orientation, &general_rows)
+        {
+            for j in 0..ocp_reduced::NT {
+                soft.push(SoftConstraint::new(
+                    ConstraintRow::Path(nc + j),
+                    t.slack_l1,
+                    t.slack_l2,
+                ));
             }
-        };
+        }
         for i in [path, path + 1] {
             soft.push(SoftConstraint::new(
                 ConstraintRow::State(i),
@@ -554,70 +488,45 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
         }
         let lambda_soft: Vec<usize> = (0..=n)
             .map(|k| {
-                let exists = match settings.formulation {
-                    Formulation::Paper => k >= 1,
-                    Formulation::Reduced => k < n,
-                };
-                if settings.non_sliding && exists {
-                    n_contact
+                if settings.non_sliding && ocp.has_contact_rows(k, n) {
+                    ocp.contact_rows()
                 } else {
                     0
                 }
             })
             .collect();
         let weights = StageWeights::new(&settings);
-        let (dt, erk_steps) = (settings.dt, settings.integrator_steps);
-        let (mut sqp, next_stage): (Box<dyn TraySqp<QS>>, _) = match settings.formulation {
-            Formulation::Paper => {
-                let erk = AffineErk::new(Erk::rk4(dt, erk_steps)?);
-                let sqp = SqpRti::new(tray::Model, erk, n, &soft, SqpSettings::default(), make_qp)?;
-                (Box::new(sqp), None)
-            }
-            Formulation::Reduced => {
-                macro_rules! reduced {
-                    ($model:expr) => {{
-                        let erk = AffineErk::new(Erk::rk4(dt, erk_steps)?);
-                        let sqp =
-                            SqpRti::new($model, erk, n, &soft, SqpSettings::default(), make_qp)?;
-                        let sqp: Box<dyn TraySqp<QS>> = Box::new(sqp);
-                        (sqp, stage_linearisation($model, dt, erk_steps)?)
-                    }};
-                }
-                let (mut sqp, linearise) = match settings.cone_edges {
-                    ConeEdges::Four => reduced!(tray_reduced::Model),
-                    ConeEdges::Eight => reduced!(tray_reduced_k8::Model),
-                };
-                let nh = contact_rows.layout().nh;
-                let upper = vec![f64::INFINITY; nh];
-                let mut lh = vec![f64::NEG_INFINITY; nh];
-                lh[..nc].copy_from_slice(contact_rows.lower());
-                let tilt = tilt_limit.map(|t| {
-                    let mut lean = lh.clone();
-                    lh[nc..].fill(t.lower());
-                    let alpha = params.contacts().lean_angle().min(t.max_tilt());
-                    lean[nc..].fill(ocp_reduced::TiltLimit::new(alpha).lower());
-                    // Every stage's rows are written from its parameters before a solve.
-                    let level =
-                        ocp_reduced::TiltRows::new(&[0.0, 0.0, 1.0], &[[0.0; 7]; 3], &[0.0; 7]);
-                    TiltState {
-                        rows: vec![level; n + 1],
-                        bounds: [lh.clone(), lean],
-                        upper: upper.clone(),
-                        lean_limited: false,
-                    }
-                });
-                sqp.set_path_bounds_all(&lh, &upper)?;
-                let next = Box::new(NextStage {
-                    linearise,
-                    rows: contact_rows,
-                    tilt,
-                    c_d: [0.0; ocp_reduced::NX],
-                    a_d: [0.0; ocp_reduced::NX * ocp_reduced::NX],
-                    b_d: [0.0; ocp_reduced::NX * ocp_reduced::NU],
-                });
-                (sqp, Some(next))
-            }
+        let erk = AffineErk::new(Erk::rk4(dt, erk_steps)?);
+        let sqp_settings = SqpSettings::default();
+        let mut sqp: Box<dyn TraySqp<QS>> = match (settings.formulation, settings.cone_edges) {
+            (Formulation::Paper, _) => Box::new(SqpRti::new(
+                tray::Model,
+                erk,
+                n,
+                &soft,
+                sqp_settings,
+                make_qp,
+            )?),
+            (Formulation::Reduced, ConeEdges::Four) => Box::new(SqpRti::new(
+                tray_reduced::Model,
+                AffineErk::new(Erk::rk4(dt, erk_steps)?),
+                n,
+                &soft,
+                sqp_settings,
+                make_qp,
+            )?),
+            (Formulation::Reduced, ConeEdges::Eight) => Box::new(SqpRti::new(
+                tray_reduced_k8::Model,
+                AffineErk::new(Erk::rk4(dt, erk_steps)?),
+                n,
+                &soft,
+                sqp_settings,
+                make_qp,
+            )?),
         };
+        if let Some((lower, upper, _)) = &general_rows {
+            sqp.set_path_bounds_all(lower, upper)?;
+        }
         weights.apply(sqp.as_mut(), !following)?;
         b.apply(sqp.as_mut(), settings.velocity_bound_first_stage)?;
         let ws = system.workspace();
@@ -642,7 +551,7 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
             disturbance: [0.0; N_LAMBDA],
             disturbance_known: false,
             plan: vec![[0.0; NX_ARM]; n + 1],
-            next_stage,
+            ocp,
             x0: vec![0.0; nx],
             s_bar: vec![0.0; n + 1],
             path_state: [0.0; 3],
@@ -833,28 +742,9 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
         let st = self.system.evaluate(&mut self.ws, q, qd)?;
         let np = self.layout.np;
         let pk = &mut self.p[k * np..(k + 1) * np];
-        match self.layout.rows {
-            None => {
-                let base: &mut [f64; super::ocp::param_offsets::REFERENCE] = (&mut pk
-                    [..super::ocp::param_offsets::REFERENCE])
-                    .try_into()
-                    .expect("the paper's matrix block");
-                self.params.fill(&st, qd, base);
-            }
-            Some(_) => {
-                let base: &mut [f64; ocp_reduced::param_offsets::H_X] = (&mut pk
-                    [..ocp_reduced::param_offsets::H_X])
-                    .try_into()
-                    .expect("the reduced models' shared block");
-                self.params.fill_reduced(&st, q, base);
-                let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
-                pk[off..off + N_LAMBDA].copy_from_slice(&self.lambda_offset);
-                if let Some(t) = self.next_stage.as_mut().and_then(|ns| ns.tilt.as_mut()) {
-                    t.rows[k] =
-                        ocp_reduced::TiltRows::at(&st.frame, &std::array::from_fn(|i| q[i]));
-                }
-            }
-        }
+        let at = StagePoint { state: &st, q, qd };
+        self.ocp
+            .fill_stage(&self.params, at, &self.lambda_offset, k, pk);
         Ok(st)
     }
 
@@ -953,7 +843,7 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
     /// `max_tilt` when the net returns to nominal. Nothing on a level tray. Allocation-free.
     fn limit_tilt_while_the_net_acts(&mut self) -> Result<(), MpcError> {
         let acting = self.safety.state() != SafetyState::Nominal;
-        let Some(t) = self.next_stage.as_mut().and_then(|ns| ns.tilt.as_mut()) else {
+        let Some(t) = self.ocp.tilt() else {
             return Ok(());
         };
         if t.lean_limited != acting {
@@ -1003,20 +893,12 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
         let ft_dropout = !xm[LAMBDA..].iter().all(|v| v.is_finite());
         let q = JointVector::from_column_slice(&xm[Q..Q + NQ]);
         let qd = JointVector::from_column_slice(&xm[QD..QD + NQ]);
-        let tau = JointVector::from_column_slice(&xm[TAU..TAU + NQ]);
         self.lambda_offset = [0.0; N_LAMBDA];
         let st = self.fill_stage(0, &q, &qd)?;
         let pose = st.frame.placement;
         // The model's Lambda at the measured (tau, q, q-dot) and the disturbance
         // d = measured - model, filtered; the initial Lambda is the model's plus d.
-        let model = match self.layout.rows {
-            None => {
-                let tau_eff = tau - self.params.damping().component_mul(&qd);
-                let w = st.combined.object_wrench_at_torque(&tau_eff, &qd);
-                self.params.contacts().lambda_from_wrench(&w).into()
-            }
-            Some(_) => ocp_reduced::contact_coefficients(&xm[..ocp_reduced::NX_ARM], &self.p[..np]),
-        };
+        let model = self.ocp.model_lambda(&self.params, &st, &xm, &self.p[..np]);
         if !ft_dropout {
             let gain = if self.disturbance_known {
                 self.settings.lambda_filter_gain
@@ -1031,10 +913,8 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
         for j in 0..N_LAMBDA {
             xm[LAMBDA + j] = model[j] + self.disturbance[j];
         }
-        if self.layout.rows.is_some() {
+        if self.ocp.write_offset(&mut self.p[..np], &self.disturbance) {
             self.lambda_offset = self.disturbance;
-            let off = ocp_reduced::param_offsets::LAMBDA_OFFSET;
-            self.p[off..off + N_LAMBDA].copy_from_slice(&self.disturbance);
         }
 
         // The safety monitors of the measured state.
@@ -1071,9 +951,7 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
         let held = self.settings.parameters_held();
         let reference_at = layout.reference;
         if held {
-            if let Some(ns) = self.next_stage.as_mut() {
-                ns.write(&mut self.p, np, 0, 0);
-            }
+            self.ocp.write_rows(&mut self.p, n, true);
             for k in 1..=n {
                 self.p.copy_within(0..reference_at, k * np);
             }
@@ -1085,12 +963,7 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
                 let qdk = JointVector::from_column_slice(&xk[QD..QD + NQ]);
                 self.fill_stage(k, &qk, &qdk)?;
             }
-            if let Some(ns) = self.next_stage.as_mut() {
-                // Stage N has no path constraints.
-                for k in 0..n {
-                    ns.write(&mut self.p, np, k, k + 1);
-                }
-            }
+            self.ocp.write_rows(&mut self.p, n, false);
         }
         self.bound_path_speed()?;
         self.limit_tilt_while_the_net_acts()?;
@@ -1100,8 +973,8 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
             let tilt = self.tilt_reference(k, speed);
             let block = &mut self.p[k * np + reference_at..(k + 1) * np];
             self.reference.write_block(self.s_bar[k], speed, block);
-            if let (Some(t), Some(rows)) = (tilt, layout.rows) {
-                let at = rows.tilt_reference - reference_at;
+            if let (Some(t), Some(tilt_at)) = (tilt, layout.tilt_reference) {
+                let at = tilt_at - reference_at;
                 block[at..at + 2].copy_from_slice(&t);
                 // Past the path's end the tilt directions get the rest weight (the reference
                 // is at rest there: nothing to lean for).
@@ -1194,22 +1067,12 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
     fn update_plan(&mut self) {
         let n = self.settings.horizon;
         let np = self.layout.np;
-        let s = &self.sqp;
-        match self.layout.rows {
-            None => {
-                for k in 0..=n {
-                    self.plan[k].copy_from_slice(&s.state_plan(k)[..NX_ARM]);
-                }
-            }
-            Some(_) => {
-                for k in 0..=n {
-                    let xk = &s.state_plan(k)[..ocp_reduced::NX_ARM];
-                    let lambda =
-                        ocp_reduced::contact_coefficients(xk, &self.p[k * np..(k + 1) * np]);
-                    self.plan[k][..ocp_reduced::NX_ARM].copy_from_slice(xk);
-                    self.plan[k][LAMBDA..].copy_from_slice(&lambda);
-                }
-            }
+        for k in 0..=n {
+            self.ocp.extended_state(
+                self.sqp.state_plan(k),
+                &self.p[k * np..(k + 1) * np],
+                &mut self.plan[k],
+            );
         }
     }
 
