@@ -450,6 +450,89 @@ dispatch! {
     gemv_t_add, gemv_t_avx2, gemv_t_body
 }
 
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn dot_avx2(x: &[f64], y: &[f64], n: usize) -> f64 {
+    dot1::<true>(x, y, n)
+}
+
+/// `x . y` over the shorter length, in eight independent sums (a reduction the compiler
+/// does not reorder by itself: one sum is bound by the add latency, four cycles per entry).
+pub(crate) fn dot(isa: Isa, x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    match isa {
+        Isa(Kind::Base) => dot1::<false>(x, y, n),
+        // SAFETY: `Kind::Avx2Fma` is only constructed by `isa()`, when the CPU has both
+        // features.
+        #[cfg(target_arch = "x86_64")]
+        Isa(Kind::Avx2Fma) => unsafe { dot_avx2(x, y, n) },
+    }
+}
+
+#[inline(always)]
+fn trsv_lower_body<const FMA: bool>(l: &[f64], ld: usize, n: usize, y: &mut [f64]) {
+    // Column by column: y_j is final, then an axpy of column j below the diagonal.
+    for j in 0..n {
+        let yj = y[j] / l[j * ld + j];
+        y[j] = yj;
+        let col = &l[j * ld + j + 1..j * ld + n];
+        for (yi, &lij) in y[j + 1..n].iter_mut().zip(col) {
+            *yi = madd::<FMA>(-lij, yj, *yi);
+        }
+    }
+}
+
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn trsv_lower_avx2(l: &[f64], ld: usize, n: usize, y: &mut [f64]) {
+    trsv_lower_body::<true>(l, ld, n, y);
+}
+
+/// Solves `L y = b` in place, `L` the leading `n x n` lower triangle of the column-major
+/// `l` (leading dimension `ld`).
+pub(crate) fn trsv_lower(isa: Isa, l: &[f64], ld: usize, n: usize, y: &mut [f64]) {
+    match isa {
+        Isa(Kind::Base) => trsv_lower_body::<false>(l, ld, n, y),
+        // SAFETY: as in `dot`.
+        #[cfg(target_arch = "x86_64")]
+        Isa(Kind::Avx2Fma) => unsafe { trsv_lower_avx2(l, ld, n, y) },
+    }
+}
+
+#[inline(always)]
+fn trsv_lower_t_body<const FMA: bool>(l: &[f64], ld: usize, n: usize, y: &mut [f64]) {
+    // Backward: y_j = (b_j - L[j+1.., j] . y[j+1..]) / L_jj, the column below the diagonal
+    // being contiguous; the dot product in eight sums.
+    for j in (0..n).rev() {
+        let col = &l[j * ld + j + 1..j * ld + n];
+        let s = y[j] - dot1::<FMA>(col, &y[j + 1..n], n - j - 1);
+        y[j] = s / l[j * ld + j];
+    }
+}
+
+/// # Safety
+/// The CPU must support AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn trsv_lower_t_avx2(l: &[f64], ld: usize, n: usize, y: &mut [f64]) {
+    trsv_lower_t_body::<true>(l, ld, n, y);
+}
+
+/// Solves `L' y = b` in place, `L` the leading `n x n` lower triangle of the column-major
+/// `l` (leading dimension `ld`).
+pub(crate) fn trsv_lower_t(isa: Isa, l: &[f64], ld: usize, n: usize, y: &mut [f64]) {
+    match isa {
+        Isa(Kind::Base) => trsv_lower_t_body::<false>(l, ld, n, y),
+        // SAFETY: as in `dot`.
+        #[cfg(target_arch = "x86_64")]
+        Isa(Kind::Avx2Fma) => unsafe { trsv_lower_t_avx2(l, ld, n, y) },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -548,6 +631,50 @@ mod tests {
                     .iter()
                     .zip(want.iter())
                     .all(|(a, b)| (a - b).abs() < 1e-12));
+            }
+        }
+    }
+
+    /// The dispatched dot product and triangular solve against plain loops, both variants,
+    /// on lengths around the eight-wide blocks.
+    #[test]
+    fn dot_and_trsv_match_plain_loops() {
+        let mut seed = 11;
+        for isa in variants() {
+            for n in [0, 1, 7, 8, 9, 17, 64, 131] {
+                let x: Vec<f64> = (0..n).map(|_| lcg(&mut seed)).collect();
+                let y: Vec<f64> = (0..n + 3).map(|_| lcg(&mut seed)).collect();
+                let want: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+                assert!((dot(isa, &x, &y) - want).abs() < 1e-12 * (1.0 + n as f64));
+                let ld = n + 2;
+                let mut l = vec![0.0; ld * n.max(1)];
+                for j in 0..n {
+                    l[j * ld + j] = 2.0 + lcg(&mut seed).abs();
+                    for i in j + 1..n {
+                        l[j * ld + i] = 0.3 * lcg(&mut seed);
+                    }
+                }
+                let b: Vec<f64> = (0..n).map(|_| lcg(&mut seed)).collect();
+                let mut got = b.clone();
+                trsv_lower(isa, &l, ld, n, &mut got);
+                let mut plain = b.clone();
+                crate::linalg::kernels::trsv_lower(&l, ld, n, &mut plain);
+                for i in 0..n {
+                    assert!(
+                        (got[i] - plain[i]).abs() < 1e-12 * (1.0 + plain[i].abs()),
+                        "{isa:?} n={n}"
+                    );
+                }
+                let mut got = b.clone();
+                trsv_lower_t(isa, &l, ld, n, &mut got);
+                let mut plain = b.clone();
+                crate::linalg::kernels::trsv_lower_t(&l, ld, n, &mut plain);
+                for i in 0..n {
+                    assert!(
+                        (got[i] - plain[i]).abs() < 1e-12 * (1.0 + plain[i].abs()),
+                        "{isa:?} L' n={n}"
+                    );
+                }
             }
         }
     }

@@ -101,10 +101,6 @@ pub(crate) fn row_values(nv: usize, dc: &[f64], v: &[f64], out: &mut [f64]) {
     }
 }
 
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 #[cfg(test)]
 pub(crate) fn schur_lower(h: &mut [f64], ld: usize, n: usize, m: usize) {
     solve_lxu(h, ld, n, m);

@@ -53,7 +53,7 @@ pub use settings::DasSettings;
 use working_set::{Mode, WorkingSet};
 
 use crate::linalg::dense;
-use crate::linalg::kernels::{axpy, dot, trsv_lower, trsv_lower_t};
+use crate::linalg::kernels::axpy;
 
 /// Components of a dual direction below this fraction of its largest are rounding, and
 /// do not limit a step along it.
@@ -249,7 +249,7 @@ impl DualActiveSet {
         for j in 0..n {
             self.mt[j] = sigma * self.a[j];
         }
-        trsv_lower(&self.cond.l, n, n, &mut self.mt);
+        dense::trsv_lower(self.cond.isa, &self.cond.l, n, n, &mut self.mt);
     }
 
     /// Right-hand side of every working-set entry for the current `vu`.
@@ -259,7 +259,9 @@ impl DualActiveSet {
             let sigma = self.ws.sigma[j];
             let beta = row.bound(sigma);
             let (_, shift) = self.ws.mode[j].regularisation();
-            self.ws.rhs[j] = sigma * (row.c0 - beta) - dot(self.ws.mt_of(j), &self.vu) + shift;
+            self.ws.rhs[j] = sigma * (row.c0 - beta)
+                - dense::dot(self.cond.isa, self.ws.mt_of(j), &self.vu)
+                + shift;
         }
     }
 
@@ -433,7 +435,7 @@ impl DualActiveSet {
         for j in 0..self.ws.len {
             axpy(self.ws.lambda[j], self.ws.mt_of(j), &mut self.u);
         }
-        trsv_lower_t(&self.cond.l, n, n, &mut self.u);
+        dense::trsv_lower_t(self.cond.isa, &self.cond.l, n, n, &mut self.u);
         for v in self.u.iter_mut() {
             *v = -*v;
         }
@@ -707,7 +709,7 @@ impl QpSolver for DualActiveSet {
         self.cond.build_vectors(qp);
         let n = self.cond.n;
         self.vu.copy_from_slice(&self.cond.f);
-        trsv_lower(&self.cond.l, n, n, &mut self.vu);
+        dense::trsv_lower(self.cond.isa, &self.cond.l, n, n, &mut self.vu);
         self.ws.clear();
         let run = (|| {
             // Equality rows enter like the others, once violated, on the violated side.

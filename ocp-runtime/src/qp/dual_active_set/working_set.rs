@@ -13,7 +13,7 @@
 
 /// A pivot of the refactorisation at most this fraction of its diagonal entry counts as
 /// zero (the row depends on the rows before it).
-use crate::linalg::kernels::dot;
+use crate::linalg::dense::{self, Isa};
 
 const REFACTOR_PIVOT_REL: f64 = 1e-14;
 
@@ -83,6 +83,10 @@ pub(crate) struct WorkingSet {
     m: Vec<f64>,
     lf: Vec<f64>,
     d: Vec<f64>,
+    /// `M_Wr` of the latest candidate (its dot products with the entries), for [`Self::push`].
+    mwr: Vec<f64>,
+    /// The kernels' instruction set.
+    isa: Isa,
     /// Scratch of the solves.
     y: Vec<f64>,
 }
@@ -102,6 +106,8 @@ impl WorkingSet {
             m: vec![0.0; cap * cap],
             lf: vec![0.0; cap * cap],
             d: vec![0.0; cap],
+            mwr: vec![0.0; cap],
+            isa: dense::isa(),
             y: vec![0.0; cap],
         }
     }
@@ -138,9 +144,12 @@ impl WorkingSet {
     /// singular direction.
     pub(crate) fn candidate_pivot(&mut self, mt: &[f64], delta: f64) -> (f64, f64) {
         let (len, n) = (self.len, self.n);
-        let mrr = dot(mt, mt) + delta;
+        let isa = self.isa;
+        let mrr = dense::dot(isa, mt, mt) + delta;
         for j in 0..len {
-            self.y[j] = dot(&self.mt[j * n..(j + 1) * n], mt);
+            let v = dense::dot(isa, &self.mt[j * n..(j + 1) * n], mt);
+            self.mwr[j] = v;
+            self.y[j] = v;
         }
         // Forward solve L y = M_Wr.
         for i in 0..len {
@@ -189,7 +198,8 @@ impl WorkingSet {
         debug_assert!(j < cap);
         self.mt[j * n..(j + 1) * n].copy_from_slice(mt);
         for i in 0..j {
-            let v = dot(&self.mt[i * n..(i + 1) * n], mt);
+            // M_Wr of the candidate, from `candidate_pivot` (called with this `mt`).
+            let v = self.mwr[i];
             self.m[i * cap + j] = v;
             self.m[j * cap + i] = v;
             self.lf[j * cap + i] = self.y[i] / self.d[i];
@@ -321,7 +331,7 @@ mod tests {
         for a in 0..4 {
             let mut r = -rhs[a];
             for b in 0..4 {
-                r += dot(&rows[idx[a]], &rows[idx[b]]) * out[b];
+                r += dense::dot(Isa::BASE, &rows[idx[a]], &rows[idx[b]]) * out[b];
             }
             if a == 1 {
                 r += out[1] / 4.0;
