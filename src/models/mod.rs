@@ -9,4 +9,7 @@ include!("unicycle.rs");
 include!("arm.rs");
 include!("arm14.rs");
 include!("quadrotor.rs");
+include!("vanderpol.rs");
+include!("two_link.rs");
+include!("parking.rs");
 pub mod problems;
