@@ -416,6 +416,50 @@ fn parking_reaches_ipopts_optimum() {
     assert!(agrees_with_ipopt("parking", Hessian::GaussNewton, Qp::Das) <= 60);
 }
 
+/// The interior point at its default settings (tolerances 1e-6): full SQP asks it for its
+/// KKT tolerance (`QpSolver::require_accuracy`), so the KKT test at 1e-8 is met and the
+/// optimum is IPOPT's to the accuracy that tolerance gives (observed: objectives within
+/// 1.5e-9 relative, plans within 8e-8). Without the request every solve ran to its
+/// iteration cap with the KKT residuals near 1e-7.
+#[test]
+fn the_interior_points_default_settings_serve_a_kkt_tolerance() {
+    let fx = fixture();
+    for name in ["vanderpol", "two_link"] {
+        let ipopt = &fx[name];
+        for hessian in [Hessian::Exact, Hessian::GaussNewton] {
+            let r = solve(
+                name,
+                settings(hessian, Globalization::MeritBacktracking, 200),
+                Qp::IpmDefault,
+            );
+            let (dj, dx, du) = difference(&r, ipopt);
+            assert_eq!(r.status, SqpStatus::Solved, "{name} {hessian:?}: {r:?}");
+            assert!(r.kkt <= KKT_TOL, "{name} {hessian:?}: KKT {:e}", r.kkt);
+            assert!(r.iterations <= 60, "{name} {hessian:?}: {}", r.iterations);
+            assert!(
+                dj <= 1e-8 && dx <= STATE_TOL && du <= INPUT_TOL,
+                "{name} {hessian:?}: {dj:e} {dx:e} {du:e}"
+            );
+        }
+    }
+}
+
+/// A step below the step tolerance before the KKT residuals meet theirs is `MinStep`,
+/// not `Solved`, with the residuals of the last iterate in the stats.
+#[test]
+fn a_small_step_short_of_the_kkt_tolerance_is_min_step() {
+    let lenient = SqpSettings {
+        step_tolerance: 1e-2,
+        kkt_tolerance: 1e-15,
+        ..settings(Hessian::Exact, Globalization::MeritBacktracking, 50)
+    };
+    let r = solve("vanderpol", lenient, Qp::Das);
+    assert_eq!(r.status, SqpStatus::MinStep, "{r:?}");
+    assert!(r.kkt.is_finite() && r.kkt > 1e-15, "{r:?}");
+    assert!(r.status.is_success());
+    assert!(r.iterations < 50, "{r:?}");
+}
+
 /// Started at IPOPT's optimum (the multipliers at zero), the exact-Hessian SQP confirms
 /// it: a few iterations, none of which moves the plan further than the tolerances.
 #[test]

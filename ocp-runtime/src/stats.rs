@@ -12,9 +12,13 @@ use crate::qp::{KktResiduals, QpStatus};
 pub enum SqpStatus {
     /// No `feedback` has run yet.
     NotSolved,
-    /// RTI: the QP was solved and the plan updated. Full SQP: the step tolerance or the
-    /// KKT tolerance was met.
+    /// RTI: the QP was solved and the plan updated. Full SQP: the KKT tolerance was met,
+    /// or, without one (`kkt_tolerance = 0`), the step tolerance.
     Solved,
+    /// Full SQP with a KKT tolerance: the step fell below the step tolerance before the
+    /// KKT residuals met theirs (acados's `MINSTEP`); the plan holds the last iterate and
+    /// [`SqpStats::kkt`] its residuals.
+    MinStep,
     /// Full SQP only: the iteration cap was reached; the plan holds the last iterate.
     MaxIterations,
     /// The QP was not solved (infeasible, iteration cap, numerical failure, ...). The
@@ -26,7 +30,10 @@ pub enum SqpStatus {
 impl SqpStatus {
     /// Whether the plan was updated from a QP solution.
     pub fn is_success(self) -> bool {
-        matches!(self, SqpStatus::Solved | SqpStatus::MaxIterations)
+        matches!(
+            self,
+            SqpStatus::Solved | SqpStatus::MinStep | SqpStatus::MaxIterations
+        )
     }
 }
 

@@ -209,7 +209,7 @@ fn soft_pendulum_sequence_matches_clarabel() {
     for z1 in [1e3, 1e5] {
         let mut qp = pendulum(15, z1, 10.0);
         let mut sol = QpSolution::new(&qp.dims);
-        let mut ipm = RiccatiIpm::new(&qp.dims, rt.clone()).unwrap();
+        let mut ipm = RiccatiIpm::new(&qp.dims, rt).unwrap();
         for step in 0..12 {
             qp.x0[1] = 4.0 - 0.3 * step as f64;
             qp.x0[0] = 0.05 * step as f64;

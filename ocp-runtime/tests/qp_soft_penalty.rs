@@ -114,7 +114,7 @@ fn pendulum_soft_bound_warm_started_along_a_sequence() {
         for z1 in [1e3, 1e5] {
             let mut qp = pendulum(15, z1, 10.0);
             let mut sol = QpSolution::new(&qp.dims);
-            let mut ipm = RiccatiIpm::new(&qp.dims, settings.clone()).unwrap();
+            let mut ipm = RiccatiIpm::new(&qp.dims, settings).unwrap();
             for step in 0..8 {
                 qp.x0[1] = 4.0 - 0.4 * step as f64;
                 qp.x0[0] = 0.05 * step as f64;

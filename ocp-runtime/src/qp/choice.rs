@@ -147,6 +147,13 @@ impl QpSolver for RealTimeQp {
         }
     }
 
+    fn require_accuracy(&mut self, tol: f64) {
+        match self {
+            RealTimeQp::DualActiveSet(s) => s.require_accuracy(tol),
+            RealTimeQp::RiccatiIpm(s) => s.require_accuracy(tol),
+        }
+    }
+
     fn fallback_solves(&self) -> usize {
         match self {
             RealTimeQp::DualActiveSet(s) => s.fallback_solves(),

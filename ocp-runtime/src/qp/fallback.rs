@@ -71,6 +71,11 @@ impl<P: QpSolver, S: QpSolver> QpSolver for Fallback<P, S> {
         }
     }
 
+    fn require_accuracy(&mut self, tol: f64) {
+        self.primary.require_accuracy(tol);
+        self.secondary.require_accuracy(tol);
+    }
+
     fn fallback_solves(&self) -> usize {
         self.fallbacks
     }

@@ -74,6 +74,17 @@ pub trait QpSolver {
         let _ = qp;
     }
 
+    /// Asks for solutions accurate to `tol` (the infinity norms of the residuals the solver
+    /// stops on): a solver with looser tolerances lowers them to `tol`; one that is tighter
+    /// already, or exact for its working set (the dual active set), changes nothing. Full
+    /// SQP with a KKT tolerance calls it ([`crate::SqpSettings::kkt_tolerance`]): its
+    /// iterates are no more accurate than their QP solutions, and with the interior
+    /// point's default 1e-6 a KKT test at 1e-8 would never be met. The default does
+    /// nothing.
+    fn require_accuracy(&mut self, tol: f64) {
+        let _ = tol;
+    }
+
     /// Number of solves so far that a backup backend took over (see [`Fallback`]); 0 for
     /// a single backend.
     fn fallback_solves(&self) -> usize {

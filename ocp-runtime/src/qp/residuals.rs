@@ -14,7 +14,7 @@
 use super::{OcpQp, QpSolution};
 
 /// Residuals of a candidate solution (all infinity norms except `complementarity_mean`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct KktResiduals {
     /// Dynamics defects, bound and general-row violations, negative slacks.
     pub primal: f64,

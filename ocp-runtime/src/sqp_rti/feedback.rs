@@ -71,8 +71,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                 self.linearize();
                 if let (true, Some(kkt)) = (check_kkt, self.kkt_at_linearization) {
                     self.stats.kkt = Some(kkt);
-                    let tol = self.settings.kkt_tolerance;
-                    if kkt.primal <= tol && kkt.dual <= tol && kkt.complementarity <= tol {
+                    if kkt_met(&kkt, self.settings.kkt_tolerance) {
                         status = SqpStatus::Solved;
                         break;
                     }
@@ -135,6 +134,18 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             if max_it > 1 {
                 if step <= self.settings.step_tolerance {
                     status = SqpStatus::Solved;
+                    if check_kkt {
+                        // Solved only if the new iterate meets the KKT tolerance too.
+                        self.linearize();
+                        self.stats.kkt = self.kkt_at_linearization;
+                        let tol = self.settings.kkt_tolerance;
+                        if !self
+                            .kkt_at_linearization
+                            .is_some_and(|kkt| kkt_met(&kkt, tol))
+                        {
+                            status = SqpStatus::MinStep;
+                        }
+                    }
                     break;
                 }
                 status = SqpStatus::MaxIterations;
@@ -170,4 +181,9 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             .chain(s.u.iter())
             .all(|v| v.iter().all(|e| e.is_finite()))
     }
+}
+
+/// Whether every KKT residual is at most `tol`.
+fn kkt_met(kkt: &crate::qp::KktResiduals, tol: f64) -> bool {
+    kkt.primal <= tol && kkt.dual <= tol && kkt.complementarity <= tol
 }

@@ -161,8 +161,9 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
                 !soft_at_0 && !reads_u
             })
             .collect();
-        let qp_solver =
+        let mut qp_solver =
             make_qp(&qp).map_err(|e| Error::QpBackend(crate::error::BackendError::new(e)))?;
+        require_qp_accuracy(&settings, &mut qp_solver);
         Ok(Self {
             model,
             dynamics,
@@ -242,6 +243,7 @@ impl<M: OcpModel, D: DiscreteDynamics<M>, Q: QpSolver> SqpRti<M, D, Q> {
             // The prepared QP was built with the other Hessian.
             self.mem.prepared = false;
         }
+        require_qp_accuracy(&settings, &mut self.qp_solver);
         self.settings = settings;
         Ok(())
     }
@@ -697,5 +699,21 @@ fn fill_diag(w: &mut [f64], d: &[f64]) {
     w.fill(0.0);
     for (i, &v) in d.iter().enumerate() {
         w[i * m + i] = v;
+    }
+}
+
+/// The QP accuracy full SQP asks of its solver, relative to its KKT tolerance: the
+/// residuals of an iterate are those of the QP solution it came from, to first order, so
+/// the KKT tolerance itself suffices. A tenth of it was measured to push the interior point
+/// on a unicycle with terminal equalities (`tests/unseen_ocps.rs`) into the barrier weights
+/// of its equality rows (two sides of one row, both slacks going to zero), where its
+/// factorisation fails; at the KKT tolerance Van der Pol, the two-link arm and the unicycle
+/// with the exact Hessian reach IPOPT's optima with the interior point's default settings.
+const QP_ACCURACY: f64 = 1.0;
+
+/// With a KKT tolerance in full SQP, asks the QP solver for [`QP_ACCURACY`] of it.
+fn require_qp_accuracy<Q: QpSolver>(settings: &SqpSettings, qp_solver: &mut Q) {
+    if settings.max_iterations > 1 && settings.kkt_tolerance > 0.0 {
+        qp_solver.require_accuracy(QP_ACCURACY * settings.kkt_tolerance);
     }
 }

@@ -88,7 +88,11 @@ pub struct SqpSettings {
     /// Full SQP also stops when the KKT residuals of the NLP at the current iterate
     /// (stationarity of the Lagrangian, dynamics defects and constraint violations,
     /// complementarity; infinity norms, see [`crate::SqpStats::kkt`]) are all below this.
-    /// Default 0: not checked (the step tolerance decides).
+    /// With it set, a step below [`Self::step_tolerance`] ends the run as
+    /// [`crate::SqpStatus::MinStep`] unless the residuals are met too, and the QP solver is
+    /// asked for solutions this accurate ([`crate::qp::QpSolver::require_accuracy`]: the
+    /// interior point lowers its tolerances to it). Default 0: not checked (the step
+    /// tolerance decides).
     pub kkt_tolerance: f64,
 }
 

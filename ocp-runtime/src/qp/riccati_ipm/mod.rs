@@ -145,6 +145,22 @@ fn finite_solution(sol: &QpSolution) -> bool {
 }
 
 impl QpSolver for RiccatiIpm {
+    /// Lowers each of the four tolerances to `tol` where it is looser (`tol` finite and
+    /// positive; anything else changes nothing).
+    fn require_accuracy(&mut self, tol: f64) {
+        if tol.is_finite() && tol > 0.0 {
+            let s = &mut self.settings;
+            for t in [
+                &mut s.tol_stationarity,
+                &mut s.tol_equality,
+                &mut s.tol_inequality,
+                &mut s.tol_complementarity,
+            ] {
+                *t = t.min(tol);
+            }
+        }
+    }
+
     fn solve(&mut self, qp: &OcpQp, sol: &mut QpSolution, warm_start: bool) -> QpInfo {
         let start = std::time::Instant::now();
         if qp.dims != self.dims || !sol.fits(&self.dims) {

@@ -7,7 +7,7 @@ use crate::qp::SettingError;
 /// Tolerances are absolute infinity norms, as in HPIPM: stationarity of the Lagrangian
 /// (`res_g`), dynamics defects (`res_b`), inequality residuals (`res_d`) and the largest
 /// complementarity product `lam t` (`res_m`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IpmSettings {
     /// Iteration cap. Default 50.
     pub max_iter: usize,
