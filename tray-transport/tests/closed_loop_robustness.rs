@@ -25,6 +25,15 @@ fn assert_held(r: &RunResult) {
 fn perturbed(kind: TrajectoryKind, controller: ControllerSettings, sim: SimulationSettings) {
     let (system, r) = simulate(kind, 2.0, controller, sim);
     assert_held(&r);
+    // The summary records the plant's object, the perturbations applied, for a replay.
+    let object = r.summary.object.as_ref().expect("the plant's object");
+    let believed = system.cuboid();
+    assert_eq!(object.mass_kg, believed.mass() * sim.plant_mass_factor);
+    assert_eq!(
+        object.friction_coefficient,
+        believed.friction_coefficient() * sim.plant_mu_factor
+    );
+    assert_eq!(object.size_m, <[f64; 3]>::from(believed.size()));
     assert_joint_limits(&system, &r.rows);
     assert!(
         r.summary.outcome.planner_ratio.unwrap() < 1.15,

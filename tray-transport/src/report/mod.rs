@@ -26,7 +26,9 @@ pub use log::{read_log, read_log_from_reader, LogRow, LogWriter, N_JOINTS};
 pub use plots::{plot_lean, plot_path, plot_profile, plot_tracking, PlotConfig, ProfileSeries};
 #[cfg(feature = "plots")]
 pub use replay::{replay_gif, ReplayConfig};
-pub use summary::{BindingShares, RunOutcome, SolveTimeStats, Summary, SummaryConfig};
+pub use summary::{
+    BindingShares, ObjectSummary, RunOutcome, SolveTimeStats, Summary, SummaryConfig,
+};
 
 use std::path::PathBuf;
 

@@ -183,6 +183,46 @@ pub struct Summary {
     pub qp_iterations_mean: f64,
     /// Maximum QP iterations of a step.
     pub qp_iterations_max: u32,
+    /// The plant's object (what a physics engine replaying `log.csv` needs; with the
+    /// perturbation factors applied). `None` when the summary was built without it.
+    #[serde(default)]
+    pub object: Option<ObjectSummary>,
+}
+
+/// The plant's object: a rigid cuboid resting on the tray at its four bottom corners, in
+/// the tray-surface frame {T} of the URDF (`tray_surface`, z_T the tray normal), the frame
+/// the log's joint positions place.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObjectSummary {
+    /// Edge lengths along x_O, y_O, z_O \[m\].
+    pub size_m: [f64; 3],
+    /// Mass \[kg\].
+    pub mass_kg: f64,
+    /// Inertia about the centre of mass in {O}, row-major \[kg m^2\].
+    pub inertia_kg_m2: [[f64; 3]; 3],
+    /// Coulomb friction coefficient between object and tray.
+    pub friction_coefficient: f64,
+    /// Position of the centre of mass in {T} at the start \[m\] (the bottom face on the
+    /// tray: z = half the height).
+    pub position_on_tray_m: [f64; 3],
+    /// Orientation of {O} in {T} at the start, a unit quaternion (w, x, y, z).
+    pub orientation_on_tray_wxyz: [f64; 4],
+}
+
+impl ObjectSummary {
+    /// The summary of `cuboid`.
+    pub fn of(cuboid: &crate::object::Cuboid) -> Self {
+        let (size, inertia, pose) = (cuboid.size(), cuboid.inertia(), cuboid.pose_on_tray());
+        let q = pose.rotation.quaternion();
+        Self {
+            size_m: [size.x, size.y, size.z],
+            mass_kg: cuboid.mass(),
+            inertia_kg_m2: std::array::from_fn(|i| std::array::from_fn(|j| inertia[(i, j)])),
+            friction_coefficient: cuboid.friction_coefficient(),
+            position_on_tray_m: pose.translation.vector.into(),
+            orientation_on_tray_wxyz: [q.w, q.i, q.j, q.k],
+        }
+    }
 }
 
 impl Summary {
@@ -295,6 +335,7 @@ impl Summary {
             },
             qp_iterations_mean: rows.iter().map(|r| f64::from(r.qp_iterations)).sum::<f64>() / n,
             qp_iterations_max: rows.iter().map(|r| r.qp_iterations).max().unwrap_or(0),
+            object: None,
         })
     }
 

@@ -654,7 +654,8 @@ pub fn run<QS: QpSolver + Send + 'static, E: ocp_runtime::IntoBackendError>(
         f64::NEG_INFINITY
     };
     config.commanded_speed = f;
-    let summary = Summary::from_rows(&rows, &config, outcome)?;
+    let mut summary = Summary::from_rows(&rows, &config, outcome)?;
+    summary.object = Some(crate::report::ObjectSummary::of(&true_cuboid));
     Ok(RunResult {
         rows,
         summary,
