@@ -1,7 +1,8 @@
 """Replay a `tray-transport simulate` run in MuJoCo: does the object really stay on the tray?
 
-An independent check of the CLI's own slip model (`sim/sliding.rs`, a point mass with planar
-Coulomb friction that neglects tipping and the tray's rotation). The logged arm motion is
+An independent check of the CLI's own plant (its check of the contact forces against the true
+cones at the four corners, and `sim/sliding.rs`, the slide of a point mass with planar Coulomb
+friction once that check fails). The logged arm motion is
 replayed kinematically; the object is a free rigid box on the tray, simulated by MuJoCo with
 stiff contacts and Coulomb friction. Reported per run: the object's largest displacement
 (in the tray plane) and rotation relative to the tray, whether a bottom corner lifted by more
@@ -61,12 +62,13 @@ at 0.8 and 1.2 times the friction angle atan(mu), and accelerating horizontally 
 
 Setup (Python 3.11; tested with mujoco 4.2.0, numpy 2):
 
-    python3 -m venv /work/venv_mujoco && /work/venv_mujoco/bin/pip install mujoco numpy
-    /work/venv_mujoco/bin/python tools/mujoco_replay.py --selftest \
-        out/rectangle out/tall=40,40,250 ...
+    python3 -m venv tools/.venv && tools/.venv/bin/pip install mujoco numpy
+    tools/.venv/bin/python tools/mujoco_replay.py --selftest out/rectangle out/tall ...
 
-Each positional argument is a run directory of `simulate --out` (with log.csv), optionally
-followed by `=X,Y,Z` (mm) when the run used `--object-size`. `--csv FILE` writes the table.
+Each positional argument is a run directory of `simulate --out` (with log.csv). The object is
+the one its summary.json records (`object`: size, mass, inertia, mu, the plant's); `=X,Y,Z`
+(mm) after the directory overrides the size (the solid cuboid's inertia, `--mass`, `--mu`).
+`--csv FILE` writes the table.
 """
 
 import argparse
@@ -322,6 +324,17 @@ def simulate(tray_p, tray_R, t0_index, dt, size, mass, inertia, mu, setting,
     )
 
 
+def run_object(run):
+    """The plant's object of a run from its summary.json (`object`: size, mass, inertia,
+    mu), or None for a summary without it."""
+    path = os.path.join(run, "summary.json")
+    if not os.path.exists(path):
+        return None
+    import json
+    with open(path) as f:
+        return json.load(f).get("object")
+
+
 def solid_inertia(size, mass):
     a, b, c = size
     return (mass * (b * b + c * c) / 12, mass * (a * a + c * c) / 12, mass * (a * a + b * b) / 12)
@@ -468,18 +481,25 @@ def main():
         size = tuple(1e-3 * float(v) for v in sz.split(",")) if sz else PAPER_SIZE
         inertia = ((PAPER_INERTIA,) * 3 if args.paper_inertia and not sz
                    else solid_inertia(size, args.mass))
+        mass, mu = args.mass, args.mu
+        obj = run_object(run)
+        if obj is not None and not sz:
+            # The plant's object as the run recorded it (perturbation factors included).
+            size = tuple(obj["size_m"])
+            mass, mu = obj["mass_kg"], obj["friction_coefficient"]
+            inertia = tuple(obj["inertia_kg_m2"][i][i] for i in range(3))
         log = read_log(os.path.join(run, "log.csv"))
         name = os.path.basename(os.path.normpath(run))
         e_p, e_o = check_fk(log, chain, 0.5 * size[2])
         t, p, R, t0 = tray_motion(log, chain, args.dt, args.settle, args.hold)
         amax, amax_log = tray_accel_stats(t, p, t0, args.dt, log, chain)
         print(f"\n== {name}: {len(log['t'])} rows to t = {log['t'][-1]:.3f} s, object "
-              f"{' x '.join(f'{1e3 * v:g}' for v in size)} mm, {args.mass:g} kg, mu {args.mu:g}; "
+              f"{' x '.join(f'{1e3 * v:g}' for v in size)} mm, {mass:g} kg, mu {mu:g}; "
               f"FK vs logged pose {e_p:.2e} mm / {e_o:.2e} deg; tray |a| max {amax:.2f} m/s^2 "
               f"(from the logged q-dot {amax_log:.2f}); "
               f"CLI plant: slid {1e3 * log['disp'].max():.2f} mm, slip margin min {log['margin'].min():.4f} N")
         for s in settings:
-            r = simulate(p, R, t0, args.dt, size, args.mass, inertia, args.mu, s,
+            r = simulate(p, R, t0, args.dt, size, mass, inertia, mu, s,
                          args.tray_mass, args.tip_mm, times=t)
             row = dict(run=name, setting=s, **{k: v for k, v in r.items() if k != "series"},
                        cli_disp_mm=1e3 * log["disp"].max())
