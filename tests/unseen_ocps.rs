@@ -407,24 +407,26 @@ fn two_link_arm_reaches_ipopts_optimum() {
     }
 }
 
-/// With the dual active set only: the interior point cannot solve these QPs to the
-/// tolerances the KKT test needs (see `the_interior_point_solves_a_qp_with_terminal_equalities`).
+/// The terminal equalities with either QP solver (the interior point solves them in a band,
+/// see `the_interior_point_solves_a_qp_with_terminal_equalities`).
 #[test]
 fn parking_reaches_ipopts_optimum() {
-    // Observed: 10 (exact) and 30 (Gauss-Newton) iterations; IPOPT 17.
-    assert!(agrees_with_ipopt("parking", Hessian::Exact, Qp::Das) <= 20);
-    assert!(agrees_with_ipopt("parking", Hessian::GaussNewton, Qp::Das) <= 60);
+    for qp in [Qp::Ipm, Qp::Das] {
+        // Observed: 10 (exact) and 30 (Gauss-Newton) iterations; IPOPT 17.
+        assert!(agrees_with_ipopt("parking", Hessian::Exact, qp) <= 20);
+        assert!(agrees_with_ipopt("parking", Hessian::GaussNewton, qp) <= 60);
+    }
 }
 
 /// The interior point at its default settings (tolerances 1e-6): full SQP asks it for its
-/// KKT tolerance (`QpSolver::require_accuracy`), so the KKT test at 1e-8 is met and the
-/// optimum is IPOPT's to the accuracy that tolerance gives (observed: objectives within
-/// 1.5e-9 relative, plans within 8e-8). Without the request every solve ran to its
-/// iteration cap with the KKT residuals near 1e-7.
+/// KKT tolerance (`QpSolver::require_accuracy`, a tenth of it), so the KKT test at 1e-8 is
+/// met and the optimum is IPOPT's (observed: objectives within 4.4e-10 relative, plans
+/// within 5e-8). Without the request every solve ran to its iteration cap with the KKT
+/// residuals near 1e-7.
 #[test]
 fn the_interior_points_default_settings_serve_a_kkt_tolerance() {
     let fx = fixture();
-    for name in ["vanderpol", "two_link"] {
+    for name in PROBLEMS {
         let ipopt = &fx[name];
         for hessian in [Hessian::Exact, Hessian::GaussNewton] {
             let r = solve(
@@ -468,7 +470,7 @@ fn started_at_ipopts_optimum_the_sqp_stays_there() {
     for name in PROBLEMS {
         let ipopt = &fx[name];
         let start = (rows(&ipopt["x"]), rows(&ipopt["u"]));
-        let qp = if name == "parking" { Qp::Das } else { Qp::Ipm };
+        let qp = Qp::Ipm;
         let exact = settings(Hessian::Exact, Globalization::MeritBacktracking, 20);
         let r = solve_from(name, exact, qp, Some(&start));
         let (dj, dx, du) = difference(&r, ipopt);
@@ -485,17 +487,12 @@ fn started_at_ipopts_optimum_the_sqp_stays_there() {
 /// The first QP of the parking problem shortened to N = 5 stages of 1 s, without the bump
 /// or the lateral limit (so: the unicycle linearised about the straight line at 0.8 m/s,
 /// the inputs' costs, their bounds, and the four terminal equalities `lg = ug`): the dual
-/// active set (and Clarabel) solve it; the interior point at the tolerances of
-/// [`tight_ipm`] ends in `NumericalFailure` after 9 iterations: its complementarity stalls
-/// near 1e-11, and at `mu` ~ 1e-12 the barrier weights of the equality pairs (~1e12) make
-/// `H_bar_uu` indefinite even with the regularisation. The full N = 50 problem fails so
-/// already at tolerances of 1e-9, works at 1e-8, and at the default 1e-6 its QP solutions
-/// are too inexact for the SQP's KKT test at 1e-8 ever to be met. The same with the
-/// equalities as state bounds `lbx_N = ubx_N`; without the input bounds it is solved in 3
-/// iterations; a double integrator with terminal equalities and active input bounds is
-/// solved as well.
+/// active set solves it, and so does the interior point at tolerances down to 1e-12. Its
+/// equality rows are solved in a band of a tenth of the inequality tolerance; kept exact,
+/// two barrier terms on one row (an equality has no interior) made the factorisation fail
+/// from 1e-11 on (1e-9 on the full N = 50 problem): both slacks go to zero together and the
+/// weights `lam / t` grow past what the Riccati recursion's cancellations leave of H_bar_uu.
 #[test]
-#[ignore = "fails: the interior point ends in NumericalFailure"]
 fn the_interior_point_solves_a_qp_with_terminal_equalities() {
     let n = 5;
     let p = parking::Params {
@@ -531,16 +528,45 @@ fn the_interior_point_solves_a_qp_with_terminal_equalities() {
         das.solve(&qp, &mut sol, false).status,
         ocp_runtime::qp::QpStatus::Solved
     );
-    let mut ipm = RiccatiIpm::new(&qp.dims, tight_ipm()).unwrap();
-    let mut sol = ocp_runtime::qp::QpSolution::new(&qp.dims);
-    let info = ipm.solve(&qp, &mut sol, false);
-    assert_eq!(info.status, ocp_runtime::qp::QpStatus::Solved, "{info:?}");
+    let reference = sol.clone();
+    for tol in [1e-8, 1e-10, 1e-12] {
+        let tight = IpmSettings {
+            tol_stationarity: tol,
+            tol_equality: tol,
+            tol_inequality: tol,
+            tol_complementarity: tol,
+            ..tight_ipm()
+        };
+        let mut ipm = RiccatiIpm::new(&qp.dims, tight).unwrap();
+        let mut sol = ocp_runtime::qp::QpSolution::new(&qp.dims);
+        let info = ipm.solve(&qp, &mut sol, false);
+        assert_eq!(
+            info.status,
+            ocp_runtime::qp::QpStatus::Solved,
+            "{tol:e}: {info:?}"
+        );
+        assert!(info.iterations <= 10, "{tol:e}: {info:?}");
+        // The same solution as the active set's, and the equalities met to the band.
+        for k in 0..=n {
+            for (a, b) in sol.x[k].iter().zip(reference.x[k].iter()) {
+                assert!((a - b).abs() < 1e-6, "{tol:e}: stage {k}: {a} vs {b}");
+            }
+        }
+        let xn = &sol.x[n];
+        for (r, (&lg, &ug)) in qp.lg[n].iter().zip(qp.ug[n].iter()).enumerate() {
+            let g: f64 = (0..qp.dims.nx).map(|j| qp.c[n][(r, j)] * xn[j]).sum();
+            assert!(
+                g >= lg - 1.1 * tol - 1e-15 && g <= ug + 1.1 * tol + 1e-15,
+                "{tol:e}: row {r}: {g}"
+            );
+        }
+    }
 }
 
 /// Every configuration on every problem, against IPOPT, as a table:
 /// `cargo test --release -p ocp-toolkit --test unseen_ocps -- --ignored --nocapture`.
-/// `IpmDefault` is the interior point at its default tolerances (1e-6): the KKT test at
-/// 1e-8 is then never met and the solves run to the iteration cap.
+/// `IpmDefault` is the interior point at its default tolerances (1e-6), which full SQP
+/// lowers to a tenth of its KKT tolerance.
 #[test]
 #[ignore = "prints a report"]
 fn report() {

@@ -726,7 +726,7 @@ mod tests {
         qp.zl[1].fill(2e3);
         qp.zu[1].fill(2e3);
         let mut ws = Workspace::new(&dims);
-        ws.load(&qp);
+        ws.load(&qp, 0.0);
         let mut sol = QpSolution::new(&dims);
         // x_1 = (0.5, 0, -0.2): inside, at the bound, violated.
         sol.x[1] = nalgebra::DVector::from_row_slice(&[0.5, 0.0, -0.2]);

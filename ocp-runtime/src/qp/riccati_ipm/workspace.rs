@@ -249,7 +249,7 @@ impl StageWs {
     /// `k - 1`'s (already loaded) dynamics: when `[B_k A_k]` equals `[B_{k-1} A_{k-1}]`
     /// bit for bit (an SQP with parameters held over the horizon), its classification is
     /// copied instead of recomputed.
-    pub(crate) fn load(&mut self, qp: &OcpQp, k: usize, prev: Option<&StageDynamics>) {
+    pub(crate) fn load(&mut self, qp: &OcpQp, k: usize, prev: Option<&StageDynamics>, band: f64) {
         let (nx, nu, nv) = (self.nx, self.nu, self.nv);
         let n = qp.dims.n;
         self.load_hessian(qp, k);
@@ -296,6 +296,14 @@ impl StageWs {
             let fixed_state = i >= nb && i < nu + nx;
             let lo = lb.is_finite() && !fixed_state;
             let up = ub.is_finite() && !fixed_state;
+            // Equal (or all but equal) bounds as a band of +-`band` about their middle: see
+            // `Workspace::load`.
+            let (lb, ub) = if lo && up && ub - lb < 2.0 * band {
+                let mid = 0.5 * (lb + ub);
+                (mid - band, mid + band)
+            } else {
+                (lb, ub)
+            };
             self.lo.active[i] = lo;
             self.up.active[i] = up;
             self.lo.mask[i] = f64::from(u8::from(lo));
@@ -440,13 +448,18 @@ impl Workspace {
         }
     }
 
-    /// Loads `qp` into all stages and counts the complementarity pairs.
-    pub(crate) fn load(&mut self, qp: &OcpQp) {
+    /// Loads `qp` into all stages and counts the complementarity pairs. A row whose bounds
+    /// are equal (or closer than `2 band`) is loaded as the band `+-band` about their
+    /// middle: an equality kept by two barrier terms has no interior, both slacks go to zero
+    /// together and their weights `lam / t` grow without bound (on a unicycle with terminal
+    /// equalities the factorisation failed at tolerances of 1e-11, and at 1e-9 over 50
+    /// stages). IPOPT relaxes its bounds so too (`bound_relax_factor`).
+    pub(crate) fn load(&mut self, qp: &OcpQp, band: f64) {
         let mut pairs = 0;
         for k in 0..self.stages.len() {
             let (done, rest) = self.stages.split_at_mut(k);
             let st = &mut rest[0];
-            st.load(qp, k, done.last().map(|p| &p.ba));
+            st.load(qp, k, done.last().map(|p| &p.ba), band);
             pairs += st.lo.active.iter().filter(|a| **a).count();
             pairs += st.up.active.iter().filter(|a| **a).count();
             pairs += 2 * st.ns();
@@ -524,7 +537,7 @@ mod tests {
         for (nx, nu) in [(5, 2), (6, 3), (1, 1), (4, 0)] {
             let qp = qp(nx, nu);
             let mut ws = Workspace::new(&qp.dims);
-            ws.load(&qp);
+            ws.load(&qp, 0.0);
             for (k, st) in ws.stages.iter().enumerate() {
                 let (nu, nv) = (st.nu, st.nv);
                 // [R S; S' Q] in [u; x] order, symmetrised, lower triangle.
