@@ -88,12 +88,8 @@ fn configurations(max_iterations: usize) -> [(&'static str, SqpSettings); 4] {
 /// residual measures the NLP, not the QP solver's stopping point.
 fn tight_ipm() -> IpmSettings {
     IpmSettings {
-        tol_stationarity: 1e-11,
-        tol_equality: 1e-11,
-        tol_inequality: 1e-11,
-        tol_complementarity: 1e-11,
         max_iter: 100,
-        ..IpmSettings::default()
+        ..IpmSettings::with_tolerance(1e-11)
     }
 }
 

@@ -16,12 +16,8 @@ use ocp_toolkit::models::{cartpole, cartpole_energy, quadrotor};
 /// the NLP and not where the interior point stopped.
 fn tight_ipm() -> IpmSettings {
     IpmSettings {
-        tol_stationarity: 1e-11,
-        tol_equality: 1e-11,
-        tol_inequality: 1e-11,
-        tol_complementarity: 1e-11,
         max_iter: 100,
-        ..IpmSettings::default()
+        ..IpmSettings::with_tolerance(1e-11)
     }
 }
 

@@ -107,12 +107,8 @@ mod park {
 /// measures is the NLP's, not where the interior point stopped.
 fn tight_ipm() -> IpmSettings {
     IpmSettings {
-        tol_stationarity: 1e-11,
-        tol_equality: 1e-11,
-        tol_inequality: 1e-11,
-        tol_complementarity: 1e-11,
         max_iter: 100,
-        ..IpmSettings::default()
+        ..IpmSettings::with_tolerance(1e-11)
     }
 }
 
@@ -531,11 +527,8 @@ fn the_interior_point_solves_a_qp_with_terminal_equalities() {
     let reference = sol.clone();
     for tol in [1e-8, 1e-10, 1e-12] {
         let tight = IpmSettings {
-            tol_stationarity: tol,
-            tol_equality: tol,
-            tol_inequality: tol,
-            tol_complementarity: tol,
-            ..tight_ipm()
+            max_iter: 100,
+            ..IpmSettings::with_tolerance(tol)
         };
         let mut ipm = RiccatiIpm::new(&qp.dims, tight).unwrap();
         let mut sol = ocp_runtime::qp::QpSolution::new(&qp.dims);

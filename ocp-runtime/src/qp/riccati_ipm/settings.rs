@@ -160,6 +160,19 @@ impl IpmSettings {
         }
     }
 
+    /// The defaults with all four tolerances (stationarity, dynamics, inequalities,
+    /// complementarity) at `tol`: e.g. QP solves well below an SQP's KKT tolerance, so
+    /// that the residuals it measures are the NLP's and not where the QP stopped.
+    pub fn with_tolerance(tol: f64) -> Self {
+        Self {
+            tol_stationarity: tol,
+            tol_equality: tol,
+            tol_inequality: tol,
+            tol_complementarity: tol,
+            ..Default::default()
+        }
+    }
+
     /// Checks that every setting is in its allowed range.
     pub fn validate(&self) -> Result<(), SettingError> {
         let bad = |name, value, allowed| {
