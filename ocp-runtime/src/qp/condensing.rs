@@ -82,9 +82,13 @@ pub(crate) struct Condensed {
     pub(crate) nx: usize,
     pub(crate) nu: usize,
     pub(crate) n: usize,
-    /// `G_k` for k = 0..=N (nx x k nu, column-major, leading dimension nx) at `g_off[k]`.
+    /// `G_k` for k = 0..=N (nx x k nu, column-major, leading dimension nx) at `g_start[k]`:
+    /// one after the other (at `g_off[k]`), or, when the dynamics are the same at every
+    /// stage, all of them tails of one array `[A^{N-1} B, ..., A B, B]` (`G_k` is its last
+    /// `k` blocks: no copies of the blocks they share).
     g: Vec<f64>,
     g_off: Vec<usize>,
+    g_start: Vec<usize>,
     /// `G_k'` (k nu x nx, leading dimension `n`), scratch of the Hessian products.
     gt: Vec<f64>,
     /// `Q_k G_k` / `G_k' Q_k` (k nu x nx, leading dimension `n`) and `S_k G_k`, scratch.
@@ -143,6 +147,7 @@ impl Condensed {
             nu,
             n,
             g: vec![0.0; off],
+            g_start: g_off[..=nn].to_vec(),
             g_off,
             gt: vec![0.0; n * nx],
             qg: vec![0.0; nx.max(nu) * n],
@@ -172,7 +177,7 @@ impl Condensed {
 
     /// `G_k` (nx x k nu, leading dimension nx).
     pub(crate) fn g_block(&self, k: usize) -> &[f64] {
-        &self.g[self.g_off[k]..self.g_off[k + 1]]
+        g_of(&self.g, &self.g_start, k, self.nx * self.nu)
     }
 
     /// Builds `G`, `xbar`, `H` and `f` from `qp`.
@@ -191,8 +196,20 @@ impl Condensed {
         // While the dynamics are the same at every stage so far (the tray's matrices held
         // over the horizon), G_{k+1} = [A G_k[:, ..nu]  G_k]: only the oldest input's block
         // is new.
+        let same_dynamics = (1..nn).all(|k| {
+            qp.a[k].as_slice() == qp.a[k - 1].as_slice()
+                && qp.b[k].as_slice() == qp.b[k - 1].as_slice()
+        });
+        if same_dynamics && nn > 0 {
+            self.toeplitz_sensitivities(qp);
+        } else {
+            self.g_start.copy_from_slice(&self.g_off[..=nn]);
+        }
         let mut invariant = true;
         for k in 0..nn {
+            if same_dynamics {
+                break;
+            }
             let (a, b) = (qp.a[k].as_slice(), qp.b[k].as_slice());
             let kc = k * nu;
             let same_a = k > 0 && a == qp.a[k - 1].as_slice();
@@ -277,7 +294,7 @@ impl Condensed {
                     isa,
                     1.0,
                     dense::Mat::new(s, nu, nx, nu),
-                    dense::Mat::new(&self.g[self.g_off[k]..self.g_off[k + 1]], nx, kc, nx),
+                    dense::Mat::new(g_of(&self.g, &self.g_start, k, nx * nu), nx, kc, nx),
                     dense::MatMut::new(&mut self.qg, nu, kc, nu),
                     dense::Out::Set,
                 );
@@ -299,7 +316,7 @@ impl Condensed {
             if !same_q {
                 self.scan_q(q);
             }
-            let gk = &self.g[self.g_off[k]..self.g_off[k + 1]];
+            let gk = g_of(&self.g, &self.g_start, k, nx * nu);
             for i in 0..nx {
                 for c in 0..kc {
                     self.gt[i * n + c] = gk[c * nx + i];
@@ -391,7 +408,7 @@ impl Condensed {
                 }
             }
             // H[..o, o..o + nu] = G_j' M_j.
-            let gj = &self.g[self.g_off[j]..self.g_off[j + 1]];
+            let gj = g_of(&self.g, &self.g_start, j, nx * nu);
             for i in 0..nx {
                 for c in 0..o {
                     self.gt[i * n + c] = gj[c * nx + i];
@@ -459,7 +476,7 @@ impl Condensed {
             w.copy_from_slice(qp.q_grad[k].as_slice());
             let xk = &self.xbar[k * nx..(k + 1) * nx];
             dense::gemv_add(isa, nx, nx, qp.q_hess[k].as_slice(), nx, xk, w);
-            let gk = &self.g[self.g_off[k]..self.g_off[k + 1]];
+            let gk = g_of(&self.g, &self.g_start, k, nx * nu);
             dense::gemv_t_add(isa, nx, k * nu, gk, nx, &self.w, &mut self.f[..k * nu]);
         }
     }
@@ -479,6 +496,48 @@ impl Condensed {
             }
         }
         self.qnz_start.push(self.qnz.len());
+    }
+
+    /// The sensitivities of dynamics that are the same at every stage: `T_j = A^j B` into
+    /// one array `[T_{N-1}, ..., T_1, T_0]` (nx x N nu), `G_k` its last `k` blocks.
+    fn toeplitz_sensitivities(&mut self, qp: &OcpQp) {
+        let (nn, nx, nu) = (self.horizon, self.nx, self.nu);
+        let isa = self.isa;
+        let block = nx * nu;
+        for k in 0..=nn {
+            self.g_start[k] = (nn - k) * block;
+        }
+        self.classify_a(qp.a[0].as_slice());
+        let nd = self.a_dense_idx.len();
+        self.g[(nn - 1) * block..nn * block].copy_from_slice(qp.b[0].as_slice());
+        for j in (0..nn - 1).rev() {
+            // T of block j = A (block j + 1): the dense columns' product plus the unit ones.
+            let (head, tail) = self.g.split_at_mut((j + 1) * block);
+            let src = &tail[..block];
+            let dst = &mut head[j * block..];
+            for c in 0..nu {
+                for (d, &col) in self.a_dense_idx.iter().enumerate() {
+                    self.g_rows[c * nd + d] = src[c * nx + col];
+                }
+            }
+            if nd > 0 {
+                dense::gemm(
+                    isa,
+                    1.0,
+                    dense::Mat::new(&self.a_dense, nx, nd, nx),
+                    dense::Mat::new(&self.g_rows, nd, nu, nd),
+                    dense::MatMut::new(dst, nx, nu, nx),
+                    dense::Out::Set,
+                );
+            } else {
+                dst[..block].fill(0.0);
+            }
+            for &(col, r) in &self.a_unit {
+                for c in 0..nu {
+                    dst[c * nx + r] += src[c * nx + col];
+                }
+            }
+        }
     }
 
     /// Splits the columns of `a` (nx x nx) into zero, unit (`e_r`) and dense ones.
@@ -609,6 +668,11 @@ impl Condensed {
     }
 }
 
+/// `G_k` (nx x k nu) of the sensitivities `g` laid out from `start` (`block` = nx nu).
+fn g_of<'a>(g: &'a [f64], start: &[usize], k: usize, block: usize) -> &'a [f64] {
+    &g[start[k]..start[k] + k * block]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -649,12 +713,15 @@ mod tests {
         }
         qp.x0 = DVector::from_fn(nx, |_, _| lcg(&mut s));
         check_condensed(&qp, &mut s);
-        // Dynamics and weights held over the horizon: the shifted-block path.
+        // Dynamics and weights held over the horizon: one array of blocks A^j B.
         for k in 1..nn {
             qp.a[k] = qp.a[0].clone();
             qp.b[k] = qp.b[0].clone();
             qp.q_hess[k] = qp.q_hess[1].clone();
         }
+        check_condensed(&qp, &mut s);
+        // Held up to the last stage: the shifted-block path of the stage-wise layout.
+        qp.b[nn - 1] = DMatrix::from_fn(nx, nu, |_, _| lcg(&mut s));
         check_condensed(&qp, &mut s);
     }
 
