@@ -5,33 +5,17 @@
 //! a start where pure steps fail and the line search converges; and a model without
 //! second derivatives refused.
 
+#[path = "support/full_sqp.rs"]
+mod full_sqp;
+
+use full_sqp::{settings, tight_ipm, KKT_TOL};
+
 use std::f64::consts::PI;
 
 use ocp_runtime::qp::{IpmSettings, RiccatiIpm};
 use ocp_runtime::{Erk, Error, Globalization, Hessian, SqpRti, SqpSettings, SqpStatus};
 use ocp_toolkit::models::problems::{cartpole_swing_up, quadrotor_obstacle};
 use ocp_toolkit::models::{cartpole, cartpole_energy, quadrotor};
-
-/// QP solves far below the SQP's KKT tolerance, so the SQP's complementarity measures
-/// the NLP and not where the interior point stopped.
-fn tight_ipm() -> IpmSettings {
-    IpmSettings {
-        max_iter: 100,
-        ..IpmSettings::with_tolerance(1e-11)
-    }
-}
-
-const KKT_TOL: f64 = 1e-8;
-
-fn settings(hessian: Hessian, globalization: Globalization, max_iterations: usize) -> SqpSettings {
-    SqpSettings {
-        hessian,
-        globalization,
-        kkt_tolerance: KKT_TOL,
-        step_tolerance: 0.0,
-        ..SqpSettings::full_sqp(max_iterations)
-    }
-}
 
 type Quad = SqpRti<quadrotor::Model, Erk<quadrotor::Model>, RiccatiIpm>;
 

@@ -15,6 +15,11 @@
 //! (no Python needed here). The fixture also holds each problem's data; the first test
 //! checks that they are the ones solved here.
 
+#[path = "support/full_sqp.rs"]
+mod full_sqp;
+
+use full_sqp::{settings, tight_ipm, KKT_TOL};
+
 use ocp_runtime::qp::{DasSettings, DualActiveSet, IpmSettings, QpSolver, RiccatiIpm};
 use ocp_runtime::{
     DiscreteDynamics, Erk, Globalization, Hessian, OcpModel, SqpRti, SqpSettings, SqpStatus,
@@ -103,32 +108,11 @@ mod park {
 
 // --- Solving ----------------------------------------------------------------------------
 
-/// QP solves far below the SQP's KKT tolerance, so that the complementarity the SQP
-/// measures is the NLP's, not where the interior point stopped.
-fn tight_ipm() -> IpmSettings {
-    IpmSettings {
-        max_iter: 100,
-        ..IpmSettings::with_tolerance(1e-11)
-    }
-}
-
-const KKT_TOL: f64 = 1e-8;
-
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Qp {
     Ipm,
     IpmDefault,
     Das,
-}
-
-fn settings(hessian: Hessian, globalization: Globalization, max_iterations: usize) -> SqpSettings {
-    SqpSettings {
-        hessian,
-        globalization,
-        kkt_tolerance: KKT_TOL,
-        step_tolerance: 0.0,
-        ..SqpSettings::full_sqp(max_iterations)
-    }
 }
 
 /// How one solve ended, and its plan.
