@@ -114,6 +114,27 @@ pub struct MpcStep {
     pub reference_linearisation_error: f64,
 }
 
+/// The SQP-RTI solver over the generated `model`: RK4 over the control interval with
+/// `settings.integrator_steps` steps and the affine map's Jacobian cache, the soft rows
+/// `soft`, the QP backend of `make_qp`.
+fn sqp_over<M, QS, E>(
+    model: M,
+    settings: &ControllerSettings,
+    soft: &[SoftConstraint],
+    make_qp: impl FnOnce(&OcpQp) -> Result<QS, E>,
+) -> Result<Box<dyn TraySqp<QS>>, MpcError>
+where
+    M: ocp_runtime::OcpModel + 'static,
+    QS: QpSolver + 'static,
+    E: ocp_runtime::IntoBackendError,
+    SqpRti<M, AffineErk<M>, QS>: Send,
+{
+    let erk = AffineErk::new(Erk::rk4(settings.dt, settings.integrator_steps)?);
+    let n = settings.horizon;
+    let sqp = SqpRti::new(model, erk, n, soft, SqpSettings::default(), make_qp)?;
+    Ok(Box::new(sqp))
+}
+
 /// How far the path state may run past the path's end S: as far as a horizon goes at the
 /// largest path speed, so that no plan has to stop the path state before S.
 ///
@@ -496,33 +517,14 @@ impl<QS: QpSolver + Send + 'static> TrayMpc<QS> {
             })
             .collect();
         let weights = StageWeights::new(&settings);
-        let erk = AffineErk::new(Erk::rk4(dt, erk_steps)?);
-        let sqp_settings = SqpSettings::default();
-        let mut sqp: Box<dyn TraySqp<QS>> = match (settings.formulation, settings.cone_edges) {
-            (Formulation::Paper, _) => Box::new(SqpRti::new(
-                tray::Model,
-                erk,
-                n,
-                &soft,
-                sqp_settings,
-                make_qp,
-            )?),
-            (Formulation::Reduced, ConeEdges::Four) => Box::new(SqpRti::new(
-                tray_reduced::Model,
-                AffineErk::new(Erk::rk4(dt, erk_steps)?),
-                n,
-                &soft,
-                sqp_settings,
-                make_qp,
-            )?),
-            (Formulation::Reduced, ConeEdges::Eight) => Box::new(SqpRti::new(
-                tray_reduced_k8::Model,
-                AffineErk::new(Erk::rk4(dt, erk_steps)?),
-                n,
-                &soft,
-                sqp_settings,
-                make_qp,
-            )?),
+        let mut sqp = match (settings.formulation, settings.cone_edges) {
+            (Formulation::Paper, _) => sqp_over(tray::Model, &settings, &soft, make_qp)?,
+            (Formulation::Reduced, ConeEdges::Four) => {
+                sqp_over(tray_reduced::Model, &settings, &soft, make_qp)?
+            }
+            (Formulation::Reduced, ConeEdges::Eight) => {
+                sqp_over(tray_reduced_k8::Model, &settings, &soft, make_qp)?
+            }
         };
         if let Some((lower, upper, _)) = &general_rows {
             sqp.set_path_bounds_all(lower, upper)?;
