@@ -269,6 +269,53 @@ fn null_space_contact_forces_need_the_reduced_ocp() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `--cone-edges 8` runs the null-space rows of the eight-edge pyramids (the reduced OCP,
+/// the null-space forces by default, the summary says so); other counts, and eight edges
+/// with the minimum-norm rows, are refused with what was wrong.
+#[test]
+fn eight_edge_pyramids_are_said_and_other_counts_refused() {
+    let dir = std::env::temp_dir().join(format!("tray_cli_edges_{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    let (ok, out, err) = run(&[
+        "simulate",
+        "--speed",
+        "3",
+        "--cone-edges",
+        "8",
+        "--max-time",
+        "0.3",
+        "--out",
+        d,
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("reduced OCP, contact forces free in the null space (8-edge pyramids)"),
+        "{out}"
+    );
+    let (ok, _, err) = run(&["simulate", "--cone-edges", "6", "--out", d]);
+    assert!(
+        !ok && err.contains("6 edges") && err.contains("4 and 8"),
+        "{err}"
+    );
+    let (ok, _, err) = run(&[
+        "simulate",
+        "--cone-edges",
+        "8",
+        "--contact-forces",
+        "minimum-norm",
+        "--formulation",
+        "reduced",
+        "--out",
+        d,
+    ]);
+    assert!(
+        !ok && err.contains("cone_edges") && err.contains("NullSpace"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// `--tilt` runs the reduced OCP with the tray tilting and, unless told otherwise, the
 /// contact forces free in the null space (the summary says so), and
 /// `--planned-tilt` needs `--tilt` and may not exceed it (the ranges of both are in

@@ -51,7 +51,7 @@ pub struct SimulateArgs {
     pub contact_forces: Option<ContactForcesArg>,
     /// Edges of each contact's friction pyramid in the null-space contact rows and the
     /// planner's cone: 4 (the paper's) or 8 (more of the true cone's friction, 108 rows
-    /// instead of 26; needs the null-space contact forces).
+    /// instead of 26; the null-space contact forces, chosen by default with 8).
     #[arg(long, default_value_t = 4, value_parser = pyramid_edges)]
     pub cone_edges: usize,
     /// Let the tray tilt into the motion, up to this many degrees from level (the reduced
@@ -248,13 +248,15 @@ impl SimulateArgs {
     }
 
     /// The contact model: as given, else null-space while tilting (a tilting tray is there
-    /// to use the friction the minimum-norm distribution leaves), else minimum-norm.
+    /// to use the friction the minimum-norm distribution leaves) or with more pyramid edges
+    /// (only the null-space rows have them), else minimum-norm.
     fn contact_forces(&self) -> ContactForcesArg {
-        self.contact_forces.unwrap_or(if self.tilt.is_some() {
-            ContactForcesArg::NullSpace
-        } else {
-            ContactForcesArg::MinimumNorm
-        })
+        self.contact_forces
+            .unwrap_or(if self.tilt.is_some() || self.cone_edges != 4 {
+                ContactForcesArg::NullSpace
+            } else {
+                ContactForcesArg::MinimumNorm
+            })
     }
 
     fn simulation(&self) -> SimulationSettings {
