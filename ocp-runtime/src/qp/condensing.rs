@@ -96,12 +96,8 @@ pub(crate) struct Condensed {
     /// Non-zeros of `Q_k` by column: `(row, value)` from `qnz_start[j]`, scratch.
     qnz: Vec<(usize, f64)>,
     qnz_start: Vec<usize>,
-    /// Columns of `A_k`: dense ones packed (nx x nd), unit ones as (column, row), and the
-    /// matching rows of `G_k` gathered (nd x k nu), scratch.
-    a_dense: Vec<f64>,
-    a_dense_idx: Vec<usize>,
-    a_unit: Vec<(usize, usize)>,
-    g_rows: Vec<f64>,
+    /// The columns of the latest `A_k` classified, for the products `A_k G`.
+    a: StructuredA,
     /// How the last [`Self::build_matrices`] formed `H`.
     pub(crate) hessian: HessianCondensing,
     /// The method to use, or `None` for the cheaper by [`HessianCondensing::choose`].
@@ -153,10 +149,12 @@ impl Condensed {
             qg: vec![0.0; nx.max(nu) * n],
             qnz: Vec::with_capacity(nx * nx),
             qnz_start: Vec::with_capacity(nx + 1),
-            a_dense: vec![0.0; nx * nx],
-            a_dense_idx: Vec::with_capacity(nx),
-            a_unit: Vec::with_capacity(nx),
-            g_rows: vec![0.0; nx * n],
+            a: StructuredA {
+                dense: vec![0.0; nx * nx],
+                dense_idx: Vec::with_capacity(nx),
+                unit: Vec::with_capacity(nx),
+                rows: vec![0.0; nx * n],
+            },
             hessian: HessianCondensing::Forward,
             force_hessian: None,
             p_mat: vec![0.0; nx * nx],
@@ -215,9 +213,8 @@ impl Condensed {
             let same_a = k > 0 && a == qp.a[k - 1].as_slice();
             invariant &= k == 0 || (same_a && b == qp.b[k - 1].as_slice());
             if !same_a {
-                self.classify_a(a);
+                self.a.classify(a, nx);
             }
-            let nd = self.a_dense_idx.len();
             let (head, tail) = self.g.split_at_mut(self.g_off[k + 1]);
             let gk = &head[self.g_off[k]..];
             let gk1 = &mut tail[..nx * (k + 1) * nu];
@@ -230,29 +227,8 @@ impl Condensed {
                 kc
             };
             let gk1 = &mut gk1[..nx * (kc + nu)];
-            // G_{k+1}[:, ..kc] = A_dense G_k[dense rows, :] + the unit columns' rows.
-            for c in 0..kc {
-                for (d, &j) in self.a_dense_idx.iter().enumerate() {
-                    self.g_rows[c * nd + d] = gk[c * nx + j];
-                }
-            }
-            if nd > 0 {
-                dense::gemm(
-                    isa,
-                    1.0,
-                    dense::Mat::new(&self.a_dense, nx, nd, nx),
-                    dense::Mat::new(&self.g_rows, nd, kc, nd),
-                    dense::MatMut::new(gk1, nx, kc, nx),
-                    dense::Out::Set,
-                );
-            } else {
-                gk1[..nx * kc].fill(0.0);
-            }
-            for &(j, r) in &self.a_unit {
-                for c in 0..kc {
-                    gk1[c * nx + r] += gk[c * nx + j];
-                }
-            }
+            // G_{k+1}[:, ..kc] = A_k G_k.
+            self.a.product(isa, nx, gk, kc, gk1);
             let k_full = k * nu;
             if kc == k_full {
                 gk1[nx * kc..].copy_from_slice(b);
@@ -507,60 +483,13 @@ impl Condensed {
         for k in 0..=nn {
             self.g_start[k] = (nn - k) * block;
         }
-        self.classify_a(qp.a[0].as_slice());
-        let nd = self.a_dense_idx.len();
+        self.a.classify(qp.a[0].as_slice(), nx);
         self.g[(nn - 1) * block..nn * block].copy_from_slice(qp.b[0].as_slice());
         for j in (0..nn - 1).rev() {
-            // T of block j = A (block j + 1): the dense columns' product plus the unit ones.
+            // Block j = A (block j + 1).
             let (head, tail) = self.g.split_at_mut((j + 1) * block);
-            let src = &tail[..block];
-            let dst = &mut head[j * block..];
-            for c in 0..nu {
-                for (d, &col) in self.a_dense_idx.iter().enumerate() {
-                    self.g_rows[c * nd + d] = src[c * nx + col];
-                }
-            }
-            if nd > 0 {
-                dense::gemm(
-                    isa,
-                    1.0,
-                    dense::Mat::new(&self.a_dense, nx, nd, nx),
-                    dense::Mat::new(&self.g_rows, nd, nu, nd),
-                    dense::MatMut::new(dst, nx, nu, nx),
-                    dense::Out::Set,
-                );
-            } else {
-                dst[..block].fill(0.0);
-            }
-            for &(col, r) in &self.a_unit {
-                for c in 0..nu {
-                    dst[c * nx + r] += src[c * nx + col];
-                }
-            }
-        }
-    }
-
-    /// Splits the columns of `a` (nx x nx) into zero, unit (`e_r`) and dense ones.
-    fn classify_a(&mut self, a: &[f64]) {
-        let nx = self.nx;
-        self.a_dense_idx.clear();
-        self.a_unit.clear();
-        for j in 0..nx {
-            let col = &a[j * nx..(j + 1) * nx];
-            let nnz = col.iter().filter(|&&v| v != 0.0).count();
-            if nnz == 0 {
-                continue;
-            }
-            if nnz == 1 {
-                let r = col.iter().position(|&v| v != 0.0).unwrap_or(0);
-                if col[r] == 1.0 {
-                    self.a_unit.push((j, r));
-                    continue;
-                }
-            }
-            let d = self.a_dense_idx.len();
-            self.a_dense[d * nx..(d + 1) * nx].copy_from_slice(col);
-            self.a_dense_idx.push(j);
+            self.a
+                .product(isa, nx, &tail[..block], nu, &mut head[j * block..]);
         }
     }
 
@@ -664,6 +593,70 @@ impl Condensed {
                 a[k * nu + j] += qp.d[k][(r, j)];
             }
             c0
+        }
+    }
+}
+
+/// The columns of a dynamics matrix `A` (nx x nx): dense ones packed (nx x nd), unit ones
+/// `e_r` as (column, row), zero ones left out; and the matching rows of an operand gathered
+/// (nd x cols), scratch.
+#[derive(Debug, Clone)]
+struct StructuredA {
+    dense: Vec<f64>,
+    dense_idx: Vec<usize>,
+    unit: Vec<(usize, usize)>,
+    rows: Vec<f64>,
+}
+
+impl StructuredA {
+    /// Splits the columns of `a` (nx x nx) into zero, unit (`e_r`) and dense ones.
+    fn classify(&mut self, a: &[f64], nx: usize) {
+        self.dense_idx.clear();
+        self.unit.clear();
+        for j in 0..nx {
+            let col = &a[j * nx..(j + 1) * nx];
+            let nnz = col.iter().filter(|&&v| v != 0.0).count();
+            if nnz == 0 {
+                continue;
+            }
+            if nnz == 1 {
+                let r = col.iter().position(|&v| v != 0.0).unwrap_or(0);
+                if col[r] == 1.0 {
+                    self.unit.push((j, r));
+                    continue;
+                }
+            }
+            let d = self.dense_idx.len();
+            self.dense[d * nx..(d + 1) * nx].copy_from_slice(col);
+            self.dense_idx.push(j);
+        }
+    }
+
+    /// `dst = A src` over `cols` columns (nx each): the dense columns' product, plus the
+    /// unit columns' rows.
+    fn product(&mut self, isa: dense::Isa, nx: usize, src: &[f64], cols: usize, dst: &mut [f64]) {
+        let nd = self.dense_idx.len();
+        for c in 0..cols {
+            for (d, &j) in self.dense_idx.iter().enumerate() {
+                self.rows[c * nd + d] = src[c * nx + j];
+            }
+        }
+        if nd > 0 {
+            dense::gemm(
+                isa,
+                1.0,
+                dense::Mat::new(&self.dense, nx, nd, nx),
+                dense::Mat::new(&self.rows, nd, cols, nd),
+                dense::MatMut::new(dst, nx, cols, nx),
+                dense::Out::Set,
+            );
+        } else {
+            dst[..nx * cols].fill(0.0);
+        }
+        for &(j, r) in &self.unit {
+            for c in 0..cols {
+                dst[c * nx + r] += src[c * nx + j];
+            }
         }
     }
 }
