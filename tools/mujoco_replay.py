@@ -73,6 +73,7 @@ the one its summary.json records (`object`: size, mass, inertia, mu, the plant's
 
 import argparse
 import csv
+import json
 import math
 import os
 import sys
@@ -330,7 +331,6 @@ def run_object(run):
     path = os.path.join(run, "summary.json")
     if not os.path.exists(path):
         return None
-    import json
     with open(path) as f:
         return json.load(f).get("object")
 
